@@ -1,0 +1,453 @@
+//! Feature stacks over several channels with named columns, and the streaming
+//! pipeline framer → features.
+//!
+//! A [`FeatureConfig`] says which channels are framed and which descriptor is
+//! computed per channel; the output vector is channel-major: for channels
+//! `[az, ax]` and LB it is `az.lb0 … az.lb5, ax.lb0 … ax.lb5`. The same config is
+//! stored in model files, so the daemon, replay, training and clustering compute
+//! identical columns.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use crate::amplitude_spectrum::AmplitudeSpectrum;
+use crate::channel::{Channel, ImuReading};
+use crate::error::{DspError, invalid};
+use crate::framer::{Framer, FramerParams, PushOutcome};
+use crate::log_binning::LogBinning;
+use crate::low_dimensional::{LD_LEN, LD_NAMES, LowDimensionalDescriptor};
+use crate::low_energy::LowEnergy;
+
+/// The per-channel descriptor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub enum FeatureKind {
+    /// The M/2-bin amplitude spectrum (`das0 … das63`).
+    Das,
+    /// The 6-bin log binning of the DAS (`lb0 … lb5`).
+    Lb,
+    /// The low-dimensional descriptor (`ld.zc, ld.r1, ld.norm, ld.min, ld.max, ld.std`).
+    Ld,
+    /// The first m DAS bins (`le0 … le{m−1}`), written `le:M`.
+    Le(usize),
+}
+
+impl fmt::Display for FeatureKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FeatureKind::Das => f.write_str("das"),
+            FeatureKind::Lb => f.write_str("lb"),
+            FeatureKind::Ld => f.write_str("ld"),
+            FeatureKind::Le(m) => write!(f, "le:{m}"),
+        }
+    }
+}
+
+impl FromStr for FeatureKind {
+    type Err = DspError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let unknown = || DspError::UnknownName {
+            what: "feature kind",
+            value: s.to_string(),
+            expected: "das, lb, ld, le:M (M ≥ 1)",
+        };
+        match s {
+            "das" => Ok(FeatureKind::Das),
+            "lb" => Ok(FeatureKind::Lb),
+            "ld" => Ok(FeatureKind::Ld),
+            _ => {
+                let m = s.strip_prefix("le:").ok_or_else(unknown)?;
+                let m: usize = m.parse().map_err(|_| unknown())?;
+                Ok(FeatureKind::Le(m))
+            }
+        }
+    }
+}
+
+impl TryFrom<String> for FeatureKind {
+    type Error = DspError;
+    fn try_from(s: String) -> Result<Self, Self::Error> {
+        s.parse()
+    }
+}
+
+impl From<FeatureKind> for String {
+    fn from(k: FeatureKind) -> String {
+        k.to_string()
+    }
+}
+
+/// Everything that determines the feature columns; see [`FeatureConfig::default`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FeatureConfig {
+    /// Samples per window, M (default 128).
+    pub window: usize,
+    /// Samples between window starts (default 100).
+    pub hop: usize,
+    /// Nominal sample rate, Hz (default 100).
+    pub sample_rate_hz: f64,
+    /// A step longer than this many periods is a gap (default 1.5).
+    pub gap_tolerance: f64,
+    /// Channels, in column order (default `[az]`).
+    pub channels: Vec<Channel>,
+    /// Descriptor per channel (default LB).
+    pub features: FeatureKind,
+}
+
+impl Default for FeatureConfig {
+    fn default() -> Self {
+        let f = FramerParams::default();
+        FeatureConfig {
+            window: f.window,
+            hop: f.hop,
+            sample_rate_hz: f.sample_rate_hz,
+            gap_tolerance: f.gap_tolerance,
+            channels: f.channels,
+            features: FeatureKind::Lb,
+        }
+    }
+}
+
+impl FeatureConfig {
+    /// The framer parameters of this configuration.
+    pub fn framer_params(&self) -> FramerParams {
+        FramerParams {
+            window: self.window,
+            hop: self.hop,
+            sample_rate_hz: self.sample_rate_hz,
+            channels: self.channels.clone(),
+            gap_tolerance: self.gap_tolerance,
+        }
+    }
+
+    /// Checks every field, including that the descriptor fits the window.
+    pub fn validate(&self) -> Result<(), DspError> {
+        self.framer_params().validate()?;
+        let mut seen = Vec::with_capacity(self.channels.len());
+        for &c in &self.channels {
+            if seen.contains(&c) {
+                return Err(invalid("channels", c, "a channel is listed twice"));
+            }
+            seen.push(c);
+        }
+        if self.features != FeatureKind::Ld && self.window % 2 != 0 {
+            return Err(invalid(
+                "window",
+                self.window,
+                "spectral features need an even window",
+            ));
+        }
+        match self.features {
+            FeatureKind::Lb => LogBinning::new(self.window / 2).map(|_| ()),
+            FeatureKind::Le(m) => LowEnergy::new(m, self.window / 2).map(|_| ()),
+            FeatureKind::Das | FeatureKind::Ld => Ok(()),
+        }
+    }
+
+    /// Values per channel.
+    pub fn per_channel(&self) -> usize {
+        match self.features {
+            FeatureKind::Das => self.window / 2,
+            FeatureKind::Lb => {
+                // bins = 1 + log2(window/4); valid configs only.
+                1 + (self.window / 4).max(1).trailing_zeros() as usize
+            }
+            FeatureKind::Ld => LD_LEN,
+            FeatureKind::Le(m) => m,
+        }
+    }
+
+    /// Total feature dimension, channels × per-channel values.
+    pub fn dim(&self) -> usize {
+        self.channels.len() * self.per_channel()
+    }
+
+    /// Column names, channel-major (`az.lb0 … az.lb5, ax.lb0 …`).
+    pub fn column_names(&self) -> Vec<String> {
+        let mut names = Vec::with_capacity(self.dim());
+        for c in &self.channels {
+            for j in 0..self.per_channel() {
+                names.push(match self.features {
+                    FeatureKind::Das => format!("{c}.das{j}"),
+                    FeatureKind::Lb => format!("{c}.lb{j}"),
+                    FeatureKind::Ld => format!("{c}.ld.{}", LD_NAMES[j]),
+                    FeatureKind::Le(_) => format!("{c}.le{j}"),
+                });
+            }
+        }
+        names
+    }
+}
+
+/// Computes one window's feature vector from a framer's windows; planned once.
+#[derive(Debug, Clone)]
+pub struct FeatureExtractor {
+    config: FeatureConfig,
+    das: Option<AmplitudeSpectrum>,
+    lb: Option<LogBinning>,
+    le: Option<LowEnergy>,
+    /// DAS of the current channel, for LB/LE.
+    spectrum: Vec<f64>,
+}
+
+impl FeatureExtractor {
+    /// Validates `config` and plans the FFT and bin tables.
+    pub fn new(config: FeatureConfig) -> Result<Self, DspError> {
+        config.validate()?;
+        let half = config.window / 2;
+        let das = match config.features {
+            FeatureKind::Ld => None,
+            _ => Some(AmplitudeSpectrum::new(config.window)?),
+        };
+        let lb = match config.features {
+            FeatureKind::Lb => Some(LogBinning::new(half)?),
+            _ => None,
+        };
+        let le = match config.features {
+            FeatureKind::Le(m) => Some(LowEnergy::new(m, half)?),
+            _ => None,
+        };
+        Ok(FeatureExtractor {
+            spectrum: vec![0.0; half],
+            das,
+            lb,
+            le,
+            config,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FeatureConfig {
+        &self.config
+    }
+
+    /// Feature dimension.
+    pub fn dim(&self) -> usize {
+        self.config.dim()
+    }
+
+    /// Features of the windows `windows[c]` (one slice per configured channel, in
+    /// order), written into `out` (length [`FeatureExtractor::dim`]). No allocation.
+    pub fn compute<'w>(
+        &mut self,
+        windows: impl IntoIterator<Item = &'w [f64]>,
+        out: &mut [f64],
+    ) -> Result<(), DspError> {
+        crate::error::check_len("feature output", out.len(), self.dim())?;
+        let per = self.config.per_channel();
+        let mut n = 0;
+        for (w, dst) in windows.into_iter().zip(out.chunks_exact_mut(per)) {
+            n += 1;
+            match (&mut self.das, self.config.features) {
+                (Some(das), FeatureKind::Das) => das.compute(w, dst)?,
+                (Some(das), FeatureKind::Lb) => {
+                    das.compute(w, &mut self.spectrum)?;
+                    if let Some(lb) = &self.lb {
+                        lb.compute(&self.spectrum, dst)?;
+                    }
+                }
+                (Some(das), FeatureKind::Le(_)) => {
+                    das.compute(w, &mut self.spectrum)?;
+                    if let Some(le) = &self.le {
+                        le.compute(&self.spectrum, dst)?;
+                    }
+                }
+                _ => LowDimensionalDescriptor.compute(w, dst)?,
+            }
+        }
+        crate::error::check_len("channel windows", n, self.config.channels.len())
+    }
+
+    /// Features of the framer's latest window.
+    pub fn compute_from(&mut self, framer: &Framer, out: &mut [f64]) -> Result<(), DspError> {
+        let n = framer.params().channels.len();
+        self.compute((0..n).map(|c| framer.window(c)), out)
+    }
+}
+
+/// The streaming path of the features: a [`Framer`] and a [`FeatureExtractor`]
+/// planned from one [`FeatureConfig`]. Push readings; when a window completes,
+/// its features are in [`FeatureStream::features`].
+#[derive(Debug, Clone)]
+pub struct FeatureStream {
+    framer: Framer,
+    extractor: FeatureExtractor,
+    features: Vec<f64>,
+}
+
+impl FeatureStream {
+    /// Plans the framer and the extractor.
+    pub fn new(config: FeatureConfig) -> Result<Self, DspError> {
+        let framer = Framer::new(config.framer_params())?;
+        let extractor = FeatureExtractor::new(config)?;
+        Ok(FeatureStream {
+            features: vec![0.0; extractor.dim()],
+            framer,
+            extractor,
+        })
+    }
+
+    /// Adds one reading; when `window_ready`, the window's features are computed.
+    pub fn push(&mut self, r: &ImuReading) -> Result<PushOutcome, DspError> {
+        let out = self.framer.push(r);
+        if out.window_ready {
+            self.extractor
+                .compute_from(&self.framer, &mut self.features)?;
+        }
+        Ok(out)
+    }
+
+    /// Features of the latest complete window.
+    pub fn features(&self) -> &[f64] {
+        &self.features
+    }
+
+    /// The framer (window times, reset count).
+    pub fn framer(&self) -> &Framer {
+        &self.framer
+    }
+
+    /// Mutable framer, to reset it when the source changes.
+    pub fn framer_mut(&mut self) -> &mut Framer {
+        &mut self.framer
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FeatureConfig {
+        self.extractor.config()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::oracle;
+
+    #[test]
+    fn kinds_parse_and_print() {
+        for k in [
+            FeatureKind::Das,
+            FeatureKind::Lb,
+            FeatureKind::Ld,
+            FeatureKind::Le(6),
+        ] {
+            assert_eq!(k.to_string().parse::<FeatureKind>().unwrap(), k);
+        }
+        for bad in ["le", "le:", "le:x", "mfcc", "LB"] {
+            assert!(bad.parse::<FeatureKind>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn names_and_dims() {
+        let c = FeatureConfig {
+            channels: vec![Channel::Az, Channel::Ax],
+            ..FeatureConfig::default()
+        };
+        let names = c.column_names();
+        assert_eq!(names.len(), 12);
+        assert_eq!(names[0], "az.lb0");
+        assert_eq!(names[6], "ax.lb0");
+        for (k, per) in [
+            (FeatureKind::Das, 64),
+            (FeatureKind::Lb, 6),
+            (FeatureKind::Ld, 6),
+            (FeatureKind::Le(8), 8),
+        ] {
+            let c = FeatureConfig {
+                features: k,
+                ..FeatureConfig::default()
+            };
+            assert_eq!(c.per_channel(), per, "{k}");
+            assert_eq!(c.column_names().len(), per);
+            assert_eq!(FeatureExtractor::new(c).unwrap().dim(), per);
+        }
+        let c = FeatureConfig {
+            window: 256,
+            ..FeatureConfig::default()
+        };
+        assert_eq!(c.per_channel(), 7);
+        assert_eq!(LogBinning::new(128).unwrap().bins(), 7);
+    }
+
+    #[test]
+    fn configs_are_validated() {
+        let dup = FeatureConfig {
+            channels: vec![Channel::Az, Channel::Az],
+            ..FeatureConfig::default()
+        };
+        assert!(dup.validate().is_err());
+        let odd = FeatureConfig {
+            window: 127,
+            ..FeatureConfig::default()
+        };
+        assert!(odd.validate().is_err());
+        let lb_bad = FeatureConfig {
+            window: 96,
+            ..FeatureConfig::default()
+        };
+        assert!(lb_bad.validate().is_err());
+        let le_bad = FeatureConfig {
+            features: FeatureKind::Le(65),
+            ..FeatureConfig::default()
+        };
+        assert!(le_bad.validate().is_err());
+        let ld_odd = FeatureConfig {
+            window: 127,
+            features: FeatureKind::Ld,
+            ..FeatureConfig::default()
+        };
+        assert!(ld_odd.validate().is_ok());
+    }
+
+    #[test]
+    fn json_round_trip() {
+        let c = FeatureConfig {
+            features: FeatureKind::Le(16),
+            channels: vec![Channel::Gz, Channel::Amag],
+            ..FeatureConfig::default()
+        };
+        let s = serde_json::to_string(&c).unwrap();
+        assert!(s.contains("\"le:16\""), "{s}");
+        assert_eq!(serde_json::from_str::<FeatureConfig>(&s).unwrap(), c);
+        assert!(serde_json::from_str::<FeatureConfig>(&s.replace("le:16", "le:0x")).is_err());
+    }
+
+    #[test]
+    fn stream_matches_oracle_per_channel() {
+        let config = FeatureConfig {
+            channels: vec![Channel::Az, Channel::Gx],
+            ..FeatureConfig::default()
+        };
+        let mut stream = FeatureStream::new(config).unwrap();
+        let readings: Vec<ImuReading> = (0..400u64)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                ImuReading {
+                    timestamp_ns: i * 10_000_000,
+                    accel: [0.0, 0.0, 9.81 + (2.0 * t).sin() + 0.3 * (31.0 * t).cos()],
+                    gyro: [(7.0 * t).sin(), 0.0, 0.0],
+                }
+            })
+            .collect();
+        let mut windows = 0;
+        for (i, r) in readings.iter().enumerate() {
+            if stream.push(r).unwrap().window_ready {
+                windows += 1;
+                let first = i + 1 - 128;
+                let az: Vec<f64> = readings[first..=i].iter().map(|r| r.accel[2]).collect();
+                let gx: Vec<f64> = readings[first..=i].iter().map(|r| r.gyro[0]).collect();
+                let mut expect = oracle::log_binning_64(&oracle::amplitude_spectrum(&az));
+                expect.extend(oracle::log_binning_64(&oracle::amplitude_spectrum(&gx)));
+                for (a, b) in stream.features().iter().zip(&expect) {
+                    assert!((a - b).abs() <= 1e-10 * b.abs().max(1.0), "{a} vs {b}");
+                }
+            }
+        }
+        assert_eq!(windows, 3);
+    }
+}

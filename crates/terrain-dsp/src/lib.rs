@@ -1,0 +1,63 @@
+//! Window features of IMU vibration for terrain discrimination.
+//!
+//! The chain (ALGORITHMS.md §1) is: a [`Framer`] cuts the sample stream into
+//! windows of M samples (default 128, hop 100 at 100 Hz: one window per second);
+//! per channel, an [`AmplitudeSpectrum`] gives the DAS `|G_n|`, `n = 0..M/2`
+//! (no window function, no 1/M scaling; bin `n` is `n·fs/M` Hz), from which
+//! [`LogBinning`] (LB, 6 bin means), [`LowEnergy`] (LE m) are taken, or the
+//! [`LowDimensionalDescriptor`] (LD) is computed on the raw window. A
+//! [`FeatureExtractor`] stacks one descriptor over several channels into named
+//! columns (`az.lb0 … az.lb5, ax.lb0 …`); [`FeatureStream`] joins framer and
+//! extractor for the streaming path. [`ZScore`] and [`Pca`] are fitted on
+//! batches and applied per row.
+//!
+//! Units: time in ns, accelerations in m/s² (gravity included, z up), angular
+//! rates in rad/s, sample rate in Hz. Amplitudes carry the units of the channel
+//! times samples (no 1/M).
+//!
+//! The planned stages do not allocate after construction; [`oracle`] holds the
+//! slow reference implementations the tests compare against.
+//!
+//! ```
+//! use terrain_dsp::{Channel, FeatureConfig, FeatureKind, FeatureStream, ImuReading};
+//! let config = FeatureConfig {
+//!     channels: vec![Channel::Az, Channel::Ax],
+//!     features: FeatureKind::Lb,
+//!     ..FeatureConfig::default()
+//! };
+//! assert_eq!(config.column_names()[6], "ax.lb0");
+//! let mut stream = FeatureStream::new(config)?;
+//! for i in 0..128u64 {
+//!     let z = 9.81 + (i as f64 * 0.3).sin();
+//!     let r = ImuReading { timestamp_ns: i * 10_000_000, accel: [0.0, 0.0, z], gyro: [0.0; 3] };
+//!     if stream.push(&r)?.window_ready {
+//!         assert_eq!(stream.features().len(), 12);
+//!     }
+//! }
+//! # Ok::<(), terrain_dsp::DspError>(())
+//! ```
+
+#![deny(missing_docs)]
+
+mod amplitude_spectrum;
+mod channel;
+mod error;
+mod features;
+mod framer;
+mod log_binning;
+mod low_dimensional;
+mod low_energy;
+pub mod oracle;
+mod pca;
+mod zscore;
+
+pub use amplitude_spectrum::AmplitudeSpectrum;
+pub use channel::{Channel, ImuReading};
+pub use error::DspError;
+pub use features::{FeatureConfig, FeatureExtractor, FeatureKind, FeatureStream};
+pub use framer::{Framer, FramerParams, PushOutcome, ResetReason};
+pub use log_binning::LogBinning;
+pub use low_dimensional::{LD_LEN, LD_NAMES, LowDimensionalDescriptor};
+pub use low_energy::LowEnergy;
+pub use pca::Pca;
+pub use zscore::ZScore;
