@@ -71,8 +71,9 @@ impl AmplitudeSpectrum {
             .process_with_scratch(&mut self.input, &mut self.spectrum, &mut self.scratch)
             .map_err(|e| DspError::Fft(e.to_string()))?;
         for (o, c) in out.iter_mut().zip(&self.spectrum) {
-            // hypot guards against overflow for huge inputs at the same cost here.
-            *o = c.re.hypot(c.im);
+            // Plain sqrt, not hypot: hypot's overflow guard costs 2–3× here and
+            // only matters for amplitudes above 1e150, which no IMU produces.
+            *o = (c.re * c.re + c.im * c.im).sqrt();
         }
         Ok(())
     }

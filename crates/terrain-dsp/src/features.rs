@@ -126,14 +126,8 @@ impl FeatureConfig {
 
     /// Checks every field, including that the descriptor fits the window.
     pub fn validate(&self) -> Result<(), DspError> {
+        // Also rejects a channel listed twice.
         self.framer_params().validate()?;
-        let mut seen = Vec::with_capacity(self.channels.len());
-        for &c in &self.channels {
-            if seen.contains(&c) {
-                return Err(invalid("channels", c, "a channel is listed twice"));
-            }
-            seen.push(c);
-        }
         if self.features != FeatureKind::Ld && self.window % 2 != 0 {
             return Err(invalid(
                 "window",
@@ -170,13 +164,16 @@ impl FeatureConfig {
     pub fn column_names(&self) -> Vec<String> {
         let mut names = Vec::with_capacity(self.dim());
         for c in &self.channels {
-            for j in 0..self.per_channel() {
-                names.push(match self.features {
-                    FeatureKind::Das => format!("{c}.das{j}"),
-                    FeatureKind::Lb => format!("{c}.lb{j}"),
-                    FeatureKind::Ld => format!("{c}.ld.{}", LD_NAMES[j]),
-                    FeatureKind::Le(_) => format!("{c}.le{j}"),
-                });
+            match self.features {
+                FeatureKind::Ld => names.extend(LD_NAMES.iter().map(|n| format!("{c}.ld.{n}"))),
+                kind => {
+                    let stem = match kind {
+                        FeatureKind::Das => "das",
+                        FeatureKind::Lb => "lb",
+                        _ => "le",
+                    };
+                    names.extend((0..self.per_channel()).map(|j| format!("{c}.{stem}{j}")));
+                }
             }
         }
         names

@@ -63,6 +63,11 @@ impl FramerParams {
         if self.channels.is_empty() {
             return Err(invalid("channels", "[]", "at least one channel is needed"));
         }
+        for (i, c) in self.channels.iter().enumerate() {
+            if self.channels[..i].contains(c) {
+                return Err(invalid("channels", c, "a channel is listed twice"));
+            }
+        }
         if !(self.gap_tolerance.is_finite() && self.gap_tolerance >= 1.0) {
             return Err(invalid(
                 "gap_tolerance",
@@ -194,12 +199,15 @@ impl Framer {
     }
 
     /// Adds one reading. Never allocates.
+    #[inline]
     pub fn push(&mut self, r: &ImuReading) -> PushOutcome {
         self.pushes += 1;
         let t = r.timestamp_ns;
-        let mut reset = None;
-        for &c in &self.params.channels {
-            let v = c.value(r);
+        // Channels are distinct (validated), so at most Channel::ALL.len() values.
+        let mut values = [0.0f64; Channel::ALL.len()];
+        let n_ch = self.params.channels.len();
+        for (v, &c) in values.iter_mut().zip(&self.params.channels) {
+            *v = c.value(r);
             if !v.is_finite() {
                 self.restart();
                 // The reading is dropped, and the next finite one must not be
@@ -208,12 +216,13 @@ impl Framer {
                 return PushOutcome {
                     reset: Some(ResetReason::NonFinite {
                         channel: c,
-                        value: v,
+                        value: *v,
                     }),
                     window_ready: false,
                 };
             }
         }
+        let mut reset = None;
         if let Some(prev) = self.last_ns {
             if t <= prev {
                 reset = Some(ResetReason::TimeRegression {
@@ -234,9 +243,7 @@ impl Framer {
 
         let w = self.params.window;
         let pos = self.pos;
-        for (ci, &c) in self.params.channels.iter().enumerate() {
-            let v = c.value(r);
-            let ring = &mut self.values[ci * 2 * w..(ci + 1) * 2 * w];
+        for (ring, &v) in self.values.chunks_exact_mut(2 * w).zip(&values[..n_ch]) {
             ring[pos] = v;
             ring[pos + w] = v;
         }
@@ -484,6 +491,10 @@ mod tests {
                 gap_tolerance: 0.5,
                 ..FramerParams::default()
             },
+            FramerParams {
+                channels: vec![Channel::Gz, Channel::Az, Channel::Gz],
+                ..FramerParams::default()
+            },
         ];
         let fields = [
             "window",
@@ -492,6 +503,7 @@ mod tests {
             "sample_rate_hz",
             "channels",
             "gap_tolerance",
+            "channels",
         ];
         for (p, field) in bad.iter().zip(fields) {
             match Framer::new(p.clone()) {

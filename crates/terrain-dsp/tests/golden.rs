@@ -3,6 +3,9 @@
 //! `generator` field). Agreement is required to 1e-9 relative, or to the DFT's
 //! own rounding bound for bins near zero.
 
+// Test and bench code: a failed unwrap is a failed run with a location.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use serde_json::Value;
 use terrain_dsp::{
     AmplitudeSpectrum, LD_LEN, LogBinning, LowDimensionalDescriptor, LowEnergy, Pca, ZScore, oracle,

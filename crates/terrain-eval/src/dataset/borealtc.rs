@@ -1,0 +1,133 @@
+//! The BorealTC folder layout: `runs.csv` (columns `run_id`, `terrain`,
+//! `imu_file`, …) indexing `<CLASS>/imu_XX.csv` files of one run each (columns
+//! `time, wx, wy, wz, ax, ay, az`). Every run is one terrain; its `run_id` is the
+//! cross-validation group. Runs are read in parallel.
+
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+use super::csv_imu::read_imu_csv;
+use super::error::DataError;
+use super::recording::{Dataset, Labels, Recording};
+
+/// One row of `runs.csv`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunEntry {
+    /// `TERRAIN/XX`.
+    pub run_id: String,
+    /// The class label.
+    pub terrain: String,
+    /// The IMU file, relative to the folder.
+    pub imu_file: String,
+}
+
+/// Whether `dir` looks like a BorealTC folder (it holds a `runs.csv`).
+pub fn is_borealtc_dir(dir: &Path) -> bool {
+    dir.is_dir() && dir.join("runs.csv").is_file()
+}
+
+/// Reads `runs.csv` of a BorealTC folder.
+pub fn read_run_index(dir: &Path) -> Result<Vec<RunEntry>, DataError> {
+    let path = dir.join("runs.csv");
+    let mut reader = csv::Reader::from_path(&path).map_err(|e| DataError::Csv {
+        path: path.clone(),
+        line: 1,
+        message: e.to_string(),
+    })?;
+    let header = reader
+        .headers()
+        .map_err(|e| DataError::Csv {
+            path: path.clone(),
+            line: 1,
+            message: e.to_string(),
+        })?
+        .clone();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h.trim() == name)
+            .ok_or_else(|| DataError::MissingColumn {
+                path: path.clone(),
+                wanted: name.to_string(),
+                header: header.iter().collect::<Vec<_>>().join(","),
+            })
+    };
+    let (c_run, c_terrain, c_imu) = (col("run_id")?, col("terrain")?, col("imu_file")?);
+    let mut runs: Vec<RunEntry> = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(|e| DataError::Csv {
+            path: path.clone(),
+            line: e.position().map_or(0, |p| p.line()),
+            message: e.to_string(),
+        })?;
+        let line = record.position().map_or(0, |p| p.line());
+        let get = |i: usize, name: &str| -> Result<String, DataError> {
+            let v = record.get(i).unwrap_or_default().trim();
+            if v.is_empty() {
+                Err(DataError::BadValue {
+                    path: path.clone(),
+                    line,
+                    column: name.to_string(),
+                    value: String::new(),
+                    reason: "is empty",
+                })
+            } else {
+                Ok(v.to_string())
+            }
+        };
+        let entry = RunEntry {
+            run_id: get(c_run, "run_id")?,
+            terrain: get(c_terrain, "terrain")?,
+            imu_file: get(c_imu, "imu_file")?,
+        };
+        if runs.iter().any(|r| r.run_id == entry.run_id) {
+            return Err(DataError::BadValue {
+                path: path.clone(),
+                line,
+                column: "run_id".into(),
+                value: entry.run_id,
+                reason: "appears twice",
+            });
+        }
+        runs.push(entry);
+    }
+    if runs.is_empty() {
+        return Err(DataError::Empty { path });
+    }
+    Ok(runs)
+}
+
+/// Reads every run of a BorealTC folder. Class names are the sorted distinct
+/// `terrain` values; recordings keep the order of `runs.csv`.
+pub fn read_borealtc(dir: &Path) -> Result<Dataset, DataError> {
+    let runs = read_run_index(dir)?;
+    let mut class_names: Vec<String> = runs.iter().map(|r| r.terrain.clone()).collect();
+    class_names.sort();
+    class_names.dedup();
+    let recordings = runs
+        .par_iter()
+        .map(|run| {
+            let path: PathBuf = dir.join(&run.imu_file);
+            let csv = read_imu_csv(&path)?;
+            let class = class_names
+                .binary_search(&run.terrain)
+                .map_err(|_| DataError::Layout {
+                    path: dir.join("runs.csv"),
+                    reason: format!("terrain {} of run {} vanished", run.terrain, run.run_id),
+                })?;
+            Ok(Recording {
+                run_id: run.run_id.clone(),
+                path,
+                samples: csv.samples,
+                has_gyro: csv.has_gyro,
+                labels: Labels::Constant(class as u32),
+            })
+        })
+        .collect::<Result<Vec<_>, DataError>>()?;
+    Ok(Dataset {
+        class_names,
+        recordings,
+        sources: vec![dir.to_path_buf()],
+    })
+}

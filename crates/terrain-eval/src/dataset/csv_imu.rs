@@ -1,0 +1,262 @@
+//! Generic IMU CSV input (DESIGN.md "CSV input").
+//!
+//! A header row; time in seconds in a column named `time`, `t`, `t_s` or
+//! `timestamp`; accelerations `ax, ay, az` (m/s²); angular rates `gx, gy, gz` or
+//! `wx, wy, wz` (rad/s, optional); an optional label column `terrain` or `label`
+//! (empty cells are unlabelled). Names are matched case-insensitively; other
+//! columns are ignored. Every value must be a finite number and time must
+//! strictly increase; otherwise the error names file, line, column and value.
+
+use std::path::Path;
+
+use terrain_dsp::ImuReading;
+
+use super::error::DataError;
+
+const TIME_NAMES: [&str; 4] = ["time", "t", "t_s", "timestamp"];
+const LABEL_NAMES: [&str; 2] = ["terrain", "label"];
+
+/// One parsed CSV file before class names are resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImuCsv {
+    /// The samples, time strictly increasing.
+    pub samples: Vec<ImuReading>,
+    /// Whether angular-rate columns were present (else gyro values are NaN).
+    pub has_gyro: bool,
+    /// The raw label cell of each sample (`None` if empty), when a label column exists.
+    pub labels: Option<Vec<Option<String>>>,
+}
+
+struct Columns {
+    time: usize,
+    time_name: String,
+    accel: [usize; 3],
+    gyro: Option<[usize; 3]>,
+    label: Option<usize>,
+    names: Vec<String>,
+}
+
+fn find(header: &[String], names: &[&str]) -> Option<usize> {
+    names
+        .iter()
+        .find_map(|n| header.iter().position(|h| h.eq_ignore_ascii_case(n)))
+}
+
+fn columns(path: &Path, header: &csv::StringRecord) -> Result<Columns, DataError> {
+    let names: Vec<String> = header.iter().map(|h| h.trim().to_string()).collect();
+    let missing = |wanted: &str| DataError::MissingColumn {
+        path: path.to_path_buf(),
+        wanted: wanted.to_string(),
+        header: names.join(","),
+    };
+    let time = find(&names, &TIME_NAMES).ok_or_else(|| missing("time (or t, t_s, timestamp)"))?;
+    let mut accel = [0; 3];
+    for (slot, n) in accel.iter_mut().zip(["ax", "ay", "az"]) {
+        *slot = find(&names, &[n]).ok_or_else(|| missing(n))?;
+    }
+    let gyro_g = ["gx", "gy", "gz"].map(|n| find(&names, &[n]));
+    let gyro_w = ["wx", "wy", "wz"].map(|n| find(&names, &[n]));
+    let gyro = match (gyro_g, gyro_w) {
+        ([Some(x), Some(y), Some(z)], _) | (_, [Some(x), Some(y), Some(z)]) => Some([x, y, z]),
+        ([None, None, None], [None, None, None]) => None,
+        _ => return Err(missing("gx, gy, gz (or wx, wy, wz): only some are present")),
+    };
+    Ok(Columns {
+        time_name: names[time].clone(),
+        time,
+        accel,
+        gyro,
+        label: find(&names, &LABEL_NAMES),
+        names,
+    })
+}
+
+/// Reads one IMU CSV file.
+pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
+    let file = std::fs::File::open(path).map_err(|error| DataError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    // BorealTC files are 0.1–3 MB; a large buffer keeps syscalls off the profile.
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .buffer_capacity(1 << 20)
+        .from_reader(file);
+    let csv_err = |e: csv::Error| DataError::Csv {
+        path: path.to_path_buf(),
+        line: e.position().map_or(1, |p| p.line()),
+        message: e.to_string(),
+    };
+    let header = reader.headers().map_err(csv_err)?.clone();
+    let cols = columns(path, &header)?;
+
+    let mut samples = Vec::new();
+    let mut labels = cols.label.map(|_| Vec::new());
+    let mut record = csv::ByteRecord::new();
+    let mut previous: Option<(f64, u64)> = None;
+    while reader.read_byte_record(&mut record).map_err(csv_err)? {
+        let line = record.position().map_or(0, |p| p.line());
+        let cell = |i: usize| -> Result<f64, DataError> {
+            let raw = record.get(i).unwrap_or_default();
+            let bad = |reason| DataError::BadValue {
+                path: path.to_path_buf(),
+                line,
+                column: cols.names[i].clone(),
+                value: String::from_utf8_lossy(raw).into_owned(),
+                reason,
+            };
+            let text = std::str::from_utf8(raw).map_err(|_| bad("is not UTF-8"))?;
+            let v: f64 = text.trim().parse().map_err(|_| bad("is not a number"))?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(bad("is not finite"))
+            }
+        };
+        let t = cell(cols.time)?;
+        let bad_time = |reason| DataError::BadValue {
+            path: path.to_path_buf(),
+            line,
+            column: cols.time_name.clone(),
+            value: t.to_string(),
+            reason,
+        };
+        if t < 0.0 {
+            return Err(bad_time(
+                "is negative (time is in seconds from a start ≥ 0)",
+            ));
+        }
+        // 2^64 ns is 584 years; seconds since the Unix epoch fit easily.
+        if t >= 1.8e10 {
+            return Err(bad_time("is too large for nanoseconds in u64"));
+        }
+        let t_ns = (t * 1e9).round() as u64;
+        if let Some((prev_s, prev_ns)) = previous {
+            if t_ns <= prev_ns {
+                return Err(DataError::TimeNotIncreasing {
+                    path: path.to_path_buf(),
+                    line,
+                    column: cols.time_name.clone(),
+                    value: t,
+                    previous: prev_s,
+                });
+            }
+        }
+        previous = Some((t, t_ns));
+        let accel = [
+            cell(cols.accel[0])?,
+            cell(cols.accel[1])?,
+            cell(cols.accel[2])?,
+        ];
+        let gyro = match cols.gyro {
+            Some([x, y, z]) => [cell(x)?, cell(y)?, cell(z)?],
+            None => [f64::NAN; 3],
+        };
+        samples.push(ImuReading {
+            timestamp_ns: t_ns,
+            accel,
+            gyro,
+        });
+        if let (Some(labels), Some(i)) = (labels.as_mut(), cols.label) {
+            let raw = record.get(i).unwrap_or_default();
+            let text = String::from_utf8_lossy(raw);
+            let text = text.trim();
+            labels.push((!text.is_empty()).then(|| text.to_string()));
+        }
+    }
+    if samples.is_empty() {
+        return Err(DataError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    Ok(ImuCsv {
+        samples,
+        has_gyro: cols.gyro.is_some(),
+        labels,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    pub(crate) fn temp_csv(name: &str, text: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("terrain-eval-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(name);
+        std::fs::File::create(&path)
+            .unwrap()
+            .write_all(text.as_bytes())
+            .unwrap();
+        path
+    }
+
+    #[test]
+    fn reads_columns_in_any_order_with_labels() {
+        let p = temp_csv(
+            "ok.csv",
+            "Label,az,ay,ax,T,wz,wy,wx,extra\nsnow,9.8,0.1,0.2,0.00,3,2,1,x\n,9.7,0.1,0.2,0.01,3,2,1,y\n",
+        );
+        let c = read_imu_csv(&p).unwrap();
+        assert_eq!(c.samples.len(), 2);
+        assert_eq!(c.samples[1].timestamp_ns, 10_000_000);
+        assert_eq!(c.samples[0].accel, [0.2, 0.1, 9.8]);
+        assert_eq!(c.samples[0].gyro, [1.0, 2.0, 3.0]);
+        assert!(c.has_gyro);
+        assert_eq!(c.labels, Some(vec![Some("snow".to_string()), None]));
+    }
+
+    #[test]
+    fn gyro_is_optional() {
+        let p = temp_csv("nogyro.csv", "time,ax,ay,az\n0,1,2,3\n");
+        let c = read_imu_csv(&p).unwrap();
+        assert!(!c.has_gyro && c.samples[0].gyro[0].is_nan());
+        let p = temp_csv("halfgyro.csv", "time,ax,ay,az,gx\n0,1,2,3,4\n");
+        assert!(matches!(
+            read_imu_csv(&p),
+            Err(DataError::MissingColumn { .. })
+        ));
+    }
+
+    fn err(name: &str, text: &str) -> String {
+        read_imu_csv(&temp_csv(name, text)).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn errors_name_file_line_column_value() {
+        let e = err("nocol.csv", "time,ax,ay\n0,1,2\n");
+        assert!(e.contains("nocol.csv") && e.contains("no column az"), "{e}");
+        let e = err("notnum.csv", "time,ax,ay,az\n0,1,2,3\n0.01,1,x2,3\n");
+        assert!(
+            e.contains("notnum.csv:3") && e.contains("column ay") && e.contains("\"x2\""),
+            "{e}"
+        );
+        let e = err("nan.csv", "time,ax,ay,az\n0,1,2,NaN\n");
+        assert!(
+            e.contains(":2") && e.contains("az") && e.contains("not finite"),
+            "{e}"
+        );
+        let e = err("inf.csv", "time,ax,ay,az\n0,inf,2,3\n");
+        assert!(e.contains("ax") && e.contains("not finite"), "{e}");
+        let e = err(
+            "back.csv",
+            "time,ax,ay,az\n0,1,2,3\n0.02,1,2,3\n0.01,1,2,3\n",
+        );
+        assert!(
+            e.contains("back.csv:4") && e.contains("0.01") && e.contains("previous row: 0.02"),
+            "{e}"
+        );
+        let e = err("dup.csv", "t,ax,ay,az\n0.5,1,2,3\n0.5,1,2,3\n");
+        assert!(e.contains("does not increase"), "{e}");
+        let e = err("neg.csv", "t,ax,ay,az\n-1,1,2,3\n");
+        assert!(e.contains("negative"), "{e}");
+        let e = err("empty.csv", "t,ax,ay,az\n");
+        assert!(e.contains("no data rows"), "{e}");
+        let e = err("ragged.csv", "t,ax,ay,az\n0,1,2,3\n0.01,1,2\n");
+        assert!(e.contains("ragged.csv:3"), "{e}");
+        let missing = std::env::temp_dir().join("terrain-eval-no-such-file.csv");
+        let e = read_imu_csv(&missing).unwrap_err().to_string();
+        assert!(e.contains("terrain-eval-no-such-file.csv"), "{e}");
+    }
+}

@@ -1,0 +1,177 @@
+//! Recordings cut into windows with features: the matrix every classifier,
+//! clustering and evaluation works on.
+//!
+//! Each recording is framed on its own (windows never cross a file or run
+//! boundary) with the same [`FeatureStream`] the daemon runs, in parallel over
+//! recordings; the rows are then laid out run-major in time order, so that two
+//! windows are consecutive in time iff they have the same run and adjacent row
+//! indices (what path generation and the MRF rely on).
+
+use rayon::prelude::*;
+use terrain_dsp::{Channel, FeatureConfig, FeatureStream};
+
+use super::error::DataError;
+use super::recording::{Dataset, Recording};
+
+/// Windows of a data set with their features, times, runs and labels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowSet {
+    /// The feature configuration that made them.
+    pub config: FeatureConfig,
+    /// Feature column names (`az.lb0` …).
+    pub columns: Vec<String>,
+    /// Row-major `len × dim` feature matrix.
+    pub features: Vec<f64>,
+    /// First sample time of each window, ns (each run's own clock).
+    pub start_ns: Vec<u64>,
+    /// Last sample time of each window, ns.
+    pub end_ns: Vec<u64>,
+    /// Run index of each window (into [`WindowSet::run_ids`]): the CV group.
+    pub run: Vec<u32>,
+    /// Majority terrain label of each window (A4), if labelled.
+    pub label: Vec<Option<u32>>,
+    /// Run ids, one per recording of the data set, in its order.
+    pub run_ids: Vec<String>,
+    /// Class names of the data set.
+    pub class_names: Vec<String>,
+    /// Framer resets per run (gaps, time regressions, non-finite samples).
+    pub resets: Vec<u64>,
+}
+
+impl WindowSet {
+    /// Number of windows.
+    pub fn len(&self) -> usize {
+        self.run.len()
+    }
+
+    /// Whether there are no windows.
+    pub fn is_empty(&self) -> bool {
+        self.run.is_empty()
+    }
+
+    /// Feature dimension.
+    pub fn dim(&self) -> usize {
+        self.columns.len()
+    }
+
+    /// Features of window `i`.
+    ///
+    /// # Panics
+    /// If `i >= self.len()` (a caller bug).
+    pub fn row(&self, i: usize) -> &[f64] {
+        let d = self.dim();
+        &self.features[i * d..(i + 1) * d]
+    }
+
+    /// The row range of run `r` (rows are run-major).
+    pub fn rows_of_run(&self, r: u32) -> std::ops::Range<usize> {
+        let start = self.run.partition_point(|&x| x < r);
+        let end = self.run.partition_point(|&x| x <= r);
+        start..end
+    }
+
+    /// Labels as plain class indices, or an error naming the first unlabelled
+    /// window's run and time.
+    pub fn labels(&self) -> Result<Vec<u32>, DataError> {
+        self.label
+            .iter()
+            .enumerate()
+            .map(|(i, l)| {
+                l.ok_or_else(|| DataError::Layout {
+                    path: self.run_ids[self.run[i] as usize].clone().into(),
+                    reason: format!(
+                        "window {i} ({} ns to {} ns) has no terrain label",
+                        self.start_ns[i], self.end_ns[i]
+                    ),
+                })
+            })
+            .collect()
+    }
+}
+
+struct RunWindows {
+    features: Vec<f64>,
+    start_ns: Vec<u64>,
+    end_ns: Vec<u64>,
+    label: Vec<Option<u32>>,
+    resets: u64,
+}
+
+fn frame_recording(
+    rec: &Recording,
+    config: &FeatureConfig,
+    n_classes: usize,
+) -> Result<RunWindows, DataError> {
+    if !rec.has_gyro {
+        let gyro = [
+            (Channel::Gx, "gx"),
+            (Channel::Gy, "gy"),
+            (Channel::Gz, "gz"),
+        ];
+        for (c, col) in gyro {
+            if config.channels.contains(&c) {
+                return Err(DataError::MissingChannel {
+                    path: rec.path.clone(),
+                    channel: c.to_string(),
+                    column: col,
+                });
+            }
+        }
+    }
+    let mut stream = FeatureStream::new(config.clone())?;
+    let expect = (rec.samples.len() / config.hop.max(1)) + 1;
+    let mut out = RunWindows {
+        features: Vec::with_capacity(expect * config.dim()),
+        start_ns: Vec::with_capacity(expect),
+        end_ns: Vec::with_capacity(expect),
+        label: Vec::with_capacity(expect),
+        resets: 0,
+    };
+    for s in &rec.samples {
+        if stream.push(s)?.window_ready {
+            let f = stream.framer();
+            out.features.extend_from_slice(stream.features());
+            out.start_ns.push(f.window_start_ns());
+            out.end_ns.push(f.window_end_ns());
+            let first = f.window_first_push() as usize;
+            out.label
+                .push(rec.majority_label(first..first + config.window, n_classes));
+        }
+    }
+    out.resets = stream.framer().resets();
+    Ok(out)
+}
+
+/// Frames every recording of `data` with `config` and computes the features.
+pub fn extract_windows(data: &Dataset, config: &FeatureConfig) -> Result<WindowSet, DataError> {
+    config.validate()?;
+    let n_classes = data.class_names.len();
+    let per_run: Vec<RunWindows> = data
+        .recordings
+        .par_iter()
+        .map(|r| frame_recording(r, config, n_classes))
+        .collect::<Result<_, _>>()?;
+    let n: usize = per_run.iter().map(|r| r.start_ns.len()).sum();
+    let mut set = WindowSet {
+        config: config.clone(),
+        columns: config.column_names(),
+        features: Vec::with_capacity(n * config.dim()),
+        start_ns: Vec::with_capacity(n),
+        end_ns: Vec::with_capacity(n),
+        run: Vec::with_capacity(n),
+        label: Vec::with_capacity(n),
+        run_ids: data.recordings.iter().map(|r| r.run_id.clone()).collect(),
+        class_names: data.class_names.clone(),
+        resets: Vec::with_capacity(per_run.len()),
+    };
+    for (i, r) in per_run.into_iter().enumerate() {
+        set.run
+            .extend(std::iter::repeat_n(i as u32, r.start_ns.len()));
+        set.features.extend(r.features);
+        set.start_ns.extend(r.start_ns);
+        set.end_ns.extend(r.end_ns);
+        set.label.extend(r.label);
+        set.resets.push(r.resets);
+    }
+    Ok(set)
+}

@@ -1,0 +1,186 @@
+//! The data-set readers on the bundled BorealTC subset and on malformed input.
+
+// Test and bench code: a failed unwrap is a failed run with a location.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+use terrain_dsp::{Channel, FeatureConfig, FeatureKind};
+use terrain_eval::dataset::{DataError, Labels, extract_windows, open, read_borealtc};
+
+fn mini() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/borealtc-mini")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("terrain-eval-ds-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn bundled_subset_reads_with_runs_and_classes() {
+    let data = open(&[mini()]).unwrap();
+    assert_eq!(
+        data.class_names,
+        ["ASPHALT", "FLOORING", "ICE", "SANDY_LOAM", "SNOW"]
+    );
+    assert_eq!(data.recordings.len(), 15);
+    let windows = extract_windows(&data, &FeatureConfig::default()).unwrap();
+    // runs.csv's windows_128_hop100 column, summed by hand: see data/borealtc-mini/README.md.
+    assert_eq!(windows.len(), 141 + 65 + 84 + 113 + 100);
+    assert_eq!(windows.dim(), 6);
+    assert!(
+        windows.resets.iter().all(|&r| r == 0),
+        "BorealTC has no gaps"
+    );
+    // Rows are run-major and every window carries its run's class.
+    for (r, rec) in data.recordings.iter().enumerate() {
+        let rows = windows.rows_of_run(r as u32);
+        assert_eq!(
+            rows.len(),
+            (rec.samples.len() - 128) / 100 + 1,
+            "{}",
+            rec.run_id
+        );
+        let Labels::Constant(c) = rec.labels else {
+            panic!("BorealTC labels are per run")
+        };
+        assert!(rows.clone().all(|i| windows.label[i] == Some(c)));
+        let class = &data.class_names[c as usize];
+        assert!(rec.run_id.starts_with(class.as_str()));
+        assert_eq!(windows.start_ns[rows.start], 0);
+        assert_eq!(windows.end_ns[rows.start], 1_270_000_000);
+        assert_eq!(windows.start_ns[rows.start + 1], 1_000_000_000);
+    }
+    assert_eq!(windows.labels().unwrap().len(), windows.len());
+}
+
+#[test]
+fn csv_reading_and_framing_agree_with_numpy_golden_values() {
+    let fx: Value =
+        serde_json::from_str(include_str!("../../terrain-dsp/tests/fixtures/golden.json")).unwrap();
+    let data = read_borealtc(&mini()).unwrap();
+    let config = FeatureConfig {
+        channels: vec![Channel::Az, Channel::Ax, Channel::Gz],
+        features: FeatureKind::Das,
+        ..FeatureConfig::default()
+    };
+    let set = extract_windows(&data, &config).unwrap();
+    let mut checked = 0;
+    for w in fx["windows"].as_array().unwrap() {
+        let run = data
+            .recordings
+            .iter()
+            .position(|r| r.run_id == w["run_id"].as_str().unwrap())
+            .unwrap();
+        let row = set.rows_of_run(run as u32).start + w["window"].as_u64().unwrap() as usize;
+        let ch = ["az", "ax", "gz"]
+            .iter()
+            .position(|c| *c == w["channel"].as_str().unwrap())
+            .unwrap();
+        let got = &set.row(row)[ch * 64..(ch + 1) * 64];
+        let samples: Vec<f64> = w["samples"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let floor = terrain_dsp::oracle::dft_tolerance(&samples);
+        for (g, e) in got.iter().zip(w["das"].as_array().unwrap()) {
+            let e = e.as_f64().unwrap();
+            assert!((g - e).abs() <= (1e-9 * e.abs()).max(floor), "{g} vs {e}");
+        }
+        checked += 1;
+    }
+    assert!(checked >= 30);
+}
+
+#[test]
+fn csv_files_with_label_columns_give_majority_window_labels() {
+    let dir = temp_dir("labels");
+    let mut text = String::from("time,ax,ay,az,gx,gy,gz,terrain\n");
+    for i in 0..300 {
+        let label = if i < 170 { "grass" } else { "asphalt" };
+        let z = 9.81 + ((i as f64) * 0.37).sin();
+        text.push_str(&format!("{},0.1,0.2,{z},0,0,0,{label}\n", i as f64 * 0.01));
+    }
+    let a = dir.join("drive_a.csv");
+    std::fs::write(&a, &text).unwrap();
+    let b = dir.join("drive_b.csv");
+    std::fs::write(&b, text.replace("grass", "snow")).unwrap();
+    let data = open(&[a, b]).unwrap();
+    assert_eq!(data.class_names, ["asphalt", "grass", "snow"]);
+    let set = extract_windows(&data, &FeatureConfig::default()).unwrap();
+    assert_eq!(set.run_ids, ["drive_a", "drive_b"]);
+    // Windows start at samples 0 and 100: 128 and 70 of their samples are grass.
+    // The third would start at 200 and needs 328 samples.
+    assert_eq!(set.len(), 4);
+    assert_eq!(set.label, [Some(1), Some(1), Some(2), Some(2)]);
+}
+
+#[test]
+fn accel_only_csv_rejects_gyro_channels_by_name() {
+    let dir = temp_dir("nogyro");
+    let p = dir.join("accel.csv");
+    let rows: String = (0..200)
+        .map(|i| format!("{},0,0,9.8\n", i as f64 * 0.01))
+        .collect();
+    std::fs::write(&p, format!("t,ax,ay,az\n{rows}")).unwrap();
+    let data = open(std::slice::from_ref(&p)).unwrap();
+    assert!(extract_windows(&data, &FeatureConfig::default()).is_ok());
+    let config = FeatureConfig {
+        channels: vec![Channel::Az, Channel::Gz],
+        ..FeatureConfig::default()
+    };
+    let e = extract_windows(&data, &config).unwrap_err().to_string();
+    assert!(e.contains("accel.csv") && e.contains("gz"), "{e}");
+}
+
+#[test]
+fn broken_borealtc_folders_are_named() {
+    let dir = temp_dir("broken");
+    std::fs::write(dir.join("runs.csv"), "run_id,imu_file\nA/00,A/imu_00.csv\n").unwrap();
+    let e = open(std::slice::from_ref(&dir)).unwrap_err();
+    assert!(matches!(e, DataError::MissingColumn { .. }), "{e}");
+    assert!(e.to_string().contains("terrain"), "{e}");
+
+    std::fs::write(
+        dir.join("runs.csv"),
+        "run_id,terrain,imu_file\nA/00,A,A/imu_00.csv\n",
+    )
+    .unwrap();
+    let e = open(std::slice::from_ref(&dir)).unwrap_err().to_string();
+    assert!(e.contains("imu_00.csv"), "{e}");
+
+    std::fs::create_dir_all(dir.join("A")).unwrap();
+    std::fs::write(
+        dir.join("A/imu_00.csv"),
+        "time,wx,wy,wz,ax,ay,az\n0.0,0,0,0,0,0,oops\n",
+    )
+    .unwrap();
+    let e = open(std::slice::from_ref(&dir)).unwrap_err().to_string();
+    assert!(
+        e.contains("imu_00.csv:2") && e.contains("column az") && e.contains("oops"),
+        "{e}"
+    );
+
+    std::fs::write(
+        dir.join("runs.csv"),
+        "run_id,terrain,imu_file\nA/00,A,A/imu_00.csv\nA/00,A,A/imu_00.csv\n",
+    )
+    .unwrap();
+    let e = open(std::slice::from_ref(&dir)).unwrap_err().to_string();
+    assert!(
+        e.contains("runs.csv:3") && e.contains("appears twice"),
+        "{e}"
+    );
+
+    let plain = temp_dir("plain");
+    let e = open(&[plain]).unwrap_err().to_string();
+    assert!(e.contains("runs.csv"), "{e}");
+    let e = open(&[]).unwrap_err().to_string();
+    assert!(e.contains("no input"), "{e}");
+}

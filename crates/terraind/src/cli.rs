@@ -1,0 +1,50 @@
+//! Command-line arguments (clap). Only syntax lives here; meaning and validation
+//! are in each command's job type.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+/// Tells a ground vehicle which terrain it drives on from the vibration its IMU
+/// feels.
+#[derive(Debug, Parser)]
+#[command(name = "terraind", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Compute the window features the engine computes, one CSV row per window.
+    Features(FeaturesArgs),
+}
+
+/// Arguments of `terraind features`.
+#[derive(Debug, Args)]
+pub struct FeaturesArgs {
+    /// Input: an IMU CSV file (or several), or a BorealTC folder (with runs.csv).
+    #[arg(long, short, required = true, num_args = 1..)]
+    pub input: Vec<PathBuf>,
+    /// Channels, comma-separated: ax, ay, az, gx, gy, gz, amag, or `all` (six axes).
+    #[arg(long, default_value = "az")]
+    pub channels: String,
+    /// Descriptor per channel: das (64-bin amplitude spectrum), lb (6-bin log
+    /// binning), ld (low-dimensional descriptor) or le:M (first M DAS bins).
+    #[arg(long, default_value = "lb")]
+    pub features: String,
+    /// Samples per window.
+    #[arg(long, default_value_t = 128)]
+    pub window: usize,
+    /// Samples between window starts.
+    #[arg(long, default_value_t = 100)]
+    pub hop: usize,
+    /// Nominal IMU sample rate, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    pub sample_rate: f64,
+    /// Output CSV file, or `-` for standard output.
+    #[arg(long, short)]
+    pub out: PathBuf,
+}

@@ -1,0 +1,104 @@
+//! `terraind features`: the engine's window features as CSV (DESIGN.md "CSV
+//! output").
+//!
+//! Columns: `window_start_ns,window_end_ns`, then `run_id` when the input holds
+//! more than one recording (a BorealTC folder or several files: each run has its
+//! own clock, so times alone would be ambiguous), then `label` when the input
+//! carries terrain labels (the window's majority label, empty if unlabelled),
+//! then the named feature columns (`az.lb0 … az.lb5, ax.lb0 …`). Floats are
+//! written in the shortest form that reads back to the same f64.
+
+use std::fs::File;
+use std::io::{self, BufWriter, Write};
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use terrain_dsp::{Channel, FeatureConfig, FeatureKind};
+use terrain_eval::dataset::{WindowSet, extract_windows, open};
+
+use crate::cli::FeaturesArgs;
+
+/// A validated `features` invocation.
+#[derive(Debug, Clone)]
+pub struct FeaturesJob {
+    /// Input files or folder.
+    pub inputs: Vec<PathBuf>,
+    /// Feature configuration.
+    pub config: FeatureConfig,
+    /// Output path; `None` is standard output.
+    pub out: Option<PathBuf>,
+}
+
+impl FeaturesJob {
+    /// Validates the arguments.
+    pub fn from_args(a: FeaturesArgs) -> Result<Self> {
+        let config = FeatureConfig {
+            window: a.window,
+            hop: a.hop,
+            sample_rate_hz: a.sample_rate,
+            channels: Channel::parse_list(&a.channels).context("--channels")?,
+            features: a.features.parse::<FeatureKind>().context("--features")?,
+            ..FeatureConfig::default()
+        };
+        config.validate().context("feature options")?;
+        let out = (a.out.as_os_str() != "-").then_some(a.out);
+        Ok(FeaturesJob {
+            inputs: a.input,
+            config,
+            out,
+        })
+    }
+}
+
+/// Reads the input, computes the features and writes the CSV.
+pub fn run(job: &FeaturesJob) -> Result<()> {
+    let data = open(&job.inputs)?;
+    let set = extract_windows(&data, &job.config)?;
+    match &job.out {
+        None => {
+            let stdout = io::stdout();
+            write_csv(&set, &mut BufWriter::new(stdout.lock()))
+                .context("writing to standard output")
+        }
+        Some(path) => {
+            let file =
+                File::create(path).with_context(|| format!("creating {}", path.display()))?;
+            write_csv(&set, &mut BufWriter::with_capacity(1 << 20, file))
+                .with_context(|| format!("writing {}", path.display()))
+        }
+    }
+}
+
+/// Writes a window set in the documented CSV layout.
+pub fn write_csv(set: &WindowSet, w: &mut impl Write) -> io::Result<()> {
+    let with_run = set.run_ids.len() > 1;
+    let with_label = !set.class_names.is_empty();
+    w.write_all(b"window_start_ns,window_end_ns")?;
+    if with_run {
+        w.write_all(b",run_id")?;
+    }
+    if with_label {
+        w.write_all(b",label")?;
+    }
+    for c in &set.columns {
+        write!(w, ",{c}")?;
+    }
+    w.write_all(b"\n")?;
+    for i in 0..set.len() {
+        write!(w, "{},{}", set.start_ns[i], set.end_ns[i])?;
+        if with_run {
+            write!(w, ",{}", set.run_ids[set.run[i] as usize])?;
+        }
+        if with_label {
+            match set.label[i] {
+                Some(c) => write!(w, ",{}", set.class_names[c as usize])?,
+                None => w.write_all(b",")?,
+            }
+        }
+        for v in set.row(i) {
+            write!(w, ",{v}")?;
+        }
+        w.write_all(b"\n")?;
+    }
+    w.flush()
+}

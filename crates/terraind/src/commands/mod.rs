@@ -1,0 +1,3 @@
+//! One module per subcommand: a validated job type and its `run`.
+
+pub mod features;

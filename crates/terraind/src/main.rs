@@ -1,0 +1,27 @@
+//! `terraind`: the terrain daemon's command line.
+//!
+//! Raw clap arguments are turned into a validated configuration, then into
+//! `run(config)`; only this function turns errors into an exit code
+//! (0 success, 1 runtime failure, 2 usage error from clap).
+
+mod cli;
+mod commands;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    let result = match args.command {
+        cli::Command::Features(a) => commands::features::FeaturesJob::from_args(a)
+            .and_then(|job| commands::features::run(&job)),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("terraind: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
