@@ -37,7 +37,7 @@ impl std::fmt::Debug for AmplitudeSpectrum {
 impl AmplitudeSpectrum {
     /// Plans the spectrum of `window`-sample windows (even, at least 2).
     pub fn new(window: usize) -> Result<Self, DspError> {
-        if window < 2 || window % 2 != 0 {
+        if window < 2 || !window.is_multiple_of(2) {
             return Err(invalid("window", window, "must be even and at least 2"));
         }
         let fft = RealFftPlanner::<f64>::new().plan_fft_forward(window);

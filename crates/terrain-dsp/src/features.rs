@@ -128,7 +128,7 @@ impl FeatureConfig {
     pub fn validate(&self) -> Result<(), DspError> {
         // Also rejects a channel listed twice.
         self.framer_params().validate()?;
-        if self.features != FeatureKind::Ld && self.window % 2 != 0 {
+        if self.features != FeatureKind::Ld && !self.window.is_multiple_of(2) {
             return Err(invalid(
                 "window",
                 self.window,

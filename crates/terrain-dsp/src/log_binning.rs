@@ -22,7 +22,7 @@ impl LogBinning {
     /// power of two, at least 1. For the default 64 bins this gives 6 bins.
     pub fn new(das_len: usize) -> Result<Self, DspError> {
         let used = das_len / 2;
-        if das_len % 2 != 0 || used == 0 || !used.is_power_of_two() {
+        if !das_len.is_multiple_of(2) || used == 0 || !used.is_power_of_two() {
             return Err(invalid(
                 "das_len",
                 das_len,

@@ -145,7 +145,7 @@ impl Pca {
     /// Projects every row of a row-major `n × d` matrix into a new `n × m` matrix.
     pub fn transform(&self, data: &[f64]) -> Result<Vec<f64>, DspError> {
         let d = self.input_dim();
-        if d == 0 || data.len() % d != 0 {
+        if d == 0 || !data.len().is_multiple_of(d) {
             return Err(DspError::Length {
                 what: "matrix",
                 got: data.len(),

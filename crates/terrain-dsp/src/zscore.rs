@@ -83,7 +83,7 @@ impl ZScore {
 
     /// Normalises every row of a row-major matrix in place.
     pub fn transform(&self, data: &mut [f64]) -> Result<(), DspError> {
-        if self.dim() == 0 || data.len() % self.dim() != 0 {
+        if self.dim() == 0 || !data.len().is_multiple_of(self.dim()) {
             return Err(DspError::Length {
                 what: "matrix",
                 got: data.len(),
@@ -107,7 +107,7 @@ pub(crate) fn check_matrix(
     if n_cols == 0 {
         return Err(invalid("n_cols", 0, "at least one column is needed"));
     }
-    if data.len() % n_cols != 0 {
+    if !data.len().is_multiple_of(n_cols) {
         return Err(DspError::Length {
             what: "matrix (not a whole number of rows)",
             got: data.len(),

@@ -131,16 +131,16 @@ pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
             return Err(bad_time("is too large for nanoseconds in u64"));
         }
         let t_ns = (t * 1e9).round() as u64;
-        if let Some((prev_s, prev_ns)) = previous {
-            if t_ns <= prev_ns {
-                return Err(DataError::TimeNotIncreasing {
-                    path: path.to_path_buf(),
-                    line,
-                    column: cols.time_name.clone(),
-                    value: t,
-                    previous: prev_s,
-                });
-            }
+        if let Some((prev_s, prev_ns)) = previous
+            && t_ns <= prev_ns
+        {
+            return Err(DataError::TimeNotIncreasing {
+                path: path.to_path_buf(),
+                line,
+                column: cols.time_name.clone(),
+                value: t,
+                previous: prev_s,
+            });
         }
         previous = Some((t, t_ns));
         let accel = [

@@ -279,7 +279,7 @@ mod tests {
             }
             heap(k - 1, v, f);
             for i in 0..k - 1 {
-                if k % 2 == 0 {
+                if k.is_multiple_of(2) {
                     v.swap(i, k - 1);
                 } else {
                     v.swap(0, k - 1);

@@ -134,15 +134,15 @@ impl MixedTimeline {
                     column: "time",
                     value: time_field.to_owned(),
                 })?;
-            if let Some(previous) = previous_time {
-                if time <= previous {
-                    return Err(PathError::TimeNotIncreasing {
-                        file: file.to_path_buf(),
-                        line,
-                        previous,
-                        time,
-                    });
-                }
+            if let Some(previous) = previous_time
+                && time <= previous
+            {
+                return Err(PathError::TimeNotIncreasing {
+                    file: file.to_path_buf(),
+                    line,
+                    previous,
+                    time,
+                });
             }
             builder.sample(time, terrain);
             previous_time = Some(time);
@@ -222,11 +222,11 @@ impl SegmentBuilder {
             self.last_step = Some(time - last);
         }
         self.last_time = Some(time);
-        if let Some(open) = self.open.as_mut() {
-            if open.terrain == terrain {
-                open.samples += 1;
-                return;
-            }
+        if let Some(open) = self.open.as_mut()
+            && open.terrain == terrain
+        {
+            open.samples += 1;
+            return;
         }
         if let Some(mut closed) = self.open.take() {
             // The segment ends where this sample starts.

@@ -53,14 +53,14 @@ impl<'a> WindowPool<'a> {
                     n_windows,
                 });
             }
-            if let Some(previous) = previous {
-                if index <= previous {
-                    return Err(PathError::PoolNotAscending {
-                        position,
-                        previous,
-                        index,
-                    });
-                }
+            if let Some(previous) = previous
+                && index <= previous
+            {
+                return Err(PathError::PoolNotAscending {
+                    position,
+                    previous,
+                    index,
+                });
             }
             previous = Some(index);
         }

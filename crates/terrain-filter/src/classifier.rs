@@ -1,0 +1,250 @@
+//! The interface every posterior classifier implements (ALGORITHMS.md §2).
+//!
+//! A classifier is fitted on a [`TrainingSet`] (z-scored features, labels, and
+//! the run of each row for any internal split that must not leak, A5), with
+//! validated parameters and a seed; it then writes the class posterior of one
+//! window into a caller buffer without allocating
+//! ([`PosteriorClassifier::posterior`]), or of many rows in parallel
+//! ([`PosteriorClassifier::predict_batch`]).
+
+use rayon::prelude::*;
+
+use crate::error::{ClassifierError, check_len};
+
+/// Training data: a row-major `n × dim` matrix of finite features, one label per
+/// row (`< n_classes`), and the group (run) of each row.
+#[derive(Debug, Clone, Copy)]
+pub struct TrainingSet<'a> {
+    x: &'a [f64],
+    dim: usize,
+    y: &'a [u32],
+    groups: &'a [u32],
+    n_classes: usize,
+}
+
+impl<'a> TrainingSet<'a> {
+    /// Checks shapes, finiteness and labels. Every class must have at least one row.
+    pub fn new(
+        x: &'a [f64],
+        dim: usize,
+        y: &'a [u32],
+        groups: &'a [u32],
+        n_classes: usize,
+    ) -> Result<Self, ClassifierError> {
+        if dim == 0 {
+            return Err(crate::error::invalid("dim", 0, "at least one feature"));
+        }
+        if n_classes < 2 {
+            return Err(crate::error::invalid(
+                "n_classes",
+                n_classes,
+                "at least 2 classes",
+            ));
+        }
+        check_len("feature matrix", x.len(), y.len() * dim)?;
+        check_len("groups", groups.len(), y.len())?;
+        if let Some((i, v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(ClassifierError::NonFinite {
+                what: "feature matrix",
+                index: i,
+                value: *v,
+            });
+        }
+        let mut counts = vec![0usize; n_classes];
+        for (row, &label) in y.iter().enumerate() {
+            match counts.get_mut(label as usize) {
+                Some(c) => *c += 1,
+                None => {
+                    return Err(ClassifierError::BadLabel {
+                        row,
+                        label,
+                        n_classes,
+                    });
+                }
+            }
+        }
+        if let Some(class) = counts.iter().position(|&c| c == 0) {
+            return Err(ClassifierError::TooFewRows {
+                class,
+                got: 0,
+                needed: 1,
+            });
+        }
+        Ok(TrainingSet {
+            x,
+            dim,
+            y,
+            groups,
+            n_classes,
+        })
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.y.len()
+    }
+
+    /// Whether there are no rows (never true for a validated set).
+    pub fn is_empty(&self) -> bool {
+        self.y.is_empty()
+    }
+
+    /// Feature dimension.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// Number of classes.
+    pub fn n_classes(&self) -> usize {
+        self.n_classes
+    }
+
+    /// The feature matrix, row-major.
+    pub fn x(&self) -> &'a [f64] {
+        self.x
+    }
+
+    /// Row `i`.
+    ///
+    /// # Panics
+    /// If `i >= self.len()` (a caller bug).
+    pub fn row(&self, i: usize) -> &'a [f64] {
+        &self.x[i * self.dim..(i + 1) * self.dim]
+    }
+
+    /// Labels.
+    pub fn y(&self) -> &'a [u32] {
+        self.y
+    }
+
+    /// Group (run) of each row.
+    pub fn groups(&self) -> &'a [u32] {
+        self.groups
+    }
+
+    /// Rows per class.
+    pub fn class_counts(&self) -> Vec<usize> {
+        let mut c = vec![0; self.n_classes];
+        for &l in self.y {
+            c[l as usize] += 1;
+        }
+        c
+    }
+}
+
+/// A fitted classifier that outputs class posteriors.
+pub trait PosteriorClassifier: Send + Sync {
+    /// Number of classes k.
+    fn n_classes(&self) -> usize;
+
+    /// Feature dimension d.
+    fn dim(&self) -> usize;
+
+    /// Length of the scratch buffer [`PosteriorClassifier::posterior`] needs.
+    fn scratch_len(&self) -> usize {
+        0
+    }
+
+    /// Writes `p(c = j | x)` for `j = 0..k` into `out` (non-negative, summing to 1),
+    /// using `scratch` (length [`PosteriorClassifier::scratch_len`]) for
+    /// intermediate values. Must not allocate.
+    fn posterior(
+        &self,
+        x: &[f64],
+        scratch: &mut [f64],
+        out: &mut [f64],
+    ) -> Result<(), ClassifierError>;
+
+    /// Posteriors of every row of a row-major `n × d` matrix, `n × k` row-major,
+    /// computed in parallel.
+    fn predict_batch(&self, x: &[f64]) -> Result<Vec<f64>, ClassifierError> {
+        let (d, k) = (self.dim(), self.n_classes());
+        if d == 0 || !x.len().is_multiple_of(d) {
+            return Err(ClassifierError::Length {
+                what: "feature matrix",
+                got: x.len(),
+                expected: x.len() / d.max(1) * d,
+            });
+        }
+        let n = x.len() / d;
+        let mut out = vec![0.0; n * k];
+        out.par_chunks_mut(k * 256)
+            .zip(x.par_chunks(d * 256))
+            .try_for_each(|(o, rows)| {
+                let mut scratch = vec![0.0; self.scratch_len()];
+                for (oi, xi) in o.chunks_exact_mut(k).zip(rows.chunks_exact(d)) {
+                    self.posterior(xi, &mut scratch, oi)?;
+                }
+                Ok(())
+            })?;
+        Ok(out)
+    }
+}
+
+/// Fitting: a classifier type, its parameters and a seed give a fitted model.
+pub trait Fit: Sized {
+    /// The validated hyper-parameters.
+    type Params;
+
+    /// Fits on `data`. Randomised methods draw only from `seed`, so the same
+    /// inputs give the same model bit for bit.
+    fn fit(
+        data: &TrainingSet<'_>,
+        params: &Self::Params,
+        seed: u64,
+    ) -> Result<Self, ClassifierError>;
+}
+
+/// Checks a row handed to [`PosteriorClassifier::posterior`].
+pub fn check_input(
+    c: &dyn PosteriorClassifier,
+    x: &[f64],
+    scratch: &[f64],
+    out: &[f64],
+) -> Result<(), ClassifierError> {
+    check_len("feature row", x.len(), c.dim())?;
+    check_len("posterior output", out.len(), c.n_classes())?;
+    if scratch.len() < c.scratch_len() {
+        return Err(ClassifierError::Length {
+            what: "scratch",
+            got: scratch.len(),
+            expected: c.scratch_len(),
+        });
+    }
+    if let Some((i, v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(ClassifierError::NonFinite {
+            what: "feature row",
+            index: i,
+            value: *v,
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn training_sets_are_validated() {
+        let x = [0.0, 1.0, 2.0, 3.0];
+        assert!(TrainingSet::new(&x, 2, &[0, 1], &[0, 1], 2).is_ok());
+        assert!(matches!(
+            TrainingSet::new(&x, 2, &[0, 2], &[0, 1], 2),
+            Err(ClassifierError::BadLabel {
+                row: 1,
+                label: 2,
+                ..
+            })
+        ));
+        assert!(matches!(
+            TrainingSet::new(&x, 2, &[0, 0], &[0, 1], 2),
+            Err(ClassifierError::TooFewRows { class: 1, .. })
+        ));
+        assert!(TrainingSet::new(&x, 3, &[0, 1], &[0, 1], 2).is_err());
+        assert!(TrainingSet::new(&x, 2, &[0, 1], &[0], 2).is_err());
+        assert!(TrainingSet::new(&x, 2, &[0, 1], &[0, 1], 1).is_err());
+        assert!(TrainingSet::new(&[0.0, f64::NAN], 1, &[0, 1], &[0, 1], 2).is_err());
+        assert!(TrainingSet::new(&x, 0, &[0, 1], &[0, 1], 2).is_err());
+    }
+}

@@ -1,0 +1,15 @@
+//! Terrain posteriors over time: classifiers that output class posteriors
+//! (ALGORITHMS.md §2), and (later) their grouped model selection, the posterior
+//! Bayes filter with MSPRT, and the model file.
+//!
+//! Class indices are `usize`/`u32` indices into the model's class-name list.
+//! Every probability goes through [`terrain_dsp::log_space`].
+
+#![deny(missing_docs)]
+
+pub mod classifier;
+pub mod classifiers;
+pub mod error;
+
+pub use classifier::{Fit, PosteriorClassifier, TrainingSet, check_input};
+pub use error::ClassifierError;
