@@ -1,1 +1,3 @@
-//! tmp
+//! Temporally coherent clustering of logged drives (dissertation chapters 6–9).
+
+#![deny(missing_docs)]

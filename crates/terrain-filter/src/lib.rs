@@ -7,6 +7,7 @@
 
 #![deny(missing_docs)]
 
+pub mod bayes_filter;
 pub mod classifier;
 pub mod classifiers;
 pub mod error;
