@@ -105,8 +105,11 @@ pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
                 value: String::from_utf8_lossy(raw).into_owned(),
                 reason,
             };
-            let text = std::str::from_utf8(raw).map_err(|_| bad("is not UTF-8"))?;
-            let v: f64 = text.trim().parse().map_err(|_| bad("is not a number"))?;
+            // fast-float2 parses the shortest-round-trip decimals of IMU logs
+            // about 1.5× faster than `str::parse`, and the float parsing is most
+            // of the time spent reading a data set.
+            let v: f64 =
+                fast_float2::parse(raw.trim_ascii()).map_err(|_| bad("is not a number"))?;
             if v.is_finite() {
                 Ok(v)
             } else {
