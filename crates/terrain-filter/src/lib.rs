@@ -11,6 +11,7 @@ pub mod bayes_filter;
 pub mod classifier;
 pub mod classifiers;
 pub mod error;
+pub mod model_selection;
 
 pub use classifier::{Fit, PosteriorClassifier, TrainingSet, check_input};
 pub use error::ClassifierError;
