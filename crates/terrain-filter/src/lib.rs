@@ -10,8 +10,10 @@
 pub mod bayes_filter;
 pub mod classifier;
 pub mod classifiers;
+pub mod engine;
 pub mod error;
 pub mod model_selection;
 
 pub use classifier::{Fit, PosteriorClassifier, TrainingSet, check_input};
+pub use engine::{Engine, EngineCounters, EngineError, EngineParams, Estimate};
 pub use error::ClassifierError;
