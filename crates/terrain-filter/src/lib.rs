@@ -12,7 +12,9 @@ pub mod classifier;
 pub mod classifiers;
 pub mod engine;
 pub mod error;
+pub mod model;
 pub mod model_selection;
+pub mod training;
 
 pub use classifier::{Fit, PosteriorClassifier, TrainingSet, check_input};
 pub use engine::{Engine, EngineCounters, EngineError, EngineParams, Estimate};

@@ -1,1 +1,71 @@
-//! Being written.
+//! MCAP logs of the terrain daemon, shared by `terraind` (recording, replay)
+//! and `terrain-cluster` (reading drives).
+//!
+//! **Channels we write** (profile `ros2`, zstd chunks, message and chunk
+//! indexes, statistics, summary):
+//!
+//! | topic | schema (encoding) | messages |
+//! |---|---|---|
+//! | `/imu/data` | `sensor_msgs/msg/Imu` (`ros2msg`, the full rosbag2 text) | `cdr`, little endian |
+//! | `/terrain/features` | `terrain.Features.v1` (`jsonschema`) | `json`, [`FeaturesRecord`] |
+//! | `/terrain/estimate` | `terrain.Estimate.v1` (`jsonschema`) | `json`, [`EstimateRecord`] |
+//! | `/terrain/status` | `terrain.Status.v1` (`jsonschema`) | `json`, [`StatusRecord`] |
+//! | `/terrain/label` | `terrain.Label.v1` (`jsonschema`) | `json`, [`LabelRecord`] |
+//! | `/terrain/cluster` | `terrain.Cluster.v1` (`jsonschema`) | `json`, [`ClusterRecord`] |
+//!
+//! Because the IMU channel has the rosbag2 layout, Foxglove, ROS 2 tools and
+//! [`LogReader`] read our logs and rosbag2 bags alike. Units: times in ns,
+//! accelerations m/s², angular rates rad/s.
+//!
+//! - [`LogWriter`]: writing, rotation by size and by log-time span, chunk
+//!   flushes on a timer so that a crash loses at most about a second.
+//! - [`Recorder`]: a [`LogWriter`] on its own thread behind a bounded
+//!   lock-free SPSC queue; a full queue is counted, never waited on.
+//! - [`LogReader`]: streaming, log-time ordered reading of our logs and of
+//!   rosbag2 MCAP files, with errors that name file, topic, record offset and
+//!   value; [`log_files`] lists the files of a rosbag2 bag directory.
+//! - [`cdr`]: the hand-written CDR codec of `sensor_msgs/msg/Imu`.
+//!
+//! ```
+//! use terrain_log::{LogReader, LogWriter, LogWriterParams, ReadOptions};
+//! let dir = std::env::temp_dir().join(format!("terrain-log-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir).unwrap();
+//! let mut log = LogWriter::create(LogWriterParams { dir: dir.clone(), ..Default::default() })?;
+//! for i in 0..100u64 {
+//!     log.write_imu_reading(i * 10_000_000, [0.0, 0.0, 9.81], [0.0, 0.0, 0.01])?;
+//! }
+//! let files = log.finish()?;
+//! let reader = LogReader::open(&files[0], &ReadOptions::default())?;
+//! let readings: Vec<_> = reader.imu(None)?.collect::<Result<_, _>>()?;
+//! assert_eq!(readings.len(), 100);
+//! assert_eq!(readings[99].timestamp_ns, 990_000_000);
+//! # std::fs::remove_dir_all(&dir).unwrap();
+//! # Ok::<(), terrain_log::LogError>(())
+//! ```
+
+#![deny(missing_docs)]
+
+pub mod cdr;
+mod error;
+mod reader;
+mod recorder;
+mod records;
+mod schema;
+mod writer;
+
+pub use error::{LogError, RecordLocation};
+pub use reader::{
+    ChannelInfo, ImuMessages, ImuRecord, JsonMessages, LogReader, MessageCursor, MessageRef,
+    ReadOptions, log_files,
+};
+pub use recorder::{Recorder, RecorderParams, RecorderReport, RecorderStats};
+pub use records::{
+    ClusterRecord, EstimateRecord, FeaturesRecord, JsonRecord, LabelRecord, NamedValues,
+    StatusRecord,
+};
+pub use schema::{
+    CDR_ENCODING, CLUSTER_TOPIC, ESTIMATE_TOPIC, FEATURES_TOPIC, IMU_SCHEMA_NAME, IMU_SCHEMA_TEXT,
+    IMU_TOPIC, JSON_ENCODING, JSONSCHEMA_ENCODING, LABEL_TOPIC, PROFILE, ROS2MSG_ENCODING,
+    STATUS_TOPIC,
+};
+pub use writer::{Compression, LogWriter, LogWriterParams, LogWriterStats};

@@ -20,14 +20,14 @@ pub struct Cli {
 pub enum Command {
     /// Compute the window features the engine computes, one CSV row per window.
     Features(FeaturesArgs),
+    /// Train a terrain model from labelled data (grouped CV grid search, filter
+    /// selection, final fit) and write the model file.
+    Train(TrainArgs),
 }
 
-/// Arguments of `terraind features`.
-#[derive(Debug, Args)]
-pub struct FeaturesArgs {
-    /// Input: an IMU CSV file (or several), or a BorealTC folder (with runs.csv).
-    #[arg(long, short, required = true, num_args = 1..)]
-    pub input: Vec<PathBuf>,
+/// The feature options shared by every command that computes features.
+#[derive(Debug, Clone, Args)]
+pub struct FeatureOpts {
     /// Channels, comma-separated: ax, ay, az, gx, gy, gz, amag, or `all` (six axes).
     #[arg(long, default_value = "az")]
     pub channels: String,
@@ -44,7 +44,47 @@ pub struct FeaturesArgs {
     /// Nominal IMU sample rate, Hz.
     #[arg(long, default_value_t = 100.0)]
     pub sample_rate: f64,
+}
+
+/// Arguments of `terraind features`.
+#[derive(Debug, Args)]
+pub struct FeaturesArgs {
+    /// Input: an IMU CSV file (or several), or a BorealTC folder (with runs.csv).
+    #[arg(long, short, required = true, num_args = 1..)]
+    pub input: Vec<PathBuf>,
+    /// Feature options.
+    #[command(flatten)]
+    pub feature: FeatureOpts,
     /// Output CSV file, or `-` for standard output.
+    #[arg(long, short)]
+    pub out: PathBuf,
+}
+
+/// Arguments of `terraind train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Labelled input: a BorealTC folder, or CSV files with a `terrain`/`label` column.
+    #[arg(long, short, required = true, num_args = 1..)]
+    pub input: Vec<PathBuf>,
+    /// Classifier: svm, mlp, knn, pnn, gmm, forest or ferns.
+    #[arg(long, default_value = "svm")]
+    pub classifier: String,
+    /// Hyper-parameter grid: default (coarse, documented) or full (§5.4.1).
+    #[arg(long, default_value = "default")]
+    pub grid: String,
+    /// Grouped cross-validation folds.
+    #[arg(long, default_value_t = 5)]
+    pub folds: usize,
+    /// Seed of folds, fits and filter selection.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Skip the filter selection and use the static scheme.
+    #[arg(long)]
+    pub no_filter_selection: bool,
+    /// Feature options.
+    #[command(flatten)]
+    pub feature: FeatureOpts,
+    /// Output model file (JSON).
     #[arg(long, short)]
     pub out: PathBuf,
 }

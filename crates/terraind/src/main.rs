@@ -6,6 +6,7 @@
 
 mod cli;
 mod commands;
+mod progress;
 
 use std::process::ExitCode;
 
@@ -16,6 +17,11 @@ fn main() -> ExitCode {
     let result = match args.command {
         cli::Command::Features(a) => commands::features::FeaturesJob::from_args(a)
             .and_then(|job| commands::features::run(&job)),
+        cli::Command::Train(a) => commands::train::TrainJob::from_args(a).and_then(|job| {
+            let (model, outcome) = commands::train::run(&job)?;
+            commands::train::print_summary(&model, &outcome, &job.out);
+            Ok(())
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -16,7 +16,7 @@ use anyhow::{Context, Result};
 use terrain_dsp::{Channel, FeatureConfig, FeatureKind};
 use terrain_eval::dataset::{WindowSet, extract_windows, open};
 
-use crate::cli::FeaturesArgs;
+use crate::cli::{FeatureOpts, FeaturesArgs};
 
 /// A validated `features` invocation.
 #[derive(Debug, Clone)]
@@ -32,15 +32,7 @@ pub struct FeaturesJob {
 impl FeaturesJob {
     /// Validates the arguments.
     pub fn from_args(a: FeaturesArgs) -> Result<Self> {
-        let config = FeatureConfig {
-            window: a.window,
-            hop: a.hop,
-            sample_rate_hz: a.sample_rate,
-            channels: Channel::parse_list(&a.channels).context("--channels")?,
-            features: a.features.parse::<FeatureKind>().context("--features")?,
-            ..FeatureConfig::default()
-        };
-        config.validate().context("feature options")?;
+        let config = feature_config(&a.feature)?;
         let out = (a.out.as_os_str() != "-").then_some(a.out);
         Ok(FeaturesJob {
             inputs: a.input,
@@ -48,6 +40,20 @@ impl FeaturesJob {
             out,
         })
     }
+}
+
+/// The validated feature configuration of the shared feature options.
+pub fn feature_config(a: &FeatureOpts) -> Result<FeatureConfig> {
+    let config = FeatureConfig {
+        window: a.window,
+        hop: a.hop,
+        sample_rate_hz: a.sample_rate,
+        channels: Channel::parse_list(&a.channels).context("--channels")?,
+        features: a.features.parse::<FeatureKind>().context("--features")?,
+        ..FeatureConfig::default()
+    };
+    config.validate().context("feature options")?;
+    Ok(config)
 }
 
 /// Reads the input, computes the features and writes the CSV.

@@ -1,3 +1,4 @@
 //! One module per subcommand: a validated job type and its `run`.
 
 pub mod features;
+pub mod train;

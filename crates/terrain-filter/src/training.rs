@@ -1,0 +1,291 @@
+//! Training a model from labelled windows, without leakage: grouped CV grid
+//! search (groups are runs, or contiguous blocks when there are too few runs),
+//! the §3.4 filter selection on a 2/3 : 1/3 split by runs, and the final fit on
+//! every labelled window. Used by `terraind train` and by the reports.
+//!
+//! The z-score normaliser is fitted inside every fold on that fold's training
+//! rows only (ALGORITHMS.md §1.7: fit on the training data).
+
+use std::time::Instant;
+
+use terrain_dsp::ZScore;
+use terrain_eval::dataset::WindowSet;
+use terrain_eval::metrics::per_class_tpr;
+use thiserror::Error;
+
+use crate::bayes_filter::{
+    BayesFilterParams, FilterChoice, FilterError, SelectionParams, ThresholdSplitParams,
+    select_filter, threshold_split,
+};
+use crate::classifier::{PosteriorClassifier, TrainingSet};
+use crate::error::ClassifierError;
+use crate::model::{ClassifierKind, ClassifierModel, ClassifierParams, Grid};
+use crate::model_selection::{contiguous_block_groups, grid_search, grouped_k_fold};
+
+/// Errors of training.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum TrainError {
+    /// The data cannot train a model.
+    #[error("training data: {0}")]
+    Data(String),
+    /// A classifier failed.
+    #[error(transparent)]
+    Classifier(#[from] ClassifierError),
+    /// Filter selection failed.
+    #[error(transparent)]
+    Filter(#[from] FilterError),
+}
+
+/// Options of [`train`]; see [`TrainOptions::new`] for the defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainOptions {
+    /// The classifier.
+    pub kind: ClassifierKind,
+    /// The grid to search (default [`Grid::Default`]).
+    pub grid: Grid,
+    /// Explicit grid points instead of `grid` (e.g. one fixed configuration).
+    pub points: Option<Vec<ClassifierParams>>,
+    /// Grouped CV folds (default 5).
+    pub folds: usize,
+    /// Seed of folds, fits and filter selection (default 0).
+    pub seed: u64,
+    /// Block length in windows when runs are too few to act as groups (default 60,
+    /// one minute at one window per second).
+    pub block: usize,
+    /// Run the §3.4 filter selection (default true); otherwise the filter uses
+    /// the static scheme with the default threshold.
+    pub select_filter: bool,
+}
+
+impl TrainOptions {
+    /// The defaults for a classifier kind.
+    pub fn new(kind: ClassifierKind) -> Self {
+        TrainOptions {
+            kind,
+            grid: Grid::Default,
+            points: None,
+            folds: 5,
+            seed: 0,
+            block: 60,
+            select_filter: true,
+        }
+    }
+}
+
+/// What [`train`] produced.
+#[derive(Debug, Clone)]
+pub struct TrainOutcome {
+    /// Normaliser fitted on every labelled window.
+    pub normaliser: ZScore,
+    /// The chosen hyper-parameters.
+    pub params: ClassifierParams,
+    /// The classifier fitted on every labelled window.
+    pub classifier: ClassifierModel,
+    /// The filter to run.
+    pub filter: BayesFilterParams,
+    /// The filter selection, if run.
+    pub filter_choice: Option<FilterChoice>,
+    /// Every grid point with its cross-validated TPR.
+    pub scores: Vec<(ClassifierParams, f64)>,
+    /// Cross-validated TPR of the chosen point.
+    pub cv_tpr: f64,
+    /// Its per-class TPRs (class order; NaN for a class without windows).
+    pub cv_per_class: Vec<f64>,
+    /// Out-of-fold predicted class of every training window (in `rows` order).
+    pub cv_predicted: Vec<u32>,
+    /// The labelled rows of the window set that were used.
+    pub rows: Vec<usize>,
+    /// Their labels.
+    pub labels: Vec<u32>,
+    /// What the groups were.
+    pub groups: String,
+    /// Seconds spent in the grid search, the filter selection and the final fit.
+    pub seconds: [f64; 3],
+}
+
+/// A labelled feature matrix with the group of each row: what the fits of a
+/// grid search draw their training and test rows from.
+#[derive(Debug, Clone, Copy)]
+pub struct LabelledRows<'a> {
+    /// Row-major features, `labels.len() × d`.
+    pub x: &'a [f64],
+    /// Feature dimension.
+    pub d: usize,
+    /// Class of each row.
+    pub labels: &'a [u32],
+    /// Group (run or block) of each row.
+    pub groups: &'a [u32],
+    /// Number of classes.
+    pub n_classes: usize,
+}
+
+impl LabelledRows<'_> {
+    fn gather(&self, rows: &[usize]) -> Vec<f64> {
+        let d = self.d;
+        rows.iter()
+            .flat_map(|&i| self.x[i * d..(i + 1) * d].iter().copied())
+            .collect()
+    }
+
+    /// Fits the z-score and the classifier on `rows`.
+    pub fn fit(
+        &self,
+        rows: &[usize],
+        params: &ClassifierParams,
+        seed: u64,
+    ) -> Result<(ZScore, ClassifierModel), ClassifierError> {
+        let mut train = self.gather(rows);
+        let z = ZScore::fit(&train, self.d).map_err(zscore_error)?;
+        z.transform(&mut train).map_err(zscore_error)?;
+        let y: Vec<u32> = rows.iter().map(|&i| self.labels[i]).collect();
+        let g: Vec<u32> = rows.iter().map(|&i| self.groups[i]).collect();
+        let ts = TrainingSet::new(&train, self.d, &y, &g, self.n_classes)?;
+        Ok((z, params.fit(&ts, seed)?))
+    }
+
+    /// Posteriors (`rows.len() × k`) of `rows` under a fitted normaliser and classifier.
+    pub fn predict(
+        &self,
+        rows: &[usize],
+        z: &ZScore,
+        model: &dyn PosteriorClassifier,
+    ) -> Result<Vec<f64>, ClassifierError> {
+        let mut test = self.gather(rows);
+        z.transform(&mut test).map_err(zscore_error)?;
+        model.predict_batch(&test)
+    }
+}
+
+fn zscore_error(e: terrain_dsp::DspError) -> ClassifierError {
+    ClassifierError::Numerical {
+        what: "z-score",
+        detail: e.to_string(),
+    }
+}
+
+/// Trains a model on the labelled windows of `set`. `progress(done, total)`
+/// reports the grid search.
+pub fn train(
+    set: &WindowSet,
+    opts: &TrainOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<TrainOutcome, TrainError> {
+    let k = set.class_names.len();
+    if k < 2 {
+        return Err(TrainError::Data(format!(
+            "{k} terrain classes in the labels; at least 2 are needed"
+        )));
+    }
+    let rows: Vec<usize> = (0..set.len()).filter(|&i| set.label[i].is_some()).collect();
+    if rows.is_empty() {
+        return Err(TrainError::Data("no labelled windows".into()));
+    }
+    let d = set.dim();
+    // Compact matrices of the labelled rows, so that row indices below are 0..n.
+    let x: Vec<f64> = rows
+        .iter()
+        .flat_map(|&i| set.row(i).iter().copied())
+        .collect();
+    let labels: Vec<u32> = rows.iter().filter_map(|&i| set.label[i]).collect();
+    let runs: Vec<u32> = rows.iter().map(|&i| set.run[i]).collect();
+    let mut distinct = runs.clone();
+    distinct.dedup();
+    let (groups, group_text) = if distinct.len() >= 2 * opts.folds {
+        (runs.clone(), format!("{} runs", distinct.len()))
+    } else {
+        (
+            contiguous_block_groups(&runs, opts.block)?,
+            format!("blocks of {} windows ({} runs)", opts.block, distinct.len()),
+        )
+    };
+    let folds = grouped_k_fold(&groups, &labels, &runs, opts.folds, opts.seed)?;
+    let data = LabelledRows {
+        x: &x,
+        d,
+        labels: &labels,
+        groups: &groups,
+        n_classes: k,
+    };
+    let points = match &opts.points {
+        Some(p) => p.clone(),
+        None => opts.kind.grid(opts.grid),
+    };
+
+    let t0 = Instant::now();
+    let result = grid_search(
+        &points,
+        &folds,
+        &labels,
+        k,
+        |p: &ClassifierParams, train, test| {
+            let (z, model) = data.fit(train, p, opts.seed)?;
+            data.predict(test, &z, &model)
+        },
+        progress,
+    )?;
+    let t1 = Instant::now();
+    let params = points[result.best].clone();
+    let cv_predicted: Vec<u32> = result
+        .best_cv
+        .posteriors
+        .chunks_exact(k)
+        .map(|p| terrain_dsp::log_space::argmax(p) as u32)
+        .collect();
+    let mut cv_per_class = vec![f64::NAN; k];
+    for r in per_class_tpr(&labels, &cv_predicted).map_err(|e| TrainError::Data(e.to_string()))? {
+        cv_per_class[r.class as usize] = r.recall;
+    }
+
+    // §3.4: fit on 2/3 of each class's runs, choose the filter on the rest.
+    let (filter, filter_choice) = if opts.select_filter {
+        let split = threshold_split(
+            &labels,
+            &runs,
+            &ThresholdSplitParams {
+                seed: opts.seed,
+                ..ThresholdSplitParams::default()
+            },
+        )?;
+        let (z, model) = data.fit(split.training(), &params, opts.seed)?;
+        let est = split.estimation();
+        let posteriors = data.predict(est, &z, &model)?;
+        let est_labels: Vec<u32> = est.iter().map(|&i| labels[i]).collect();
+        let choice = select_filter(
+            &posteriors,
+            k,
+            &est_labels,
+            split.estimation_groups(),
+            &SelectionParams {
+                seed: opts.seed,
+                ..SelectionParams::default()
+            },
+        )?;
+        (choice.params(), Some(choice))
+    } else {
+        (BayesFilterParams::new(k), None)
+    };
+    let t2 = Instant::now();
+    let all: Vec<usize> = (0..labels.len()).collect();
+    let (normaliser, classifier) = data.fit(&all, &params, opts.seed)?;
+    let t3 = Instant::now();
+    Ok(TrainOutcome {
+        normaliser,
+        params,
+        classifier,
+        filter,
+        filter_choice,
+        scores: result.scores,
+        cv_tpr: result.best_cv.tpr,
+        cv_per_class,
+        cv_predicted,
+        rows,
+        labels,
+        groups: group_text,
+        seconds: [
+            (t1 - t0).as_secs_f64(),
+            (t2 - t1).as_secs_f64(),
+            (t3 - t2).as_secs_f64(),
+        ],
+    })
+}

@@ -1,0 +1,617 @@
+//! [`LogReader`]: reads our logs and rosbag2 MCAP files.
+
+mod chunk;
+mod scan;
+
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BinaryHeap};
+use std::fs::File;
+use std::marker::PhantomData;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use serde::de::DeserializeOwned;
+
+use self::chunk::{DecodedSegment, decode_segment};
+use self::scan::{Ctx, scan};
+use crate::cdr::decode_imu;
+use crate::error::{LogError, RecordLocation};
+use crate::records::JsonRecord;
+use crate::schema::{CDR_ENCODING, IMU_SCHEMA_NAME, JSON_ENCODING};
+
+/// Options of [`LogReader::open`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// Largest record accepted, bytes: a top-level record's length and a
+    /// chunk's uncompressed size. Larger ones (or corrupt lengths) are
+    /// [`LogError::RecordTooLarge`] before anything is allocated. Default 256 MiB.
+    pub max_record_bytes: u64,
+    /// Read a file that was cut or whose writer was killed, up to its last
+    /// complete record (chunk), instead of failing with [`LogError::Truncated`];
+    /// [`LogReader::truncation`] then says what was missing. Default false.
+    pub allow_truncated: bool,
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        Self {
+            max_record_bytes: 256 << 20,
+            allow_truncated: false,
+        }
+    }
+}
+
+/// A channel of the file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelInfo {
+    /// Channel id.
+    pub id: u16,
+    /// Topic.
+    pub topic: String,
+    /// Message encoding (`cdr`, `json`, …).
+    pub message_encoding: String,
+    /// Schema name (empty without a schema).
+    pub schema_name: String,
+    /// Schema encoding (`ros2msg`, `jsonschema`, …).
+    pub schema_encoding: String,
+    /// Number of messages, from the summary's statistics when present.
+    pub message_count: Option<u64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum SegmentKind {
+    Chunk { compression: String },
+    Message,
+}
+
+/// A top-level unit of messages: a chunk, or a message outside chunks.
+#[derive(Debug, Clone)]
+struct Segment {
+    offset: u64,
+    record_len: u64,
+    kind: SegmentKind,
+    start_time: u64,
+    end_time: u64,
+    /// Channels with messages in it, from the message indexes; `None`: unknown.
+    channels: Option<Vec<u16>>,
+}
+
+/// Reads an MCAP file without loading it: messages stream in log-time order,
+/// a chunk at a time.
+///
+/// Opening checks the magic, reads the footer and summary when present, and
+/// scans the top-level records (reading only record and chunk headers). A
+/// file without a summary (a killed recording, with
+/// [`ReadOptions::allow_truncated`]) is read up to its last complete chunk;
+/// its chunks are decoded once at open to find the channels.
+///
+/// Messages come in log-time order even when chunks overlap in time: chunks
+/// are loaded in order of their first log time and merged, so memory holds the
+/// chunks that overlap, not the file. Equal log times keep file order.
+///
+/// **IMU timestamps.** [`ImuRecord::timestamp_ns`] is `header.stamp`: the time
+/// the sensor took the sample, which is what spectra and the sample-period
+/// checks need. The log time is when the recorder received the message
+/// (rosbag2) and carries transport jitter and batching; it is kept as
+/// [`ImuRecord::log_time_ns`]. Our writer sets both to the sample time.
+///
+/// ```no_run
+/// use terrain_log::{LogReader, ReadOptions};
+/// let log = LogReader::open("drive.mcap", &ReadOptions::default())?;
+/// for imu in log.imu(None)? {
+///     let imu = imu?;
+///     println!("{} {:?}", imu.timestamp_ns, imu.accel);
+/// }
+/// # Ok::<(), terrain_log::LogError>(())
+/// ```
+#[derive(Debug)]
+pub struct LogReader {
+    path: PathBuf,
+    file: File,
+    file_len: u64,
+    options: ReadOptions,
+    channels: BTreeMap<u16, Arc<ChannelInfo>>,
+    /// Sorted by (start_time, offset).
+    segments: Vec<Segment>,
+    truncation: Option<LogError>,
+    has_summary: bool,
+}
+
+impl LogReader {
+    /// Opens `path` (an `.mcap` file; for a rosbag2 directory see [`crate::log_files`]).
+    pub fn open(path: impl AsRef<Path>, options: &ReadOptions) -> Result<Self, LogError> {
+        let path = path.as_ref().to_path_buf();
+        let io = |op, error| LogError::Io {
+            path: path.clone(),
+            op,
+            error,
+        };
+        let file = File::open(&path).map_err(|e| io("open", e))?;
+        let file_len = file.metadata().map_err(|e| io("stat", e))?.len();
+        let ctx = Ctx {
+            file: &file,
+            path: &path,
+            file_len,
+            options,
+        };
+        let found = scan(&ctx)?;
+        if let Some(t) = found
+            .truncation
+            .as_ref()
+            .filter(|_| !options.allow_truncated)
+        {
+            return Err(t.to_error(&path));
+        }
+        let truncation = found.truncation.map(|t| t.to_error(&path));
+        let mut segments = found.segments;
+        segments.sort_by_key(|s| (s.start_time, s.offset));
+        Ok(Self {
+            path,
+            file,
+            file_len,
+            options: options.clone(),
+            channels: found.channels,
+            segments,
+            truncation,
+            has_summary: found.has_summary,
+        })
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Every channel, by id.
+    pub fn channels(&self) -> impl Iterator<Item = &ChannelInfo> {
+        self.channels.values().map(|c| c.as_ref())
+    }
+
+    /// The channel of `topic`.
+    pub fn channel(&self, topic: &str) -> Option<&ChannelInfo> {
+        self.channels().find(|c| c.topic == topic)
+    }
+
+    /// Whether the file had a summary section (a cleanly finished file).
+    pub fn has_summary(&self) -> bool {
+        self.has_summary
+    }
+
+    /// What was missing when the file was opened with
+    /// [`ReadOptions::allow_truncated`] and was incomplete.
+    pub fn truncation(&self) -> Option<&LogError> {
+        self.truncation.as_ref()
+    }
+
+    /// Number of chunks (and top-level messages) in the file.
+    pub fn segment_count(&self) -> usize {
+        self.segments.len()
+    }
+
+    /// Smallest and largest message log time, ns.
+    pub fn time_range(&self) -> Option<(u64, u64)> {
+        let start = self.segments.iter().map(|s| s.start_time).min()?;
+        let end = self.segments.iter().map(|s| s.end_time).max()?;
+        Some((start, end))
+    }
+
+    fn topics_list(&self) -> String {
+        let names: Vec<String> = self
+            .channels()
+            .map(|c| {
+                format!(
+                    "{} ({})",
+                    c.topic,
+                    if c.schema_name.is_empty() {
+                        "no schema"
+                    } else {
+                        &c.schema_name
+                    }
+                )
+            })
+            .collect();
+        if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join(", ")
+        }
+    }
+
+    fn find_topic(&self, topic: &str) -> Result<&ChannelInfo, LogError> {
+        self.channel(topic).ok_or_else(|| LogError::TopicNotFound {
+            path: self.path.clone(),
+            topic: topic.to_string(),
+            available: self.topics_list(),
+        })
+    }
+
+    fn require(&self, c: &ChannelInfo, schema: &str, encoding: &str) -> Result<(), LogError> {
+        if c.message_encoding == encoding && (schema.is_empty() || c.schema_name == schema) {
+            return Ok(());
+        }
+        let expected = if schema.is_empty() {
+            format!("message encoding {encoding:?}")
+        } else {
+            format!("schema {schema:?} with message encoding {encoding:?}")
+        };
+        Err(LogError::WrongSchema {
+            path: self.path.clone(),
+            topic: c.topic.clone(),
+            expected,
+            found: format!(
+                "schema {:?} ({:?}) with message encoding {:?}",
+                c.schema_name, c.schema_encoding, c.message_encoding
+            ),
+        })
+    }
+
+    /// The IMU channel: `topic` if given (it must carry `sensor_msgs/msg/Imu`
+    /// in `cdr`), else the only channel whose schema is `sensor_msgs/msg/Imu`.
+    pub fn imu_channel(&self, topic: Option<&str>) -> Result<&ChannelInfo, LogError> {
+        let c = match topic {
+            Some(topic) => self.find_topic(topic)?,
+            None => {
+                let found: Vec<&ChannelInfo> = self
+                    .channels()
+                    .filter(|c| c.schema_name == IMU_SCHEMA_NAME)
+                    .collect();
+                match found.as_slice() {
+                    [] => {
+                        return Err(LogError::NoImuTopic {
+                            path: self.path.clone(),
+                            available: self.topics_list(),
+                        });
+                    }
+                    [one] => *one,
+                    many => {
+                        let names: Vec<&str> = many.iter().map(|c| c.topic.as_str()).collect();
+                        return Err(LogError::AmbiguousImuTopic {
+                            path: self.path.clone(),
+                            candidates: names.join(", "),
+                        });
+                    }
+                }
+            }
+        };
+        self.require(c, IMU_SCHEMA_NAME, CDR_ENCODING)?;
+        Ok(c)
+    }
+
+    /// Every message of every channel, in log-time order.
+    pub fn messages(&self) -> MessageCursor<'_> {
+        MessageCursor::new(self, None)
+    }
+
+    /// The messages of `topics`, in log-time order.
+    pub fn messages_on(&self, topics: &[&str]) -> Result<MessageCursor<'_>, LogError> {
+        let ids = topics
+            .iter()
+            .map(|t| self.find_topic(t).map(|c| c.id))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(MessageCursor::new(self, Some(ids)))
+    }
+
+    /// IMU readings of the IMU channel (see [`Self::imu_channel`]), in log-time order.
+    pub fn imu(&self, topic: Option<&str>) -> Result<ImuMessages<'_>, LogError> {
+        let channel = self.imu_channel(topic)?;
+        Ok(ImuMessages {
+            cursor: MessageCursor::new(self, Some(vec![channel.id])),
+        })
+    }
+
+    /// The records of `R`'s channel ([`JsonRecord::TOPIC`]), which must carry
+    /// schema [`JsonRecord::SCHEMA_NAME`] in `json`.
+    pub fn records<R: JsonRecord>(&self) -> Result<JsonMessages<'_, R>, LogError> {
+        let c = self.find_topic(R::TOPIC)?;
+        self.require(c, R::SCHEMA_NAME, JSON_ENCODING)?;
+        Ok(JsonMessages {
+            cursor: MessageCursor::new(self, Some(vec![c.id])),
+            _t: PhantomData,
+        })
+    }
+
+    /// JSON messages of any `topic` with `json` encoding, parsed as `T`.
+    pub fn json<T: DeserializeOwned>(&self, topic: &str) -> Result<JsonMessages<'_, T>, LogError> {
+        let c = self.find_topic(topic)?;
+        self.require(c, "", JSON_ENCODING)?;
+        Ok(JsonMessages {
+            cursor: MessageCursor::new(self, Some(vec![c.id])),
+            _t: PhantomData,
+        })
+    }
+
+    fn ctx(&self) -> Ctx<'_> {
+        Ctx {
+            file: &self.file,
+            path: &self.path,
+            file_len: self.file_len,
+            options: &self.options,
+        }
+    }
+}
+
+/// One message, borrowed from the reader's current chunk.
+#[derive(Debug, Clone, Copy)]
+pub struct MessageRef<'a> {
+    /// Its channel.
+    pub channel: &'a ChannelInfo,
+    /// Log time, ns.
+    pub log_time: u64,
+    /// Publish time, ns.
+    pub publish_time: u64,
+    /// Sequence number.
+    pub sequence: u32,
+    /// The encoded message.
+    pub data: &'a [u8],
+    /// Where it is in the file.
+    pub location: RecordLocation,
+}
+
+/// Streams messages in log-time order, one chunk (or the few chunks that
+/// overlap in time) in memory. Call [`Self::next_message`] until `None`; after
+/// an error it returns `None`.
+pub struct MessageCursor<'r> {
+    reader: &'r LogReader,
+    wanted: Option<Vec<u16>>,
+    next_segment: usize,
+    slots: Vec<DecodedSegment>,
+    free: Vec<usize>,
+    /// Head of each loaded segment: (log time, file offset, entry index, slot).
+    heap: BinaryHeap<Reverse<(u64, u64, usize, usize)>>,
+    release: Option<usize>,
+    done: bool,
+}
+
+impl<'r> MessageCursor<'r> {
+    fn new(reader: &'r LogReader, wanted: Option<Vec<u16>>) -> Self {
+        Self {
+            reader,
+            wanted,
+            next_segment: 0,
+            slots: Vec::new(),
+            free: Vec::new(),
+            heap: BinaryHeap::new(),
+            release: None,
+            done: false,
+        }
+    }
+
+    fn load(&mut self, index: usize) -> Result<(), LogError> {
+        let seg = &self.reader.segments[index];
+        if let (Some(wanted), Some(has)) = (&self.wanted, &seg.channels)
+            && !has.iter().any(|c| wanted.contains(c))
+        {
+            return Ok(());
+        }
+        let slot = self.free.pop().unwrap_or_else(|| {
+            self.slots.push(DecodedSegment::default());
+            self.slots.len() - 1
+        });
+        let out = &mut self.slots[slot];
+        if let Err(e) = decode_segment(&self.reader.ctx(), seg, self.wanted.as_deref(), out, None) {
+            self.free.push(slot);
+            return Err(e);
+        }
+        match out.entries.first() {
+            Some(first) => self
+                .heap
+                .push(Reverse((first.log_time, out.offset, 0, slot))),
+            None => self.free.push(slot),
+        }
+        Ok(())
+    }
+
+    /// The next message, or `None` at the end (or after an error).
+    pub fn next_message(&mut self) -> Option<Result<MessageRef<'_>, LogError>> {
+        if let Some(slot) = self.release.take() {
+            self.free.push(slot);
+        }
+        if self.done {
+            return None;
+        }
+        let segments = &self.reader.segments;
+        while self.next_segment < segments.len()
+            && self
+                .heap
+                .peek()
+                .is_none_or(|Reverse((t, ..))| segments[self.next_segment].start_time <= *t)
+        {
+            let index = self.next_segment;
+            self.next_segment += 1;
+            if let Err(e) = self.load(index) {
+                self.done = true;
+                return Some(Err(e));
+            }
+        }
+        let Some(Reverse((_, _, index, slot))) = self.heap.pop() else {
+            self.done = true;
+            return None;
+        };
+        let seg = &mut self.slots[slot];
+        let entry = seg.entries[index];
+        if let Some(next) = seg.entries.get(index + 1) {
+            self.heap
+                .push(Reverse((next.log_time, seg.offset, index + 1, slot)));
+        } else {
+            self.release = Some(slot);
+        }
+        let location = RecordLocation {
+            offset: seg.offset,
+            in_chunk: entry.in_chunk,
+        };
+        let Some(channel) = self.reader.channels.get(&entry.channel_id) else {
+            self.done = true;
+            return Some(Err(LogError::Corrupt {
+                path: self.reader.path.clone(),
+                location,
+                detail: format!(
+                    "message on channel id {}, which no channel record defines",
+                    entry.channel_id
+                ),
+            }));
+        };
+        let seg = &self.slots[slot];
+        Some(Ok(MessageRef {
+            channel,
+            log_time: entry.log_time,
+            publish_time: entry.publish_time,
+            sequence: entry.sequence,
+            data: &seg.data[entry.start..entry.start + entry.len],
+            location,
+        }))
+    }
+}
+
+/// An IMU reading decoded from `sensor_msgs/msg/Imu`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuRecord {
+    /// `header.stamp`, ns: when the sample was taken (see [`LogReader`]).
+    pub timestamp_ns: u64,
+    /// MCAP log time, ns: when it was recorded.
+    pub log_time_ns: u64,
+    /// `linear_acceleration` x, y, z, m/s².
+    pub accel: [f64; 3],
+    /// `angular_velocity` x, y, z, rad/s.
+    pub gyro: [f64; 3],
+}
+
+/// Iterator over the IMU readings of one channel ([`LogReader::imu`]).
+///
+/// A message that does not decode ([`LogError::Cdr`], [`LogError::BadStamp`])
+/// is one `Err` item and the stream goes on, so a caller may count and skip
+/// it; damage to the file itself ([`LogError::Corrupt`], [`LogError::Io`])
+/// ends the stream.
+pub struct ImuMessages<'r> {
+    cursor: MessageCursor<'r>,
+}
+
+impl Iterator for ImuMessages<'_> {
+    type Item = Result<ImuRecord, LogError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let path = &self.cursor.reader.path;
+        let m = match self.cursor.next_message()? {
+            Ok(m) => m,
+            Err(e) => return Some(Err(e)),
+        };
+        let fail = |e: LogError| Some(Err(e));
+        let imu = match decode_imu(m.data) {
+            Ok(imu) => imu,
+            Err(error) => {
+                return fail(LogError::Cdr {
+                    path: path.clone(),
+                    topic: m.channel.topic.clone(),
+                    location: m.location,
+                    log_time_ns: m.log_time,
+                    error,
+                });
+            }
+        };
+        let Some(timestamp_ns) = imu.stamp.to_ns() else {
+            return fail(LogError::BadStamp {
+                path: path.clone(),
+                topic: m.channel.topic.clone(),
+                location: m.location,
+                sec: imu.stamp.sec,
+                nanosec: imu.stamp.nanosec,
+            });
+        };
+        Some(Ok(ImuRecord {
+            timestamp_ns,
+            log_time_ns: m.log_time,
+            accel: imu.linear_acceleration,
+            gyro: imu.angular_velocity,
+        }))
+    }
+}
+
+/// Iterator over the JSON records of one channel: `(log time ns, record)`.
+///
+/// A message that does not parse ([`LogError::Json`]) is one `Err` item and
+/// the stream goes on; damage to the file ends it.
+pub struct JsonMessages<'r, T> {
+    cursor: MessageCursor<'r>,
+    _t: PhantomData<fn() -> T>,
+}
+
+impl<T: DeserializeOwned> Iterator for JsonMessages<'_, T> {
+    type Item = Result<(u64, T), LogError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let path = &self.cursor.reader.path;
+        let m = match self.cursor.next_message()? {
+            Ok(m) => m,
+            Err(e) => return Some(Err(e)),
+        };
+        Some(
+            serde_json::from_slice(m.data)
+                .map(|record| (m.log_time, record))
+                .map_err(|e| LogError::Json {
+                    path: path.clone(),
+                    topic: m.channel.topic.clone(),
+                    location: m.location,
+                    log_time_ns: m.log_time,
+                    detail: e.to_string(),
+                }),
+        )
+    }
+}
+
+/// The MCAP files of `path`: the file itself, or for a directory (a rosbag2
+/// bag) the `relative_file_paths` of its `metadata.yaml` in order, or else
+/// its `*.mcap` files sorted by name.
+pub fn log_files(path: impl AsRef<Path>) -> Result<Vec<PathBuf>, LogError> {
+    let path = path.as_ref();
+    let io = |p: &Path, op, error| LogError::Io {
+        path: p.to_path_buf(),
+        op,
+        error,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| io(path, "stat", e))?;
+    if !meta.is_dir() {
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let metadata = path.join("metadata.yaml");
+    if metadata.exists() {
+        let text = std::fs::read_to_string(&metadata).map_err(|e| io(&metadata, "read", e))?;
+        let files = relative_file_paths(&text);
+        if !files.is_empty() {
+            return Ok(files.into_iter().map(|f| path.join(f)).collect());
+        }
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+        .map_err(|e| io(path, "list directory", e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
+/// The `relative_file_paths` list of a rosbag2 `metadata.yaml` (block style,
+/// as rosbag2 and rosbags write it).
+fn relative_file_paths(yaml: &str) -> Vec<String> {
+    let mut lines = yaml
+        .lines()
+        .skip_while(|l| l.trim() != "relative_file_paths:");
+    if lines.next().is_none() {
+        return Vec::new();
+    }
+    lines
+        .map(str::trim)
+        .map_while(|l| l.strip_prefix("- "))
+        .map(|f| f.trim().trim_matches(|c| c == '"' || c == '\'').to_string())
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_relative_file_paths() {
+        let yaml = "rosbag2_bagfile_information:\n  version: 9\n  relative_file_paths:\n  - bag_0.mcap\n  - 'bag_1.mcap'\n  starting_time:\n    nanoseconds_since_epoch: 1\n";
+        assert_eq!(relative_file_paths(yaml), ["bag_0.mcap", "bag_1.mcap"]);
+        assert!(relative_file_paths("version: 9\n").is_empty());
+    }
+}

@@ -1,0 +1,154 @@
+//! `terraind train`: grouped CV grid search, filter selection and the final
+//! fit, written as a model file; prints the cross-validated TPR per class and
+//! the chosen hyper-parameters.
+
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use anyhow::{Context, Result, bail};
+use terrain_dsp::FeatureConfig;
+use terrain_eval::dataset::{Dataset, extract_windows, open};
+use terrain_filter::model::{
+    ClassifierKind, CvSummary, Grid, InputFile, MODEL_FORMAT, MODEL_VERSION, Model, Provenance,
+};
+use terrain_filter::training::{TrainOptions, TrainOutcome, train};
+
+use super::features::feature_config;
+use crate::cli::TrainArgs;
+use crate::progress::Progress;
+
+/// A validated `train` invocation.
+#[derive(Debug, Clone)]
+pub struct TrainJob {
+    /// Labelled inputs.
+    pub inputs: Vec<PathBuf>,
+    /// Feature configuration.
+    pub config: FeatureConfig,
+    /// Training options.
+    pub options: TrainOptions,
+    /// Output model file.
+    pub out: PathBuf,
+}
+
+impl TrainJob {
+    /// Validates the arguments.
+    pub fn from_args(a: TrainArgs) -> Result<Self> {
+        let kind: ClassifierKind = a.classifier.parse().context("--classifier")?;
+        let mut options = TrainOptions::new(kind);
+        options.grid = a.grid.parse::<Grid>().context("--grid")?;
+        options.folds = a.folds;
+        options.seed = a.seed;
+        options.select_filter = !a.no_filter_selection;
+        if a.folds < 2 {
+            bail!("--folds {}: at least 2 folds", a.folds);
+        }
+        Ok(TrainJob {
+            inputs: a.input,
+            config: feature_config(&a.feature)?,
+            options,
+            out: a.out,
+        })
+    }
+}
+
+/// Input files with their hashes: a BorealTC folder's index and every run file.
+fn input_files(inputs: &[PathBuf], data: &Dataset) -> Result<Vec<InputFile>> {
+    let mut files: Vec<PathBuf> = vec![];
+    for p in inputs {
+        if p.is_dir() {
+            files.push(p.join("runs.csv"));
+        }
+    }
+    files.extend(data.recordings.iter().map(|r| r.path.clone()));
+    files
+        .iter()
+        .map(|p| InputFile::hash(p).map_err(Into::into))
+        .collect()
+}
+
+/// Trains and writes the model; returns it with the training outcome.
+pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
+    let data = open(&job.inputs)?;
+    let set = extract_windows(&data, &job.config)?;
+    let labelled = set.label.iter().filter(|l| l.is_some()).count();
+    eprintln!(
+        "terraind train: {} windows ({labelled} labelled) from {} recordings, {} classes, {} features, classifier {}",
+        set.len(),
+        set.run_ids.len(),
+        set.class_names.len(),
+        set.dim(),
+        job.options.kind
+    );
+    let points = job.options.kind.grid(job.options.grid).len();
+    let bar = Progress::new((points * job.options.folds) as u64, "grid search");
+    let outcome = train(&set, &job.options, &|done, _| bar.set(done as u64))?;
+    bar.finish();
+
+    let provenance = Provenance {
+        tool: format!("terraind {}", env!("CARGO_PKG_VERSION")),
+        created_unix_s: SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs()),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        inputs: input_files(&job.inputs, &data)?,
+        windows: outcome.rows.len(),
+        cv: Some(CvSummary {
+            folds: job.options.folds,
+            groups: outcome.groups.clone(),
+            grid: format!("{:?}", job.options.grid).to_lowercase(),
+            points,
+            tpr: outcome.cv_tpr,
+            per_class_tpr: outcome.cv_per_class.clone(),
+            seed: job.options.seed,
+        }),
+        filter_selection: outcome.filter_choice.clone(),
+    };
+    let model = Model {
+        format: MODEL_FORMAT.into(),
+        version: MODEL_VERSION,
+        class_names: set.class_names.clone(),
+        features: job.config.clone(),
+        normaliser: outcome.normaliser.clone(),
+        hyper_parameters: outcome.params.clone(),
+        classifier: outcome.classifier.clone(),
+        filter: outcome.filter,
+        provenance,
+    };
+    model
+        .save(&job.out)
+        .with_context(|| format!("saving {}", job.out.display()))?;
+    Ok((model, outcome))
+}
+
+/// Prints the summary a user reads after training.
+pub fn print_summary(model: &Model, outcome: &TrainOutcome, out: &Path) {
+    println!(
+        "cross-validated ({}, grouped by {}) average per-class TPR: {:.4}",
+        model.provenance.cv.as_ref().map_or(0, |c| c.folds),
+        outcome.groups,
+        outcome.cv_tpr
+    );
+    for (name, tpr) in model.class_names.iter().zip(&outcome.cv_per_class) {
+        println!("  {name:<12} {tpr:.4}");
+    }
+    println!(
+        "chosen: {} {}",
+        outcome.params.kind(),
+        outcome.params.summary()
+    );
+    match &outcome.filter_choice {
+        Some(c) => println!(
+            "filter: {:?}, MSPRT threshold {:.2} (filtered TPR {:.4} vs single-observation {:.4} on the estimation paths)",
+            c.scheme, c.threshold, c.score, c.single_observation_score
+        ),
+        None => println!(
+            "filter: {:?}, threshold {:.2}",
+            model.filter.scheme, model.filter.threshold
+        ),
+    }
+    println!(
+        "time: grid search {:.1} s, filter selection {:.1} s, final fit {:.1} s",
+        outcome.seconds[0], outcome.seconds[1], outcome.seconds[2]
+    );
+    println!("model {:016x} written to {}", model.id(), out.display());
+}
