@@ -22,6 +22,7 @@ fn main() -> ExitCode {
             commands::train::print_summary(&model, &outcome, &job.out);
             Ok(())
         }),
+        cli::Command::Eval(a) => commands::eval::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,4 +1,5 @@
 //! One module per subcommand: a validated job type and its `run`.
 
+pub mod eval;
 pub mod features;
 pub mod train;
