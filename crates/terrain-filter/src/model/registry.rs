@@ -62,6 +62,28 @@ impl ClassifierKind {
         }
     }
 
+    /// The documented default hyper-parameters of this kind (each classifier's
+    /// `XxxParams::default()`), used where no grid search is run.
+    pub fn default_params(self) -> ClassifierParams {
+        match self {
+            ClassifierKind::Svm => ClassifierParams::Svm(SvmParams::default()),
+            ClassifierKind::Mlp => ClassifierParams::Mlp(MlpParams::default()),
+            ClassifierKind::Knn => ClassifierParams::Knn(KnnParams::default()),
+            ClassifierKind::Pnn => ClassifierParams::Pnn(PnnParams::default()),
+            ClassifierKind::Gmm => ClassifierParams::Gmm(GmmParams::default()),
+            ClassifierKind::Forest => ClassifierParams::Forest(ForestParams::default()),
+            ClassifierKind::Ferns => ClassifierParams::Ferns(FernParams::default()),
+        }
+    }
+
+    /// Parses a comma-separated list of kinds; `all` gives every kind.
+    pub fn parse_list(text: &str) -> Result<Vec<ClassifierKind>, ClassifierError> {
+        if text.trim() == "all" {
+            return Ok(ClassifierKind::ALL.to_vec());
+        }
+        text.split(',').map(|t| t.trim().parse()).collect()
+    }
+
     /// The grid of hyper-parameters to search.
     ///
     /// [`Grid::Full`] is the dissertation's §5.4.1 grid. [`Grid::Default`] is a
