@@ -12,6 +12,10 @@ cycle through the same windows. Two numbers per feature set:
 - batch: predict_proba on all windows at once, divided by their number (no
   per-call Python overhead; LIBSVM's own cost per window).
 
+Wall-clock medians over rounds, the thread CPU time (time.thread_time, robust to
+time slicing on a shared machine), and the best 20-window batch (the least
+disturbed; compare with the Rust bench's best-of-20 CPU-time line).
+
 Features are computed with numpy exactly as scripts/fixtures/dsp_golden.py
 (window t = samples [100t, 100t+128), LB = bin means of |rfft|[:32]), or read
 from a CSV made by `terraind features ... --features lb` (--features-csv).
@@ -82,23 +86,34 @@ def time_model(x, y, rounds, n_single):
     model = SVC(kernel="rbf", C=10.0, gamma=1.0 / d, probability=True, random_state=0).fit(z, y)
     fit_s = time.perf_counter() - t0
     n_single = min(n_single, len(z))
-    single, batch = [], []
     model.predict_proba(z[:1])  # warm-up
+    single, single_cpu, batch, batch_cpu, best20 = [], [], [], [], float("inf")
     for _ in range(rounds):
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         for i in range(n_single):
             model.predict_proba(z[i : i + 1])
         single.append((time.perf_counter() - t0) / n_single)
-        t0 = time.perf_counter()
+        single_cpu.append((time.thread_time() - c0) / n_single)
+        c0, t0 = time.thread_time(), time.perf_counter()
         model.predict_proba(z)
         batch.append((time.perf_counter() - t0) / len(z))
+        batch_cpu.append((time.thread_time() - c0) / len(z))
+        # Best short batch: on a shared machine, the one least disturbed.
+        for i in range(0, len(z) - 20, 20):
+            t0 = time.perf_counter()
+            model.predict_proba(z[i : i + 20])
+            best20 = min(best20, (time.perf_counter() - t0) / 20)
+    us = lambda v: float(np.median(v) * 1e6)
     return {
         "d": d,
         "windows": len(z),
         "n_sv": int(model.n_support_.sum()),
         "fit_s": fit_s,
-        "single_us": float(np.median(single) * 1e6),
-        "batch_us": float(np.median(batch) * 1e6),
+        "single_us": us(single),
+        "single_cpu_us": us(single_cpu),
+        "batch_us": us(batch),
+        "batch_cpu_us": us(batch_cpu),
+        "best20_us": best20 * 1e6,
     }
 
 
@@ -116,8 +131,9 @@ def main():
         r = time_model(x[:, cols], y, args.rounds, args.single)
         print(
             f"{name}: d={r['d']}, {r['n_sv']} support vectors, fit {r['fit_s']:.2f} s; "
-            f"predict_proba per window: single call {r['single_us']:.1f} us, "
-            f"batch {r['batch_us']:.1f} us"
+            f"predict_proba per window: single call {r['single_us']:.1f} us "
+            f"(cpu {r['single_cpu_us']:.1f}), batch {r['batch_us']:.1f} us "
+            f"(cpu {r['batch_cpu_us']:.1f}), best 20-window batch {r['best20_us']:.1f} us"
         )
 
 

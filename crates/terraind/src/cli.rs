@@ -7,12 +7,163 @@ use clap::{Args, Parser, Subcommand};
 
 /// Tells a ground vehicle which terrain it drives on from the vibration its IMU
 /// feels.
+///
+/// Without a subcommand: runs the daemon (IMU samples in over iceoryx2,
+/// terrain estimates out), or with --replay FILE replays a recorded drive
+/// (CSV, MCAP, rosbag2) through the same engine.
 #[derive(Debug, Parser)]
-#[command(name = "terraind", version, about, long_about = None)]
+#[command(
+    name = "terraind",
+    version,
+    about,
+    long_about = None,
+    args_conflicts_with_subcommands = true,
+    after_help = "Examples:\n  terraind --config terraind.toml\n  terraind --model model.json --record-dir /var/log/terraind\n  terraind --replay drive.mcap --model model.json --out estimates.csv\n  terraind train --input data/borealtc-mini --out model.json"
+)]
 pub struct Cli {
-    /// What to do.
+    /// What to do (none: the daemon, or --replay).
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
+    /// Daemon and replay options.
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// Options of the daemon and of `--replay`. Each daemon option overrides the
+/// same setting of the configuration file.
+#[derive(Debug, Clone, Default, Args)]
+pub struct RunArgs {
+    /// Configuration file (TOML); see the committed terraind.toml.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Model file (`terraind train --out`).
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
+    /// Log filter (tracing / RUST_LOG syntax, e.g. info, debug, terraind=trace).
+    #[arg(long, value_name = "FILTER")]
+    pub log: Option<String>,
+
+    /// Replay this drive (CSV, MCAP file, or rosbag2 bag directory) instead of
+    /// running the daemon; prints the terrain timeline.
+    #[arg(long, value_name = "FILE", help_heading = "Replay")]
+    pub replay: Option<PathBuf>,
+    /// Write the estimates: OUT.csv (one row per window) or OUT.mcap (IMU,
+    /// features and estimates).
+    #[arg(long, value_name = "OUT", requires = "replay", help_heading = "Replay")]
+    pub out: Option<PathBuf>,
+    /// IMU topic of an MCAP input (default: the one sensor_msgs/msg/Imu topic).
+    #[arg(long, value_name = "TOPIC", requires = "replay", help_heading = "Replay")]
+    pub topic: Option<String>,
+    /// Pace: 1.0 replays at the recorded speed (default: as fast as possible).
+    #[arg(long, value_name = "FACTOR", requires = "replay", help_heading = "Replay")]
+    pub rate: Option<f64>,
+    /// Also publish the estimates (and status) on iceoryx2.
+    #[arg(long, requires = "replay", help_heading = "Replay")]
+    pub publish: bool,
+
+    /// IMU service name [services.imu].
+    #[arg(long, value_name = "NAME", help_heading = "Services")]
+    pub imu_service: Option<String>,
+    /// IMU event service name [services.imu_event].
+    #[arg(long, value_name = "NAME", help_heading = "Services")]
+    pub imu_event_service: Option<String>,
+    /// Estimate service name [services.estimate].
+    #[arg(long, value_name = "NAME", help_heading = "Services")]
+    pub estimate_service: Option<String>,
+    /// Estimate event service name [services.estimate_event].
+    #[arg(long, value_name = "NAME", help_heading = "Services")]
+    pub estimate_event_service: Option<String>,
+    /// Status service name [services.status].
+    #[arg(long, value_name = "NAME", help_heading = "Services")]
+    pub status_service: Option<String>,
+    /// Status event service name [services.status_event].
+    #[arg(long, value_name = "NAME", help_heading = "Services")]
+    pub status_event_service: Option<String>,
+    /// Derive all six service names from BASE (BASE/imu, BASE/imu/event, …);
+    /// the single-name flags win.
+    #[arg(long, value_name = "BASE", help_heading = "Services")]
+    pub service_base: Option<String>,
+
+    /// Buffer of the IMU subscriber, samples [limits.imu_buffer].
+    #[arg(long, value_name = "N", help_heading = "Service limits")]
+    pub imu_buffer: Option<usize>,
+    /// Publishers on the IMU service [limits.imu_max_publishers].
+    #[arg(long, value_name = "N", help_heading = "Service limits")]
+    pub imu_max_publishers: Option<usize>,
+    /// Subscribers on the IMU service [limits.imu_max_subscribers].
+    #[arg(long, value_name = "N", help_heading = "Service limits")]
+    pub imu_max_subscribers: Option<usize>,
+    /// Estimates kept for late joiners [limits.estimate_history].
+    #[arg(long, value_name = "N", help_heading = "Service limits")]
+    pub estimate_history: Option<usize>,
+    /// Largest subscriber buffer of estimates and status [limits.subscriber_buffer].
+    #[arg(long, value_name = "N", help_heading = "Service limits")]
+    pub subscriber_buffer: Option<usize>,
+    /// Subscribers of estimates and status [limits.max_subscribers].
+    #[arg(long, value_name = "N", help_heading = "Service limits")]
+    pub max_subscribers: Option<usize>,
+    /// Nodes per service [limits.max_nodes].
+    #[arg(long, value_name = "N", help_heading = "Service limits")]
+    pub max_nodes: Option<usize>,
+
+    /// Wait strategy: busy-poll, sleep or event [wait.strategy].
+    #[arg(long, value_name = "STRATEGY", help_heading = "Waiting")]
+    pub wait: Option<String>,
+    /// Sleep of the sleep strategy, µs [wait.sleep_us].
+    #[arg(long, value_name = "US", help_heading = "Waiting")]
+    pub sleep_us: Option<u64>,
+    /// Fallback poll tick of the event strategy, ms [wait.fallback_ms].
+    #[arg(long, value_name = "MS", help_heading = "Waiting")]
+    pub fallback_ms: Option<u64>,
+
+    /// Relative sample-period deviation counted as rate drift [ingest.drift_tolerance].
+    #[arg(long, value_name = "FRACTION", help_heading = "Sample checks")]
+    pub drift_tolerance: Option<f64>,
+    /// Intervals averaged per drift check [ingest.drift_samples].
+    #[arg(long, value_name = "N", help_heading = "Sample checks")]
+    pub drift_samples: Option<u32>,
+    /// Earlier samples in a row taken as a new time base [ingest.resync_after].
+    #[arg(long, value_name = "N", help_heading = "Sample checks")]
+    pub resync_after: Option<u32>,
+    /// A gap longer than this also resets the Bayes filter, s [ingest.filter_reset_after_s].
+    #[arg(long, value_name = "S", help_heading = "Sample checks")]
+    pub filter_reset_after_s: Option<f64>,
+
+    /// Record to MCAP files in DIR [record.dir].
+    #[arg(long, value_name = "DIR", help_heading = "Recording")]
+    pub record_dir: Option<PathBuf>,
+    /// Do not record, even if the configuration says so.
+    #[arg(long, conflicts_with = "record_dir", help_heading = "Recording")]
+    pub no_record: bool,
+    /// File name prefix [record.prefix].
+    #[arg(long, value_name = "PREFIX", help_heading = "Recording")]
+    pub record_prefix: Option<String>,
+    /// New file after this many MiB, 0 never [record.rotate_mb].
+    #[arg(long, value_name = "MIB", help_heading = "Recording")]
+    pub rotate_mb: Option<u64>,
+    /// New file after this many seconds, 0 never [record.rotate_s].
+    #[arg(long, value_name = "S", help_heading = "Recording")]
+    pub rotate_s: Option<u64>,
+    /// Close the open chunk at least this often, ms [record.flush_ms].
+    #[arg(long, value_name = "MS", help_heading = "Recording")]
+    pub flush_ms: Option<u64>,
+    /// Chunk size, KiB [record.chunk_kb].
+    #[arg(long, value_name = "KIB", help_heading = "Recording")]
+    pub chunk_kb: Option<u64>,
+    /// Compression: zstd, lz4 or none [record.compression] (also of --replay --out x.mcap).
+    #[arg(long, value_name = "CODEC", help_heading = "Recording")]
+    pub compression: Option<String>,
+    /// Recorder queue capacity, items [record.queue_capacity].
+    #[arg(long, value_name = "N", help_heading = "Recording")]
+    pub queue_capacity: Option<usize>,
+    /// Channels to record: any of imu,features,estimates,status, or none
+    /// [record.imu, record.features, record.estimates, record.status].
+    #[arg(long, value_name = "LIST", help_heading = "Recording")]
+    pub record_channels: Option<String>,
+
+    /// Status period, ms [status_period_ms].
+    #[arg(long, value_name = "MS")]
+    pub status_period_ms: Option<u64>,
 }
 
 /// The subcommands.

@@ -2,11 +2,14 @@
 //!
 //! Raw clap arguments are turned into a validated configuration, then into
 //! `run(config)`; only this function turns errors into an exit code
-//! (0 success, 1 runtime failure, 2 usage error from clap).
+//! (0 success, 1 runtime failure, 2 usage error from clap). Without a
+//! subcommand it runs the daemon, or with `--replay` a replay (the library
+//! `terraind` holds both).
 
 mod cli;
 mod commands;
 mod progress;
+mod run;
 
 use std::process::ExitCode;
 
@@ -15,14 +18,15 @@ use clap::Parser;
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
     let result = match args.command {
-        cli::Command::Features(a) => commands::features::FeaturesJob::from_args(a)
+        Some(cli::Command::Features(a)) => commands::features::FeaturesJob::from_args(a)
             .and_then(|job| commands::features::run(&job)),
-        cli::Command::Train(a) => commands::train::TrainJob::from_args(a).and_then(|job| {
+        Some(cli::Command::Train(a)) => commands::train::TrainJob::from_args(a).and_then(|job| {
             let (model, outcome) = commands::train::run(&job)?;
             commands::train::print_summary(&model, &outcome, &job.out);
             Ok(())
         }),
-        cli::Command::Eval(a) => commands::eval::run(a),
+        Some(cli::Command::Eval(a)) => commands::eval::run(a),
+        None => run::run(args.run),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -6,7 +6,8 @@
 //! own clock, so times alone would be ambiguous), then `label` when the input
 //! carries terrain labels (the window's majority label, empty if unlabelled),
 //! then the named feature columns (`az.lb0 … az.lb5, ax.lb0 …`). Floats are
-//! written in the shortest form that reads back to the same f64.
+//! written in the shortest form that reads back to the same f64 (exponent
+//! notation for very small or large values).
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
@@ -102,7 +103,7 @@ pub fn write_csv(set: &WindowSet, w: &mut impl Write) -> io::Result<()> {
             }
         }
         for v in set.row(i) {
-            write!(w, ",{v}")?;
+            write!(w, ",{v:?}")?;
         }
         w.write_all(b"\n")?;
     }

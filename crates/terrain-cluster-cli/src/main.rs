@@ -1,0 +1,223 @@
+//! `terrain-cluster`: temporally coherent clustering of logged drives
+//! (dissertation chapters 6–9).
+//!
+//! ```text
+//! terrain-cluster --input FILES --k 5|auto [--model mrf|gmm|kmeans]
+//!     [--init pca-mrf|pca-gmm|pca-kmeans|pca|kmeans|random] [--neighbours auto|N]
+//!     [--features lb --channels az,...] [--seed N] --out clusters.csv|clusters.mcap
+//!     [--report report.json]
+//! terrain-cluster eval --input BOREALTC_DIR --report docs/results/clustering.md
+//! ```
+//!
+//! Raw clap arguments → validated job → `run(job)`; only `main` turns errors
+//! into an exit code.
+
+mod cluster;
+mod eval;
+mod input;
+mod output;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use terrain_dsp::{Channel, FeatureConfig, FeatureKind};
+
+/// Temporally coherent clustering of logged drives: windows of the same
+/// terrain land in the same cluster.
+#[derive(Debug, Parser)]
+#[command(
+    name = "terrain-cluster",
+    version,
+    about,
+    args_conflicts_with_subcommands = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    cluster: ClusterArgs,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Reproduce the dissertation's clustering tables on BorealTC paths.
+    Eval(eval::EvalArgs),
+}
+
+/// Feature options, as in `terraind`.
+#[derive(Debug, Clone, Args)]
+pub struct FeatureOpts {
+    /// Channels, comma-separated (ax, ay, az, gx, gy, gz, amag) or `all`.
+    #[arg(long, default_value = "az")]
+    pub channels: String,
+    /// Descriptor per channel: das, lb, ld or le:M.
+    #[arg(long, default_value = "lb")]
+    pub features: String,
+    /// Samples per window.
+    #[arg(long, default_value_t = 128)]
+    pub window: usize,
+    /// Samples between window starts.
+    #[arg(long, default_value_t = 100)]
+    pub hop: usize,
+    /// Nominal IMU sample rate, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    pub sample_rate: f64,
+}
+
+impl FeatureOpts {
+    /// The validated feature configuration.
+    pub fn config(&self) -> Result<FeatureConfig> {
+        let c = FeatureConfig {
+            window: self.window,
+            hop: self.hop,
+            sample_rate_hz: self.sample_rate,
+            channels: Channel::parse_list(&self.channels).context("--channels")?,
+            features: self.features.parse::<FeatureKind>().context("--features")?,
+            ..FeatureConfig::default()
+        };
+        c.validate().context("feature options")?;
+        Ok(c)
+    }
+}
+
+#[derive(Debug, Args)]
+struct ClusterArgs {
+    /// Inputs: MCAP logs (ours or rosbag2 with sensor_msgs/msg/Imu), IMU CSV
+    /// files, or one BorealTC folder. Each file is its own time sequence.
+    #[arg(long, short, num_args = 1..)]
+    input: Vec<PathBuf>,
+    /// Number of clusters, or `auto` to estimate it (see --k-method).
+    #[arg(long, default_value = "5")]
+    k: String,
+    /// How to estimate k with `--k auto`: bic, xmeans, gmeans or pgmeans.
+    #[arg(long, default_value = "bic")]
+    k_method: String,
+    /// Largest k considered by `--k auto`.
+    #[arg(long, default_value_t = 10)]
+    k_max: usize,
+    /// Model: mrf (MRF-EM), gmm (GMM-EM) or kmeans.
+    #[arg(long, default_value = "mrf")]
+    model: String,
+    /// Initialisation of GMM/MRF.
+    #[arg(long, default_value = "pca-mrf")]
+    init: String,
+    /// Neighbour-set size of MRF-EM: `auto` (estimated S̄) or an even number.
+    #[arg(long, default_value = "auto")]
+    neighbours: String,
+    /// IMU topic of MCAP inputs (default: the one with schema sensor_msgs/msg/Imu).
+    #[arg(long)]
+    topic: Option<String>,
+    #[command(flatten)]
+    feature: FeatureOpts,
+    /// Seed of every randomised step.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output: a CSV file (`-` for stdout) or an MCAP file (`/terrain/cluster`).
+    #[arg(long, short)]
+    out: Option<PathBuf>,
+    /// JSON report: model, objective per iteration, S̄, cluster sizes and means,
+    /// and TPR/ARI/AMI when the inputs carry labels.
+    #[arg(long)]
+    report: Option<PathBuf>,
+}
+
+fn run_cluster(a: ClusterArgs) -> Result<()> {
+    if a.input.is_empty() {
+        bail!("--input is required (MCAP, CSV files or a BorealTC folder)");
+    }
+    let Some(out) = a.out.clone() else {
+        bail!("--out is required (clusters.csv, clusters.mcap or -)");
+    };
+    let config = a.feature.config()?;
+    let model = match a.model.as_str() {
+        "mrf" => cluster::Model::Mrf,
+        "gmm" => cluster::Model::Gmm,
+        "kmeans" => cluster::Model::Kmeans,
+        other => bail!("--model {other}: expected mrf, gmm or kmeans"),
+    };
+    let init = cluster::parse_init(&a.init)?;
+    let neighbours = match a.neighbours.as_str() {
+        "auto" => cluster::Neighbours::Auto,
+        n => {
+            let s: usize = n
+                .parse()
+                .with_context(|| format!("--neighbours {n}: expected auto or an even number"))?;
+            if s % 2 != 0 {
+                bail!("--neighbours {s}: the neighbour set is symmetric, so S must be even");
+            }
+            cluster::Neighbours::Fixed(s)
+        }
+    };
+    let data = input::load(&a.input, a.topic.as_deref())?;
+    let set = terrain_eval::dataset::extract_windows(&data, &config)?;
+    let sequences: Vec<usize> = (0..set.run_ids.len() as u32)
+        .map(|r| set.rows_of_run(r).len())
+        .filter(|&n| n > 0)
+        .collect();
+    let k_auto = if a.k == "auto" {
+        Some(output::estimate_k(
+            &set,
+            &sequences,
+            &a.k_method,
+            a.k_max,
+            a.seed,
+        )?)
+    } else {
+        None
+    };
+    let k: usize = match &k_auto {
+        Some(e) => e.k,
+        None => {
+            a.k.parse()
+                .with_context(|| format!("--k {}: expected a number or auto", a.k))?
+        }
+    };
+    if k < 1 || set.len() < 2 * k {
+        bail!(
+            "{} windows are too few for k = {k} clusters (at least 2 per cluster)",
+            set.len()
+        );
+    }
+    eprintln!(
+        "terrain-cluster: {} windows of {} features from {} recordings, k = {k}, model {}",
+        set.len(),
+        set.dim(),
+        sequences.len(),
+        a.model
+    );
+    let c = cluster::cluster(
+        &set.features,
+        set.dim(),
+        &sequences,
+        k,
+        model,
+        init,
+        neighbours,
+        a.seed,
+    )?;
+    output::write_clusters(&set, &c, &out)?;
+    let summary = output::summary(&set, &c, k_auto.as_ref())?;
+    println!("{}", output::summary_text(&summary));
+    if let Some(report) = &a.report {
+        std::fs::write(report, serde_json::to_string_pretty(&summary)?)
+            .with_context(|| format!("writing {}", report.display()))?;
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Eval(a)) => eval::run(a),
+        None => run_cluster(cli.cluster),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("terrain-cluster: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

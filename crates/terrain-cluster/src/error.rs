@@ -1,0 +1,204 @@
+//! The one error type of `terrain-cluster`.
+
+use terrain_dsp::DspError;
+use thiserror::Error;
+
+/// Everything that can go wrong when configuring or running a clustering
+/// algorithm.
+///
+/// Parameter errors name the field of the `XxxParams` struct; data errors carry
+/// the numbers that make them reproducible (rows, k, iteration, component). No
+/// algorithm of this crate panics on data: empty clusters are re-seeded
+/// ([`KMeans`](crate::KMeans)), non-convergence is reported through a
+/// `converged` flag, and what cannot be handled is one of these variants.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum ClusterError {
+    /// A parameter is outside its valid range.
+    #[error("invalid parameter `{field}` = {value}: {reason}")]
+    InvalidParam {
+        /// The field's name in its `XxxParams` struct.
+        field: &'static str,
+        /// The offending value, printed.
+        value: String,
+        /// What the valid range is.
+        reason: &'static str,
+    },
+    /// A buffer has the wrong length (the feature matrix is not `n × d`, the
+    /// sequence lengths do not add up to n, a given model has the wrong shape).
+    #[error("{what} has {got} values, expected {expected}")]
+    Length {
+        /// Which buffer.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The expected length.
+        expected: usize,
+    },
+    /// The feature matrix (or a value derived from it) holds NaN or ±∞.
+    #[error("{what} holds a non-finite value {value} at row {row}, column {col}")]
+    NonFinite {
+        /// Which matrix.
+        what: &'static str,
+        /// Row of the first non-finite value.
+        row: usize,
+        /// Column of the first non-finite value.
+        col: usize,
+        /// The value.
+        value: f64,
+    },
+    /// Fewer windows (rows) than the algorithm needs for this k.
+    #[error("{got} windows are too few for {what} with k = {k}: at least {needed} are needed")]
+    TooFewWindows {
+        /// Which algorithm or step.
+        what: &'static str,
+        /// Rows given.
+        got: usize,
+        /// Rows needed.
+        needed: usize,
+        /// The number of clusters asked for (or the neighbour count of a k-NN step).
+        k: usize,
+    },
+    /// The data cannot support the model: fewer distinct rows than clusters, a
+    /// zero-spread MCD subset, no cluster left that can be split.
+    #[error("degenerate features: {what} has {got} distinct values, at least {needed} are needed")]
+    DegenerateFeatures {
+        /// What was degenerate (`"feature rows"`, `"MCD h-subset"` …).
+        what: &'static str,
+        /// How many distinct values (rows, weights, splittable clusters) there were.
+        got: usize,
+        /// How many are needed.
+        needed: usize,
+    },
+    /// A covariance matrix is not positive definite even after the ridge.
+    #[error(
+        "covariance of component {component} is not positive definite at iteration {iteration} \
+         (d = {dim}, ridge {ridge:e})"
+    )]
+    SingularCovariance {
+        /// Component index (0-based).
+        component: usize,
+        /// EM iteration (0 = the initial model).
+        iteration: usize,
+        /// Feature dimension d.
+        dim: usize,
+        /// The ridge that was added.
+        ridge: f64,
+    },
+    /// A mixture component lost (numerically) all of its responsibility mass,
+    /// so that its mean is undefined.
+    #[error("component {component} has total weight {weight:e} at iteration {iteration}")]
+    EmptyComponent {
+        /// Component index (0-based).
+        component: usize,
+        /// EM iteration at whose M-step the component was empty.
+        iteration: usize,
+        /// Its total weight Σ_i w_ij.
+        weight: f64,
+    },
+    /// A `terrain-dsp` building block (PCA, Gaussian) refused its input.
+    #[error("terrain-dsp: {0}")]
+    Dsp(#[from] DspError),
+}
+
+pub(crate) fn invalid(
+    field: &'static str,
+    value: impl ToString,
+    reason: &'static str,
+) -> ClusterError {
+    ClusterError::InvalidParam {
+        field,
+        value: value.to_string(),
+        reason,
+    }
+}
+
+/// Checks a row-major `n × d` feature matrix: `d ≥ 1`, length a multiple of d,
+/// every value finite. Returns n.
+pub(crate) fn check_matrix(x: &[f64], d: usize) -> Result<usize, ClusterError> {
+    if d == 0 {
+        return Err(invalid("d", 0, "the feature dimension must be at least 1"));
+    }
+    if !x.len().is_multiple_of(d) {
+        return Err(ClusterError::Length {
+            what: "feature matrix",
+            got: x.len(),
+            expected: (x.len() / d + 1) * d,
+        });
+    }
+    if let Some((i, v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(ClusterError::NonFinite {
+            what: "feature matrix",
+            row: i / d,
+            col: i % d,
+            value: *v,
+        });
+    }
+    Ok(x.len() / d)
+}
+
+/// Checks sequence lengths against n: every length ≥ 1 and the sum equal to n.
+pub(crate) fn check_sequences(sequence_lengths: &[usize], n: usize) -> Result<(), ClusterError> {
+    if let Some(i) = sequence_lengths.iter().position(|&l| l == 0) {
+        return Err(invalid(
+            "sequence_lengths",
+            format!("[{i}] = 0"),
+            "every sequence must hold at least one window",
+        ));
+    }
+    let total: usize = sequence_lengths.iter().sum();
+    if total != n {
+        return Err(ClusterError::Length {
+            what: "sequence lengths (sum)",
+            got: total,
+            expected: n,
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_carry_the_numbers() {
+        let e = ClusterError::TooFewWindows {
+            what: "k-means",
+            got: 3,
+            needed: 5,
+            k: 5,
+        };
+        assert_eq!(
+            e.to_string(),
+            "3 windows are too few for k-means with k = 5: at least 5 are needed"
+        );
+        let e = ClusterError::SingularCovariance {
+            component: 2,
+            iteration: 7,
+            dim: 6,
+            ridge: 1e-6,
+        };
+        assert!(e.to_string().contains("component 2") && e.to_string().contains("iteration 7"));
+    }
+
+    #[test]
+    fn matrix_checks() {
+        assert!(matches!(
+            check_matrix(&[1.0, 2.0, 3.0], 2),
+            Err(ClusterError::Length { .. })
+        ));
+        assert!(matches!(
+            check_matrix(&[1.0], 0),
+            Err(ClusterError::InvalidParam { field: "d", .. })
+        ));
+        assert!(matches!(
+            check_matrix(&[1.0, 2.0, 3.0, f64::NAN], 2),
+            Err(ClusterError::NonFinite { row: 1, col: 1, .. })
+        ));
+        assert_eq!(check_matrix(&[1.0, 2.0, 3.0, 4.0], 2).unwrap(), 2);
+        assert!(check_sequences(&[2, 3], 5).is_ok());
+        assert!(check_sequences(&[2, 2], 5).is_err());
+        assert!(check_sequences(&[0, 5], 5).is_err());
+    }
+}

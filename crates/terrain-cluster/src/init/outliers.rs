@@ -1,0 +1,198 @@
+//! k-NN weight and univariate-MCD outlier removal before the divisive init
+//! (ALGORITHMS.md §7.2, dissertation §7.3.2 and §7.4.1).
+//!
+//! w_i = Σ_{l ∈ kNN(i)} ‖x_i − x_l‖ (Euclidean, self excluded, k = 16; Angiulli
+//! & Pizzuti's weight). The inliers' weights are taken to be Gaussian; a
+//! [`UnivariateMcd`] of {w_i} estimates their mean μ_w and variance σ_w², and
+//! row i is an outlier iff w_i > μ_w and (w_i − μ_w)²/σ_w² > χ²_{1,0.975}
+//! (one-sided, A41: only large weights are outliers).
+//!
+//! The neighbour search is exact brute force, O(n²·d), parallel over rows; the
+//! weights do not depend on how distance ties are broken (the k smallest
+//! distances form a unique multiset). If the MCD is degenerate (more than half
+//! of the weights equal, e.g. many duplicated rows), no row is removed and
+//! [`OutlierRemoval::mcd`] is `None`.
+
+use rayon::prelude::*;
+
+use crate::defaults;
+use crate::error::{ClusterError, check_matrix, invalid};
+use crate::kmeans::sq_dist;
+use crate::mcd::{McdParams, UnivariateMcd};
+
+/// Parameters of [`OutlierRemoval::fit`]. Defaults: k = 16, default MCD.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutlierParams {
+    /// Neighbours per weight, ≥ 1 (insensitive for k ∈ [8, 32], §7.4.1).
+    pub knn: usize,
+    /// The MCD of the weights.
+    pub mcd: McdParams,
+}
+
+impl Default for OutlierParams {
+    fn default() -> Self {
+        Self {
+            knn: defaults::OUTLIER_KNN,
+            mcd: McdParams::default(),
+        }
+    }
+}
+
+impl OutlierParams {
+    /// Checks every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), ClusterError> {
+        if self.knn == 0 {
+            return Err(invalid("knn", 0, "must be at least 1"));
+        }
+        self.mcd.validate()
+    }
+}
+
+/// The outcome of the outlier step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutlierRemoval {
+    /// The k-NN weight w_i of every row.
+    pub weights: Vec<f64>,
+    /// Whether each row is an outlier.
+    pub outliers: Vec<bool>,
+    /// The MCD of the weights; `None` if it was degenerate (then no outliers).
+    pub mcd: Option<UnivariateMcd>,
+}
+
+impl OutlierRemoval {
+    /// Scores and flags the rows of the row-major `n × d` matrix `x`.
+    ///
+    /// Errors: bad parameters or matrix; n ≤ k
+    /// ([`ClusterError::TooFewWindows`]).
+    pub fn fit(
+        x: &[f64],
+        d: usize,
+        params: &OutlierParams,
+    ) -> Result<OutlierRemoval, ClusterError> {
+        params.validate()?;
+        let weights = knn_weights(x, d, params.knn)?;
+        let mcd = match UnivariateMcd::fit(&weights, &params.mcd) {
+            Ok(m) => Some(m),
+            Err(ClusterError::DegenerateFeatures { .. }) => None,
+            Err(e) => return Err(e),
+        };
+        let outliers = match &mcd {
+            Some(m) => weights
+                .iter()
+                .map(|&w| w > m.mean && m.distance_sq(w) > m.threshold)
+                .collect(),
+            None => vec![false; weights.len()],
+        };
+        Ok(OutlierRemoval {
+            weights,
+            outliers,
+            mcd,
+        })
+    }
+
+    /// Indices of the rows that are not outliers, ascending.
+    pub fn inliers(&self) -> Vec<usize> {
+        (0..self.outliers.len())
+            .filter(|&i| !self.outliers[i])
+            .collect()
+    }
+
+    /// Number of outliers.
+    pub fn count(&self) -> usize {
+        self.outliers.iter().filter(|&&o| o).count()
+    }
+}
+
+/// w_i = sum of the Euclidean distances from row i to its k nearest other rows
+/// (ascending order of distance), for every row of the row-major `n × d` `x`.
+///
+/// Errors: a bad matrix; k = 0; n ≤ k.
+pub fn knn_weights(x: &[f64], d: usize, k: usize) -> Result<Vec<f64>, ClusterError> {
+    let n = check_matrix(x, d)?;
+    if k == 0 {
+        return Err(invalid("knn", 0, "must be at least 1"));
+    }
+    if n <= k {
+        return Err(ClusterError::TooFewWindows {
+            what: "k-NN outlier weights",
+            got: n,
+            needed: k + 1,
+            k,
+        });
+    }
+    Ok((0..n)
+        .into_par_iter()
+        .map_init(
+            || Vec::with_capacity(k + 1),
+            |best: &mut Vec<f64>, i| {
+                best.clear();
+                let xi = &x[i * d..(i + 1) * d];
+                for (l, row) in x.chunks_exact(d).enumerate() {
+                    if l == i {
+                        continue;
+                    }
+                    let dist = sq_dist(xi, row);
+                    if best.len() < k {
+                        let at = best.partition_point(|&b| b <= dist);
+                        best.insert(at, dist);
+                    } else if dist < best[k - 1] {
+                        best.pop();
+                        let at = best.partition_point(|&b| b <= dist);
+                        best.insert(at, dist);
+                    }
+                }
+                best.iter().map(|v| v.sqrt()).sum()
+            },
+        )
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weights_by_brute_force_sorting() {
+        let x: Vec<f64> = (0..30).map(|i| ((i * 7919) % 31) as f64 * 0.3).collect();
+        let w = knn_weights(&x, 1, 4).unwrap();
+        for i in 0..30 {
+            let mut dist: Vec<f64> = (0..30)
+                .filter(|&l| l != i)
+                .map(|l| (x[i] - x[l]).abs())
+                .collect();
+            dist.sort_by(f64::total_cmp);
+            let want: f64 = dist[..4].iter().sum();
+            assert!((w[i] - want).abs() < 1e-12);
+        }
+        assert!(knn_weights(&x, 1, 30).is_err());
+        assert!(knn_weights(&x, 1, 0).is_err());
+    }
+
+    #[test]
+    fn far_points_are_outliers_and_duplicates_are_not_an_error() {
+        let mut x: Vec<f64> = (0..200)
+            .flat_map(|i| {
+                let t = i as f64;
+                [(t * 0.61).sin(), (t * 1.37).cos()]
+            })
+            .collect();
+        x.extend([25.0, 25.0, -30.0, 4.0]);
+        let r = OutlierRemoval::fit(&x, 2, &OutlierParams::default()).unwrap();
+        assert!(r.outliers[200] && r.outliers[201]);
+        assert!(r.count() <= 10, "{}", r.count());
+        assert_eq!(r.inliers().len(), 202 - r.count());
+        let dup = vec![1.0; 60];
+        let r = OutlierRemoval::fit(&dup, 2, &OutlierParams::default()).unwrap();
+        assert!(r.mcd.is_none() && r.count() == 0);
+        let field = match (OutlierParams {
+            knn: 0,
+            ..OutlierParams::default()
+        })
+        .validate()
+        {
+            Err(ClusterError::InvalidParam { field, .. }) => field,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(field, "knn");
+    }
+}

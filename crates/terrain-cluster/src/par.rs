@@ -1,0 +1,10 @@
+//! Deterministic data parallelism over rows.
+//!
+//! Rows are cut into chunks of a fixed size (not one per thread), partial
+//! results are collected in chunk order and combined sequentially, so every
+//! reduction gives the same bits whatever the size of the rayon pool.
+
+/// Rows per parallel chunk. Large enough to amortise rayon's overhead (a chunk
+/// of 6-feature rows is ~100 kB), small enough to balance 2–16 threads on the
+/// 10⁴–10⁵-window drives of the thesis.
+pub(crate) const CHUNK_ROWS: usize = 2048;

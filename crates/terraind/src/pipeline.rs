@@ -1,0 +1,170 @@
+//! [`Pipeline`]: sample checks, then the engine, producing one
+//! `TerrainEstimate` per window. The live daemon and `--replay` both run it,
+//! which is what makes a replay of a live recording reproduce the live
+//! estimates exactly. [`Pipeline::push`] does not allocate.
+
+use std::path::Path;
+
+use terrain_dsp::ImuReading;
+use terrain_filter::model::Model;
+use terrain_filter::{Engine, EngineError, EngineParams, Estimate};
+use terrain_msgs::{ImuSample, MAX_CLASSES, TerrainEstimate};
+
+use crate::config::IngestConfig;
+use crate::error::Error;
+use crate::ingest::{CheckParams, Fault, IngestCounters, SampleChecker, Verdict};
+
+/// What one sample did.
+#[derive(Debug)]
+pub enum Step {
+    /// Rejected by the checks (counted).
+    Rejected(Fault),
+    /// Accepted; no window completed.
+    Accepted,
+    /// Accepted and completed a window: its estimate (`latency_ns` 0; the
+    /// publisher fills it in). The window's features are
+    /// [`Pipeline::window_features`].
+    Window(TerrainEstimate),
+    /// Accepted, but the engine failed on it (counted; the stream goes on).
+    EngineFailed(EngineError),
+}
+
+/// Checks + engine; see the module docs.
+pub struct Pipeline {
+    checker: SampleChecker,
+    engine: Engine,
+    model_id: u64,
+    seq: u64,
+    engine_errors: u64,
+}
+
+impl std::fmt::Debug for Pipeline {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Pipeline")
+            .field("model_id", &format_args!("{:016x}", self.model_id))
+            .field("counters", &self.checker.counters())
+            .field("engine", &self.engine)
+            .finish()
+    }
+}
+
+impl Pipeline {
+    /// Plans the pipeline of a loaded model; `path` names the model in errors.
+    pub fn new(model: &Model, path: &Path, ingest: &IngestConfig) -> Result<Self, Error> {
+        let k = model.class_names.len();
+        if k > MAX_CLASSES {
+            return Err(Error::Incompatible {
+                path: path.to_path_buf(),
+                detail: format!(
+                    "the model has {k} classes; a TerrainEstimate carries at most {MAX_CLASSES}"
+                ),
+            });
+        }
+        let params = EngineParams {
+            filter_reset_after_ns: (ingest.filter_reset_after_s * 1e9) as u64,
+        };
+        let engine = model.engine(params).map_err(|e| Error::Engine {
+            path: path.to_path_buf(),
+            detail: e.to_string(),
+        })?;
+        Ok(Pipeline {
+            checker: SampleChecker::new(CheckParams::new(&model.features, ingest)),
+            engine,
+            model_id: model.id(),
+            seq: 0,
+            engine_errors: 0,
+        })
+    }
+
+    /// Checks one sample and feeds it to the engine.
+    #[inline]
+    pub fn push(&mut self, s: &ImuSample) -> Step {
+        if let Verdict::Reject(fault) = self.checker.check(s) {
+            return Step::Rejected(fault);
+        }
+        let r = ImuReading {
+            timestamp_ns: s.timestamp_ns,
+            accel: s.accel,
+            gyro: s.gyro,
+        };
+        match self.engine.push(&r) {
+            Ok(None) => Step::Accepted,
+            Ok(Some(e)) => {
+                let degraded = self.checker.take_degraded();
+                let out = to_message(&e, self.seq, self.model_id, degraded);
+                self.seq += 1;
+                Step::Window(out)
+            }
+            Err(e) => {
+                self.engine_errors += 1;
+                Step::EngineFailed(e)
+            }
+        }
+    }
+
+    /// Features of the latest window, before normalisation (column order of
+    /// the model's `features.column_names()`).
+    pub fn window_features(&self) -> &[f64] {
+        self.engine.window_features()
+    }
+
+    /// The checks' counters.
+    pub fn counters(&self) -> IngestCounters {
+        self.checker.counters()
+    }
+
+    /// Whether the input is degraded right now (faults since the last estimate).
+    pub fn degraded_now(&self) -> bool {
+        self.checker.degraded()
+    }
+
+    /// Engine failures so far.
+    pub fn engine_errors(&self) -> u64 {
+        self.engine_errors
+    }
+
+    /// The engine (its counters, features, classes).
+    pub fn engine(&self) -> &Engine {
+        &self.engine
+    }
+
+    /// The model id carried by every estimate.
+    pub fn model_id(&self) -> u64 {
+        self.model_id
+    }
+
+    /// Estimates produced so far.
+    pub fn estimates(&self) -> u64 {
+        self.seq
+    }
+}
+
+/// The shared-memory message of an engine estimate.
+pub fn to_message(e: &Estimate, seq: u64, model_id: u64, degraded: bool) -> TerrainEstimate {
+    let k = e.n_classes.min(MAX_CLASSES);
+    let mut m = TerrainEstimate {
+        window_start_ns: e.window_start_ns,
+        window_end_ns: e.window_end_ns,
+        seq,
+        model_id,
+        latency_ns: 0,
+        n_classes: k as u32,
+        class: e.class as u32,
+        filtered_class: e.filtered_class as u32,
+        window_size: u32::try_from(e.window_size).unwrap_or(u32::MAX),
+        flags: 0,
+        reserved: 0,
+        confidence: e.confidence,
+        posterior: [0.0; MAX_CLASSES],
+        filtered: [0.0; MAX_CLASSES],
+    };
+    m.posterior[..k].copy_from_slice(&e.posterior[..k]);
+    m.filtered[..k].copy_from_slice(&e.filtered[..k]);
+    if e.msprt_switched {
+        m.flags |= TerrainEstimate::MSPRT_SWITCHED;
+    }
+    if e.degraded || degraded {
+        m.flags |= TerrainEstimate::DEGRADED;
+    }
+    m
+}

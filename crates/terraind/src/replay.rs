@@ -1,0 +1,755 @@
+//! `terraind --replay`: a recorded drive through the daemon's [`Pipeline`].
+//!
+//! Inputs: an IMU CSV file (DESIGN.md "CSV input"), one of our MCAP logs,
+//! a rosbag2 MCAP file, or a rosbag2 bag directory (its `metadata.yaml`
+//! `relative_file_paths`, in order, as one continuous stream). The IMU topic
+//! is the one channel with schema `sensor_msgs/msg/Imu`, or `--topic`.
+//! Samples reach the pipeline in log-time order, which for our logs is the
+//! daemon's arrival order (see the crate docs), so replaying a live
+//! recording with the same model reproduces the live estimates exactly.
+//! A recording cut by a crash is read up to its last complete chunk, with a
+//! warning in [`ReplayReport::warnings`].
+//!
+//! Outputs: `--out x.csv` (one row per window: `window_start_ns,
+//! window_end_ns,class,filtered_class,confidence,p_<name>...,f_<name>...`,
+//! classes by name), `--out x.mcap` (`/imu/data`, `/terrain/features`,
+//! `/terrain/estimate`, at the input's log times), and always a
+//! [`Timeline`] of filtered-class segments. `--publish` also sends every
+//! estimate (and a status per second) on iceoryx2 like the daemon.
+//!
+//! Speed: as fast as possible unless [`ReplayJob::rate`] is set (1.0 = the
+//! recorded pace, by sample timestamps).
+
+use std::fs::File;
+use std::io::{BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant, SystemTime};
+
+use terrain_dsp::Channel;
+use terrain_eval::dataset::read_imu_csv;
+use terrain_filter::model::Model;
+use terrain_log::{LogReader, LogWriter, ReadOptions, cdr::decode_imu, log_files};
+use terrain_msgs::{ImuSample, Status, TerrainEstimate};
+
+use crate::config::{Compression, IngestConfig, ServiceLimits, ServiceNames};
+use crate::daemon::{DaemonCounters, IntervalHistograms};
+use crate::error::Error;
+use crate::ingest::IngestCounters;
+use crate::pipeline::{Pipeline, Step};
+use crate::recording::{RecordContext, imu_sample_of};
+use crate::services::{self, ModelAttributes, NotifyingPublisher};
+
+/// Where estimates go besides the timeline.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ReplayOutput {
+    /// Only the timeline.
+    None,
+    /// The estimate CSV.
+    Csv(PathBuf),
+    /// An MCAP log (IMU, features, estimates).
+    Mcap(PathBuf),
+}
+
+impl ReplayOutput {
+    /// The output for `--out PATH` by its extension (`.csv`, `.mcap`).
+    pub fn from_path(path: &Path) -> Result<Self, Error> {
+        match path.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("csv") => Ok(ReplayOutput::Csv(path.to_path_buf())),
+            Some(e) if e.eq_ignore_ascii_case("mcap") => {
+                Ok(ReplayOutput::Mcap(path.to_path_buf()))
+            }
+            _ => Err(Error::Config {
+                field: "out",
+                reason: format!(
+                    "{}: the output must end in .csv (estimates) or .mcap (log)",
+                    path.display()
+                ),
+            }),
+        }
+    }
+}
+
+/// Publishing estimates while replaying.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PublishTarget {
+    /// Service names.
+    pub names: ServiceNames,
+    /// Service limits.
+    pub limits: ServiceLimits,
+}
+
+/// A validated replay.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayJob {
+    /// CSV file, MCAP file or rosbag2 directory.
+    pub input: PathBuf,
+    /// Model file.
+    pub model: PathBuf,
+    /// Output.
+    pub output: ReplayOutput,
+    /// IMU topic (MCAP inputs); `None`: the one with the Imu schema.
+    pub topic: Option<String>,
+    /// Pace: `None` as fast as possible, `Some(r)` r × the recorded pace.
+    pub rate: Option<f64>,
+    /// Publish on iceoryx2 too.
+    pub publish: Option<PublishTarget>,
+    /// Sample checks (as the daemon's).
+    pub ingest: IngestConfig,
+    /// Chunk compression of an MCAP output.
+    pub compression: Compression,
+}
+
+impl ReplayJob {
+    /// A replay of `input` with `model`, defaults elsewhere.
+    pub fn new(input: impl Into<PathBuf>, model: impl Into<PathBuf>) -> Self {
+        ReplayJob {
+            input: input.into(),
+            model: model.into(),
+            output: ReplayOutput::None,
+            topic: None,
+            rate: None,
+            publish: None,
+            ingest: IngestConfig::default(),
+            compression: Compression::Zstd,
+        }
+    }
+
+    /// Checks the values that are not checked elsewhere.
+    pub fn validate(&self) -> Result<(), Error> {
+        if let Some(r) = self.rate
+            && !(r.is_finite() && r > 0.0)
+        {
+            return Err(Error::Config {
+                field: "rate",
+                reason: format!("{r} must be a positive number (1.0 = recorded pace)"),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A run of consecutive windows with the same filtered class.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    /// First window's start, ns.
+    pub start_ns: u64,
+    /// Last window's end, ns.
+    pub end_ns: u64,
+    /// Filtered class.
+    pub class: u32,
+    /// Windows in it.
+    pub windows: u64,
+    /// Sum of their confidences.
+    pub confidence_sum: f64,
+    /// How many were degraded.
+    pub degraded: u64,
+}
+
+/// The terrain timeline: filtered-class segments. `Display` prints it as a table.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Timeline {
+    /// Class names.
+    pub class_names: Vec<String>,
+    /// Time origin (the first sample), ns.
+    pub origin_ns: u64,
+    /// Segments in time order.
+    pub segments: Vec<Segment>,
+}
+
+impl Timeline {
+    fn add(&mut self, e: &TerrainEstimate) {
+        if let Some(last) = self.segments.last_mut()
+            && last.class == e.filtered_class
+            && e.window_start_ns >= last.start_ns
+        {
+            last.end_ns = e.window_end_ns;
+            last.windows += 1;
+            last.confidence_sum += e.confidence;
+            last.degraded += u64::from(e.degraded());
+            return;
+        }
+        self.segments.push(Segment {
+            start_ns: e.window_start_ns,
+            end_ns: e.window_end_ns,
+            class: e.filtered_class,
+            windows: 1,
+            confidence_sum: e.confidence,
+            degraded: u64::from(e.degraded()),
+        });
+    }
+
+    fn name(&self, class: u32) -> String {
+        self.class_names
+            .get(class as usize)
+            .cloned()
+            .unwrap_or_else(|| format!("class{class}"))
+    }
+}
+
+impl std::fmt::Display for Timeline {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let secs = |ns: u64| ns.saturating_sub(self.origin_ns) as f64 / 1e9;
+        let width = self
+            .class_names
+            .iter()
+            .map(String::len)
+            .max()
+            .unwrap_or(7)
+            .max(7);
+        writeln!(
+            f,
+            "{:>9}  {:>9}  {:<width$}  {:>7}  {:>10}  {:>8}",
+            "from [s]", "to [s]", "terrain", "windows", "confidence", "degraded"
+        )?;
+        for s in &self.segments {
+            writeln!(
+                f,
+                "{:>9.2}  {:>9.2}  {:<width$}  {:>7}  {:>10.3}  {:>8}",
+                secs(s.start_ns),
+                secs(s.end_ns),
+                self.name(s.class),
+                s.windows,
+                s.confidence_sum / s.windows as f64,
+                s.degraded
+            )?;
+        }
+        let total: u64 = self.segments.iter().map(|s| s.windows).sum();
+        if total > 0 {
+            let mut share = vec![0u64; self.class_names.len()];
+            for s in &self.segments {
+                if let Some(n) = share.get_mut(s.class as usize) {
+                    *n += s.windows;
+                }
+            }
+            let parts: Vec<String> = share
+                .iter()
+                .enumerate()
+                .filter(|(_, n)| **n > 0)
+                .map(|(c, n)| {
+                    format!(
+                        "{} {:.0} %",
+                        self.name(c as u32),
+                        100.0 * *n as f64 / total as f64
+                    )
+                })
+                .collect();
+            writeln!(f, "{total} windows: {}", parts.join(", "))?;
+        } else {
+            writeln!(f, "no complete window")?;
+        }
+        Ok(())
+    }
+}
+
+/// What a replay did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayReport {
+    /// Files read, in order.
+    pub inputs: Vec<PathBuf>,
+    /// The IMU topic (MCAP inputs).
+    pub topic: Option<String>,
+    /// The model id.
+    pub model_id: u64,
+    /// IMU messages read (decodable ones).
+    pub samples: u64,
+    /// Estimates produced.
+    pub windows: u64,
+    /// Degraded estimates.
+    pub degraded: u64,
+    /// Sample-check counters.
+    pub ingest: IngestCounters,
+    /// Engine failures.
+    pub engine_errors: u64,
+    /// IMU messages that did not decode (skipped).
+    pub bad_messages: u64,
+    /// Warnings: truncated files, the first undecodable message, inputs
+    /// that gave no window.
+    pub warnings: Vec<String>,
+    /// Files written (the output).
+    pub outputs: Vec<PathBuf>,
+    /// Wall time of the replay.
+    pub elapsed: Duration,
+    /// The terrain timeline.
+    pub timeline: Timeline,
+}
+
+impl ReplayReport {
+    /// Samples per second of wall time.
+    pub fn samples_per_second(&self) -> f64 {
+        self.samples as f64 / self.elapsed.as_secs_f64().max(1e-9)
+    }
+}
+
+enum Sink {
+    None,
+    Csv(BufWriter<File>, PathBuf),
+    Mcap {
+        writer: Option<LogWriter>,
+        ctx: RecordContext,
+        path: PathBuf,
+    },
+}
+
+struct Publisher {
+    estimates: NotifyingPublisher<TerrainEstimate>,
+    status: NotifyingPublisher<Status>,
+    next_status: Instant,
+    counters: DaemonCounters,
+    histograms: IntervalHistograms,
+    started: Instant,
+    // Keeps the services alive.
+    _node: iceoryx2::node::Node<services::Ipc>,
+}
+
+struct Run<'a> {
+    job: &'a ReplayJob,
+    pipeline: Pipeline,
+    class_names: Vec<String>,
+    sink: Sink,
+    publisher: Option<Publisher>,
+    report: ReplayReport,
+    pace: Option<(Instant, u64)>,
+    last_t: u64,
+    stop: Option<&'a AtomicBool>,
+    seq: u64,
+}
+
+fn io_err(path: &Path, op: &'static str) -> impl Fn(std::io::Error) -> Error + '_ {
+    move |error| Error::Io {
+        path: path.to_path_buf(),
+        op,
+        error,
+    }
+}
+
+/// Whether `path` is an MCAP input (a directory, `.mcap`, or the MCAP magic).
+fn is_mcap(path: &Path) -> bool {
+    if path.is_dir() || path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
+        return true;
+    }
+    let mut magic = [0u8; 8];
+    File::open(path)
+        .and_then(|mut f| f.read_exact(&mut magic))
+        .is_ok_and(|()| magic == *b"\x89MCAP0\r\n")
+}
+
+/// Runs `job`; `stop` (a signal flag) ends it early but cleanly.
+pub fn run(job: &ReplayJob, stop: Option<&AtomicBool>) -> Result<ReplayReport, Error> {
+    job.validate()?;
+    let model = Model::load(&job.model)?;
+    let pipeline = Pipeline::new(&model, &job.model, &job.ingest)?;
+    let class_names = model.class_names.clone();
+    let sink = match &job.output {
+        ReplayOutput::None => Sink::None,
+        ReplayOutput::Csv(path) => {
+            let file = File::create(path).map_err(io_err(path, "create"))?;
+            let mut w = BufWriter::with_capacity(1 << 20, file);
+            write_csv_header(&mut w, &class_names).map_err(io_err(path, "write"))?;
+            Sink::Csv(w, path.clone())
+        }
+        ReplayOutput::Mcap(path) => Sink::Mcap {
+            writer: Some(mcap_writer(path, job.compression)?),
+            ctx: RecordContext::new(class_names.clone(), model.features.column_names()),
+            path: path.clone(),
+        },
+    };
+    let publisher = match &job.publish {
+        None => None,
+        Some(t) => Some(open_publisher(t, &model)?),
+    };
+    let started = Instant::now();
+    let mut run = Run {
+        job,
+        report: ReplayReport {
+            inputs: Vec::new(),
+            topic: None,
+            model_id: pipeline.model_id(),
+            samples: 0,
+            windows: 0,
+            degraded: 0,
+            ingest: IngestCounters::default(),
+            engine_errors: 0,
+            bad_messages: 0,
+            warnings: Vec::new(),
+            outputs: Vec::new(),
+            elapsed: Duration::ZERO,
+            timeline: Timeline {
+                class_names: class_names.clone(),
+                ..Timeline::default()
+            },
+        },
+        pipeline,
+        class_names,
+        sink,
+        publisher,
+        pace: None,
+        last_t: 0,
+        stop,
+        seq: 0,
+    };
+    if is_mcap(&job.input) {
+        run.read_mcap()?;
+    } else {
+        run.read_csv(&model)?;
+    }
+    run.finish(started)
+}
+
+impl Run<'_> {
+    fn stopped(&self) -> bool {
+        self.stop.is_some_and(|s| s.load(Ordering::Relaxed))
+    }
+
+    fn read_csv(&mut self, model: &Model) -> Result<(), Error> {
+        let path = &self.job.input;
+        let csv = read_imu_csv(path)?;
+        let gyro_used: Vec<&Channel> = model
+            .features
+            .channels
+            .iter()
+            .filter(|c| matches!(c, Channel::Gx | Channel::Gy | Channel::Gz))
+            .collect();
+        if !csv.has_gyro && !gyro_used.is_empty() {
+            return Err(Error::Incompatible {
+                path: path.clone(),
+                detail: format!(
+                    "the model uses angular rates ({}) but the file has no gx,gy,gz (or wx,wy,wz) columns",
+                    gyro_used.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(",")
+                ),
+            });
+        }
+        self.report.inputs.push(path.clone());
+        let flags = ImuSample::ACCEL_VALID | if csv.has_gyro { ImuSample::GYRO_VALID } else { 0 };
+        for (i, r) in csv.samples.iter().enumerate() {
+            if i % 4096 == 0 && self.stopped() {
+                break;
+            }
+            let s = ImuSample {
+                timestamp_ns: r.timestamp_ns,
+                seq: i as u64,
+                accel: r.accel,
+                gyro: r.gyro,
+                flags,
+                reserved: 0,
+            };
+            self.sample(&s, r.timestamp_ns)?;
+        }
+        Ok(())
+    }
+
+    fn read_mcap(&mut self) -> Result<(), Error> {
+        let files = log_files(&self.job.input)?;
+        if files.is_empty() {
+            return Err(Error::Incompatible {
+                path: self.job.input.clone(),
+                detail: "no MCAP file in this directory (and no metadata.yaml naming one)"
+                    .to_string(),
+            });
+        }
+        let options = ReadOptions {
+            allow_truncated: true,
+            ..ReadOptions::default()
+        };
+        for file in files {
+            if self.stopped() {
+                break;
+            }
+            let reader = LogReader::open(&file, &options)?;
+            if let Some(t) = reader.truncation() {
+                self.report
+                    .warnings
+                    .push(format!("reading the complete chunks only: {t}"));
+            }
+            let topic = reader.imu_channel(self.job.topic.as_deref())?.topic.clone();
+            self.report.inputs.push(file.clone());
+            self.report.topic.get_or_insert_with(|| topic.clone());
+            let mut cursor = reader.messages_on(&[topic.as_str()])?;
+            let mut n = 0u64;
+            while let Some(m) = cursor.next_message() {
+                let m = m?;
+                n += 1;
+                if n % 4096 == 0 && self.stopped() {
+                    break;
+                }
+                let imu = match decode_imu(m.data) {
+                    Ok(imu) => imu,
+                    Err(e) => {
+                        self.bad_message(format!(
+                            "{}: topic {}, {}: {e}",
+                            file.display(),
+                            topic,
+                            m.location
+                        ));
+                        continue;
+                    }
+                };
+                let Some(t) = imu.stamp.to_ns() else {
+                    self.bad_message(format!(
+                        "{}: topic {}, {}: header.stamp sec {} nanosec {} is not a valid time",
+                        file.display(),
+                        topic,
+                        m.location,
+                        imu.stamp.sec,
+                        imu.stamp.nanosec
+                    ));
+                    continue;
+                };
+                let s = imu_sample_of(&imu, t, self.seq);
+                let log_time = m.log_time;
+                self.sample(&s, log_time)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn bad_message(&mut self, text: String) {
+        if self.report.bad_messages == 0 {
+            self.report
+                .warnings
+                .push(format!("skipped an IMU message that does not decode: {text}"));
+        }
+        self.report.bad_messages += 1;
+    }
+
+    fn pace(&mut self, t: u64) {
+        let Some(rate) = self.job.rate else {
+            return;
+        };
+        let now = Instant::now();
+        let (t0_wall, t0) = match self.pace {
+            Some(p) if t >= self.last_t => p,
+            _ => {
+                self.pace = Some((now, t));
+                (now, t)
+            }
+        };
+        self.last_t = t;
+        let due = t0_wall + Duration::from_secs_f64((t - t0) as f64 / 1e9 / rate);
+        while !self.stopped() {
+            let now = Instant::now();
+            if now >= due {
+                break;
+            }
+            std::thread::sleep((due - now).min(Duration::from_millis(100)));
+        }
+    }
+
+    #[inline]
+    fn sample(&mut self, s: &ImuSample, log_time_ns: u64) -> Result<(), Error> {
+        self.seq += 1;
+        self.report.samples += 1;
+        if self.report.samples == 1 {
+            self.report.timeline.origin_ns = s.timestamp_ns;
+        }
+        self.pace(s.timestamp_ns);
+        let received = Instant::now();
+        if let Sink::Mcap {
+            writer: Some(w),
+            ctx,
+            ..
+        } = &mut self.sink
+        {
+            ctx.write_imu(w, log_time_ns, s)?;
+        }
+        let mut estimate = match self.pipeline.push(s) {
+            Step::Window(e) => e,
+            Step::Accepted | Step::Rejected(_) | Step::EngineFailed(_) => {
+                self.publish_status_if_due();
+                return Ok(());
+            }
+        };
+        self.report.windows += 1;
+        self.report.degraded += u64::from(estimate.degraded());
+        self.report.timeline.add(&estimate);
+        match &mut self.sink {
+            Sink::None => {}
+            Sink::Csv(w, path) => {
+                write_csv_row(w, &self.class_names, &estimate).map_err(io_err(path, "write"))?;
+            }
+            Sink::Mcap {
+                writer: Some(w),
+                ctx,
+                ..
+            } => {
+                ctx.write_features_values(
+                    w,
+                    log_time_ns,
+                    estimate.window_start_ns,
+                    estimate.window_end_ns,
+                    self.pipeline.window_features(),
+                )?;
+                w.write_record(log_time_ns, &ctx.estimate_record(&estimate))?;
+            }
+            Sink::Mcap { writer: None, .. } => {}
+        }
+        if let Some(p) = self.publisher.as_mut() {
+            let done = Instant::now();
+            estimate.latency_ns =
+                u64::try_from(done.duration_since(received).as_nanos()).unwrap_or(u64::MAX);
+            match p.estimates.publish(estimate, true) {
+                Ok(_) => p.counters.estimates_out += 1,
+                Err(_) => p.counters.fault_publish += 1,
+            }
+            p.counters.estimates_degraded += u64::from(estimate.degraded());
+            p.histograms.record(estimate.latency_ns, estimate.latency_ns);
+            self.publish_status_if_due();
+        }
+        Ok(())
+    }
+
+    fn publish_status_if_due(&mut self) {
+        let Some(p) = self.publisher.as_mut() else {
+            return;
+        };
+        let now = Instant::now();
+        if now < p.next_status {
+            return;
+        }
+        p.next_status = now + Duration::from_secs(1);
+        publish_status(p, &self.pipeline, now);
+    }
+
+    fn finish(mut self, started: Instant) -> Result<ReplayReport, Error> {
+        match std::mem::replace(&mut self.sink, Sink::None) {
+            Sink::None => {}
+            Sink::Csv(mut w, path) => {
+                w.flush().map_err(io_err(&path, "write"))?;
+                self.report.outputs.push(path);
+            }
+            Sink::Mcap { writer, path, .. } => {
+                if let Some(w) = writer {
+                    let files = w.finish()?;
+                    // One file (rotation is off): give it the requested name.
+                    if let Some(first) = files.first() {
+                        std::fs::rename(first, &path).map_err(io_err(&path, "rename the log to"))?;
+                        self.report.outputs.push(path);
+                    }
+                }
+            }
+        }
+        if let Some(p) = self.publisher.as_mut() {
+            publish_status(p, &self.pipeline, Instant::now());
+        }
+        self.report.ingest = self.pipeline.counters();
+        self.report.engine_errors = self.pipeline.engine_errors();
+        if self.report.windows == 0 && self.report.samples > 0 {
+            let c = self.report.ingest;
+            self.report.warnings.push(format!(
+                "no complete window from {} samples ({} accepted, {} gaps, {} rejected): too short, or a sample rate other than the model's ({} Hz)?",
+                self.report.samples,
+                c.accepted,
+                c.gap,
+                c.samples_in - c.accepted,
+                1e9 / self.pipeline_period_ns()
+            ));
+        }
+        self.report.elapsed = started.elapsed();
+        Ok(self.report)
+    }
+
+    fn pipeline_period_ns(&self) -> f64 {
+        1e9 / self.pipeline.engine().features().sample_rate_hz
+    }
+}
+
+fn publish_status(p: &mut Publisher, pipeline: &Pipeline, now: Instant) {
+    let wall = SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX));
+    let status = crate::daemon::status_of(
+        pipeline,
+        &p.counters,
+        &p.histograms,
+        wall,
+        u64::try_from(now.duration_since(p.started).as_nanos()).unwrap_or(u64::MAX),
+    );
+    p.counters.status_seq += 1;
+    p.histograms.reset();
+    if p.status.publish(status, true).is_err() {
+        p.counters.fault_publish += 1;
+    }
+}
+
+fn open_publisher(t: &PublishTarget, model: &Model) -> Result<Publisher, Error> {
+    let node = services::node(&format!("terraind-replay-{}", std::process::id()))?;
+    services::cleanup_dead_nodes(&node);
+    let attributes = ModelAttributes {
+        model_id: model.id(),
+        class_names: model.class_names.clone(),
+    };
+    let es = services::estimate_service(&node, &t.names.estimate, &t.limits, &attributes)?;
+    let ee = services::event_service(&node, &t.names.estimate_event, &t.limits)?;
+    let ss = services::status_service(&node, &t.names.status, &t.limits)?;
+    let se = services::event_service(&node, &t.names.status_event, &t.limits)?;
+    let now = Instant::now();
+    Ok(Publisher {
+        estimates: NotifyingPublisher::new(&es, &ee, &t.names.estimate)?,
+        status: NotifyingPublisher::new(&ss, &se, &t.names.status)?,
+        next_status: now + Duration::from_secs(1),
+        counters: DaemonCounters::default(),
+        histograms: IntervalHistograms::new()?,
+        started: now,
+        _node: node,
+    })
+}
+
+/// A writer for `path`: one file (no rotation) in its directory, renamed to
+/// `path` when finished.
+fn mcap_writer(path: &Path, compression: Compression) -> Result<LogWriter, Error> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let stem = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .filter(|s| !s.is_empty())
+        .unwrap_or("replay");
+    let params = terrain_log::LogWriterParams {
+        dir,
+        prefix: format!(".{stem}.partial"),
+        rotate_bytes: None,
+        rotate_after: None,
+        compression: compression.into(),
+        ..terrain_log::LogWriterParams::default()
+    };
+    Ok(LogWriter::create(params)?)
+}
+
+/// Writes the header of the estimate CSV.
+pub fn write_csv_header(w: &mut impl Write, class_names: &[String]) -> std::io::Result<()> {
+    w.write_all(b"window_start_ns,window_end_ns,class,filtered_class,confidence")?;
+    for n in class_names {
+        write!(w, ",p_{n}")?;
+    }
+    for n in class_names {
+        write!(w, ",f_{n}")?;
+    }
+    w.write_all(b"\n")
+}
+
+/// Writes one row of the estimate CSV (floats in shortest round-trip form).
+pub fn write_csv_row(
+    w: &mut impl Write,
+    class_names: &[String],
+    e: &TerrainEstimate,
+) -> std::io::Result<()> {
+    let name = |i: u32| class_names.get(i as usize).map_or("?", String::as_str);
+    write!(
+        w,
+        "{},{},{},{},{}",
+        e.window_start_ns,
+        e.window_end_ns,
+        name(e.class),
+        name(e.filtered_class),
+        e.confidence
+    )?;
+    for p in e.posterior() {
+        write!(w, ",{p}")?;
+    }
+    for p in e.filtered() {
+        write!(w, ",{p}")?;
+    }
+    w.write_all(b"\n")
+}
