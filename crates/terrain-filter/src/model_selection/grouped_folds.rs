@@ -129,7 +129,7 @@ mod tests {
         let runs: Vec<u32> = (0..50).map(|i| i / 5).collect();
         let labels: Vec<u32> = runs.iter().map(|r| u32::from(*r >= 5)).collect();
         let folds = grouped_k_fold(&runs, &labels, &runs, 5, 7).unwrap();
-        let mut seen = vec![0; 50];
+        let mut seen = [0; 50];
         for f in &folds {
             for &i in &f.test {
                 seen[i] += 1;
