@@ -10,7 +10,9 @@ and one EM iteration = `_e_step(X)` + `_m_step(X, log_resp)`.
 Two measurements are printed:
 
 - direct: the median over repeats of one `_e_step` + `_m_step` call pair
-  (private sklearn methods, the exact work of one iteration of `fit`);
+  (private sklearn methods, the exact work of one iteration of `fit`), wall and
+  process CPU time (the better figure on a loaded machine, comparable with the
+  CPU time the Rust bench prints);
 - fit difference: (t(fit, max_iter=T2) - t(fit, max_iter=T1)) / (T2 - T1) with
   tol = 0 and the model given through weights_init/means_init/precisions_init,
   which cancels the set-up and the final E-step of `fit`.
@@ -96,13 +98,17 @@ def main() -> None:
     # Direct timing of one iteration's work.
     gm._initialize(X, None)
     direct = []
+    cpu = []
     for _ in range(args.repeats):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         _, log_resp = gm._e_step(X)
         gm._m_step(X, log_resp)
         direct.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
         gm._initialize(X, None)
     direct.sort()
+    cpu.sort()
     # Difference of fits.
     t1, t2 = 2, 12
     diffs = []
@@ -119,7 +125,8 @@ def main() -> None:
           f"threads={args.threads or 'default'}")
     print(f"data: {N} x {D}, k = {K}; X[0,:3] = {X[0, :3].tolist()}")
     print(f"direct _e_step+_m_step: median {1e3 * direct[len(direct) // 2]:.2f} ms, "
-          f"min {1e3 * direct[0]:.2f} ms over {len(direct)}")
+          f"min {1e3 * direct[0]:.2f} ms over {len(direct)}; "
+          f"process CPU time (all threads) median {1e3 * cpu[len(cpu) // 2]:.2f} ms")
     print(f"fit({t2}) - fit({t1}) per iteration: median {1e3 * diffs[len(diffs) // 2]:.2f} ms over {len(diffs)}")
 
 

@@ -72,18 +72,31 @@ pub struct Clustering {
     pub normaliser: ZScore,
 }
 
+/// What to cluster with.
+#[derive(Debug, Clone, Copy)]
+pub struct Spec {
+    /// Number of clusters.
+    pub k: usize,
+    /// Model.
+    pub model: Model,
+    /// Initialisation of GMM/MRF.
+    pub init: Init,
+    /// Neighbour-set size of MRF-EM.
+    pub neighbours: Neighbours,
+    /// Seed.
+    pub seed: u64,
+}
+
 /// Clusters `x` (`n × d` raw features, rows in time order, `sequences` their
 /// recording lengths).
-pub fn cluster(
-    raw: &[f64],
-    d: usize,
-    sequences: &[usize],
-    k: usize,
-    model: Model,
-    init: Init,
-    neighbours: Neighbours,
-    seed: u64,
-) -> Result<Clustering> {
+pub fn cluster(raw: &[f64], d: usize, sequences: &[usize], spec: Spec) -> Result<Clustering> {
+    let Spec {
+        k,
+        model,
+        init,
+        neighbours,
+        seed,
+    } = spec;
     let normaliser = ZScore::fit(raw, d)?;
     let mut x = raw.to_vec();
     normaliser.transform(&mut x)?;

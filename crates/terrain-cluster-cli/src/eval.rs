@@ -322,7 +322,10 @@ pub fn run(a: EvalArgs) -> Result<()> {
     Ok(())
 }
 
-fn plot(path: &Path, rows: &[(usize, Scores, usize, Vec<String>)]) -> Result<()> {
+/// One patch length's results: δ, mean scores, paths used, errors of the failed ones.
+type PatchRow = (usize, Scores, usize, Vec<String>);
+
+fn plot(path: &Path, rows: &[PatchRow]) -> Result<()> {
     let rows: Vec<(usize, &Scores)> = rows
         .iter()
         .filter(|r| r.2 > 0)
@@ -345,7 +348,8 @@ fn plot(path: &Path, rows: &[(usize, Scores, usize, Vec<String>)]) -> Result<()>
         .x_label_formatter(&|x| format!("{}", 2f64.powf(*x).round()))
         .draw()
         .map_err(|e| err(&e))?;
-    let series: [(&str, RGBColor, Vec<(f64, f64)>); 2] = [
+    type Line<'a> = (&'a str, RGBColor, Vec<(f64, f64)>);
+    let series: [Line<'_>; 2] = [
         (
             "GMM-EM",
             RGBColor(31, 119, 180),

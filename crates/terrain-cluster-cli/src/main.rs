@@ -144,7 +144,7 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
             let s: usize = n
                 .parse()
                 .with_context(|| format!("--neighbours {n}: expected auto or an even number"))?;
-            if s % 2 != 0 {
+            if !s.is_multiple_of(2) {
                 bail!("--neighbours {s}: the neighbour set is symmetric, so S must be even");
             }
             cluster::Neighbours::Fixed(s)
@@ -191,11 +191,13 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
         &set.features,
         set.dim(),
         &sequences,
-        k,
-        model,
-        init,
-        neighbours,
-        a.seed,
+        cluster::Spec {
+            k,
+            model,
+            init,
+            neighbours,
+            seed: a.seed,
+        },
     )?;
     output::write_clusters(&set, &c, &out)?;
     let summary = output::summary(&set, &c, k_auto.as_ref())?;

@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! EM kernels on 100 000 windows × 6 features × k = 5 (the size of a long drive).
 //!
 //! - `gmm_em/iteration`: one GMM-EM iteration, i.e. an E-step
@@ -110,9 +111,15 @@ fn em(c: &mut Criterion) {
             black_box((m, ll))
         })
     });
-    g.bench_function("e_step", |b| b.iter(|| black_box(model.posteriors(black_box(&x), D).expect("e-step"))));
+    g.bench_function("e_step", |b| {
+        b.iter(|| black_box(model.posteriors(black_box(&x), D).expect("e-step")))
+    });
     g.bench_function("m_step", |b| {
-        b.iter(|| black_box(GaussianMixture::m_step(black_box(&x), D, &posteriors, 1e-6, 1).expect("m-step")))
+        b.iter(|| {
+            black_box(
+                GaussianMixture::m_step(black_box(&x), D, &posteriors, 1e-6, 1).expect("m-step"),
+            )
+        })
     });
     g.finish();
 

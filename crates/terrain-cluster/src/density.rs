@@ -74,7 +74,10 @@ impl Densities {
         let full = n / B * B;
         // Blocks of B rows, transposed, so that the inner loops run over rows
         // and vectorise.
-        for (xb, ob) in xs[..full * D].chunks_exact(B * D).zip(out.chunks_exact_mut(B * k)) {
+        for (xb, ob) in xs[..full * D]
+            .chunks_exact(B * D)
+            .zip(out.chunks_exact_mut(B * k))
+        {
             let mut xt = [[0.0; B]; D];
             for r in 0..B {
                 for a in 0..D {
@@ -109,7 +112,10 @@ impl Densities {
                 }
             }
         }
-        for (row, o) in xs[full * D..].chunks_exact(D).zip(out[full * k..].chunks_exact_mut(k)) {
+        for (row, o) in xs[full * D..]
+            .chunks_exact(D)
+            .zip(out[full * k..].chunks_exact_mut(k))
+        {
             for j in 0..k {
                 let mu = &self.means[j * D..(j + 1) * D];
                 let u = &self.inv[j * D * D..(j + 1) * D * D];
@@ -142,7 +148,11 @@ impl Densities {
                 }
                 let mut maha = 0.0;
                 for a in 0..d {
-                    let z: f64 = u[a * d..a * d + a + 1].iter().zip(&diff).map(|(p, q)| p * q).sum();
+                    let z: f64 = u[a * d..a * d + a + 1]
+                        .iter()
+                        .zip(&diff)
+                        .map(|(p, q)| p * q)
+                        .sum();
                     maha += z * z;
                 }
                 o[j] = self.log_norm[j] + offset[j] - 0.5 * maha;
@@ -161,12 +171,18 @@ mod tests {
             let mut cov = vec![0.0; d * d];
             for a in 0..d {
                 for b in 0..d {
-                    cov[a * d + b] = 0.3f64.powi((a as i32 - b as i32).abs()) * (1.0 + 0.1 * a as f64);
+                    cov[a * d + b] =
+                        0.3f64.powi((a as i32 - b as i32).abs()) * (1.0 + 0.1 * a as f64);
                 }
             }
-            let sym: Vec<f64> = (0..d * d).map(|i| 0.5 * (cov[i] + cov[(i % d) * d + i / d])).collect();
+            let sym: Vec<f64> = (0..d * d)
+                .map(|i| 0.5 * (cov[i] + cov[(i % d) * d + i / d]))
+                .collect();
             let comps: Vec<Gaussian> = (0..3)
-                .map(|j| Gaussian::new((0..d).map(|a| (a + j) as f64 * 0.7).collect(), &sym, 1e-6).unwrap())
+                .map(|j| {
+                    Gaussian::new((0..d).map(|a| (a + j) as f64 * 0.7).collect(), &sym, 1e-6)
+                        .unwrap()
+                })
                 .collect();
             let dens = Densities::new(&comps);
             let xs: Vec<f64> = (0..7 * d).map(|i| (i as f64 * 0.37).sin() * 3.0).collect();
@@ -177,7 +193,10 @@ mod tests {
                 for (j, g) in comps.iter().enumerate() {
                     let want = g.log_pdf(row, &mut s) + [0.0, 1.0, -2.0][j];
                     let got = out[i * 3 + j];
-                    assert!((got - want).abs() <= 1e-12 * want.abs().max(1.0), "d={d}: {got} vs {want}");
+                    assert!(
+                        (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+                        "d={d}: {got} vs {want}"
+                    );
                 }
             }
         }

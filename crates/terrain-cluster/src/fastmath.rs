@@ -7,8 +7,9 @@
 //! [`LogSum`] adds logarithms by multiplying mantissas and adding exponents,
 //! one `ln` per chunk of rows. Both agree with `std` to a few ulp (tests).
 
-const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+/// ln 2 = LN2_HI + LN2_LO, the high part with 20 trailing zero bits (fdlibm).
+const LN2_HI: f64 = 0.693_147_180_369_123_8;
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 const LOG2_E: f64 = std::f64::consts::LOG2_E;
 /// 1.5·2^52: adding and subtracting it rounds to the nearest integer.
 const ROUND: f64 = 6_755_399_441_055_744.0;
@@ -106,7 +107,14 @@ mod tests {
             let (a, b) = (exp_nonpositive(x), x.exp());
             worst = worst.max(((a - b) / b).abs());
         }
-        for x in [0.0, -0.0, -1e-300, -0.346_573_590_279_972_65, -0.346_573_590_279_972_7, -707.9] {
+        for x in [
+            0.0,
+            -0.0,
+            -1e-300,
+            -0.346_573_590_279_972_65,
+            -0.346_573_590_279_972_7,
+            -707.9,
+        ] {
             let (a, b) = (exp_nonpositive(x), x.exp());
             worst = worst.max(((a - b) / b).abs());
         }
@@ -124,11 +132,17 @@ mod tests {
 
     #[test]
     fn log_sum_matches_the_sum_of_logs() {
-        let z: Vec<f64> = (0..10_000).map(|i| 1e-300f64.max(((i as f64) * 0.77).sin().abs().powi(3))).collect();
+        let z: Vec<f64> = (0..10_000)
+            .map(|i| 1e-300f64.max(((i as f64) * 0.77).sin().abs().powi(3)))
+            .collect();
         let mut s = LogSum::new();
         z.iter().for_each(|&v| s.add(v));
         let want: f64 = z.iter().map(|v| v.ln()).sum();
-        assert!((s.value() - want).abs() <= 1e-12 * want.abs(), "{} vs {want}", s.value());
+        assert!(
+            (s.value() - want).abs() <= 1e-12 * want.abs(),
+            "{} vs {want}",
+            s.value()
+        );
         assert_eq!(LogSum::new().value(), 0.0);
     }
 }

@@ -6,7 +6,8 @@
 //!
 //! **Stopping rule (E23).** Stop when |L_t − L_{t−1}| ≤ ε·|L_{t−1}| (ε = 1e-3)
 //! or after `max_iter` (500, A28) M-steps. The printed test
-//! 1 − L_{t−1}/L_t < ε would stop at once on negative, increasing likelihoods.
+//! 1 − L_{t−1}/L_t < ε would stop at once on negative, increasing likelihoods;
+//! it is kept as [`StopRule::PrintedRatio`].
 //!
 //! The recorded `log_likelihood` holds L(θ_0), …, L(θ_T) for T M-steps: entry t
 //! equals `GaussianMixture(...).lower_bounds_[t] · n` of scikit-learn started
@@ -22,6 +23,41 @@ use crate::init::{kmeans_mixture, random_mixture};
 use crate::kmeans::KMeansInit;
 use crate::mixture::{GaussianMixture, gmm_e_step};
 use crate::posteriors::Posteriors;
+
+/// The EM stopping rule (E23), shared by GMM-EM and MRF-EM.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum StopRule {
+    /// |L_t − L_{t−1}| ≤ ε·|L_{t−1}| (E23, default).
+    #[default]
+    Relative,
+    /// The printed 1 − L_{t−1}/L_t < ε, kept to reproduce it: with negative,
+    /// increasing likelihoods the left side is negative and the run stops after
+    /// the first M-step.
+    PrintedRatio,
+}
+
+impl StopRule {
+    /// Whether to stop after `current` followed `previous`.
+    pub fn stops(self, previous: f64, current: f64, tol: f64) -> bool {
+        match self {
+            StopRule::Relative => (current - previous).abs() <= tol * previous.abs(),
+            StopRule::PrintedRatio => 1.0 - previous / current < tol,
+        }
+    }
+}
+
+/// Covariance of every component in the random init (A29: the thesis gives
+/// none).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum RandomCovariance {
+    /// The global ML covariance of the data (default).
+    #[default]
+    Global,
+    /// Its diagonal (the per-feature variances).
+    GlobalDiagonal,
+}
 
 /// How GMM-EM starts (§4.2, §6.4.1).
 #[derive(Debug, Clone, PartialEq)]
@@ -45,7 +81,8 @@ impl Default for GmmInit {
 }
 
 /// Parameters of [`GmmEm::fit`]. Defaults (from [`crate::defaults`]): k-means
-/// init, `max_iter` 500, `tol` 1e-3, `ridge` 1e-6, seed 0, one restart.
+/// init, `max_iter` 500, `tol` 1e-3, `ridge` 1e-6, seed 0, one restart, the
+/// E23 stopping rule, global covariances for the random init (A29).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GmmEmParams {
     /// Number of components, ≥ 1.
@@ -65,6 +102,10 @@ pub struct GmmEmParams {
     /// log-likelihood kept, ties to the lowest restart), ≥ 1. More than one needs
     /// a random init ([`GmmInit::Random`] or `KMeans(KMeansInit::Random)`).
     pub restarts: usize,
+    /// The stopping rule (E23).
+    pub stop_rule: StopRule,
+    /// Component covariances of [`GmmInit::Random`] (A29).
+    pub random_covariance: RandomCovariance,
 }
 
 impl GmmEmParams {
@@ -78,6 +119,8 @@ impl GmmEmParams {
             ridge: defaults::RIDGE,
             seed: defaults::SEED,
             restarts: defaults::RESTARTS,
+            stop_rule: StopRule::Relative,
+            random_covariance: RandomCovariance::Global,
         }
     }
 
@@ -234,7 +277,15 @@ fn initial_model(
     stream: u64,
 ) -> Result<GaussianMixture, ClusterError> {
     match &params.init {
-        GmmInit::Random => random_mixture(x, d, params.k, params.seed, stream, params.ridge),
+        GmmInit::Random => random_mixture(
+            x,
+            d,
+            params.k,
+            params.seed,
+            stream,
+            params.ridge,
+            params.random_covariance,
+        ),
         GmmInit::KMeans(init) => kmeans_mixture(
             x,
             d,
@@ -272,7 +323,7 @@ pub(crate) fn run(
         }
         if let Some(&prev) = history.last() {
             let prev: f64 = prev;
-            if (ll - prev).abs() <= params.tol * prev.abs() {
+            if params.stop_rule.stops(prev, ll, params.tol) {
                 history.push(ll);
                 converged = true;
                 break;
@@ -393,6 +444,21 @@ mod tests {
     }
 
     #[test]
+    fn the_printed_stopping_rule_stops_at_once() {
+        let x = data();
+        let p = GmmEmParams {
+            stop_rule: StopRule::PrintedRatio,
+            ..GmmEmParams::new(2).with_init(GmmInit::Random)
+        };
+        let g = GmmEm::fit(&x, 2, &p).unwrap();
+        assert!(g.converged);
+        assert_eq!(g.iterations, 1, "{:?}", g.log_likelihood);
+        assert!(StopRule::Relative.stops(-100.0, -100.05, 1e-3));
+        assert!(!StopRule::Relative.stops(-100.0, -99.0, 1e-3));
+        assert!(StopRule::PrintedRatio.stops(-100.0, -99.0, 1e-3));
+    }
+
+    #[test]
     fn k_one_is_a_single_gaussian_fit() {
         let x = data();
         let g = GmmEm::fit(&x, 2, &GmmEmParams::new(1).with_init(GmmInit::Random)).unwrap();
@@ -434,7 +500,7 @@ mod tests {
         let b = GmmEm::fit(&x, 2, &p).unwrap();
         assert_eq!(a, b);
         for r in 0..4 {
-            let init = random_mixture(&x, 2, 3, 0, r, 1e-6).unwrap();
+            let init = random_mixture(&x, 2, 3, 0, r, 1e-6, RandomCovariance::Global).unwrap();
             let one = run(&x, 2, init, &p).unwrap();
             assert!(a.final_log_likelihood() >= one.final_log_likelihood());
         }

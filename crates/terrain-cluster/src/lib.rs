@@ -71,18 +71,17 @@ mod posteriors;
 mod stats;
 
 pub use error::ClusterError;
-pub use gmm_em::{GmmEm, GmmEmParams, GmmInit};
+pub use gmm_em::{GmmEm, GmmEmParams, GmmInit, RandomCovariance, StopRule};
 pub use init::{
-    Init, InitParams, InitialModel, OutlierParams, OutlierRemoval, Pddp, PddpParams, Refinement,
-    knn_weights,
+    Init, InitParams, InitialModel, OutlierParams, OutlierRemoval, OutlierSide, Pddp, PddpOptions,
+    PddpParams, Refinement, SplitCriterion, SubclusterNeighbours, knn_weights,
 };
 pub use kmeans::{KMeans, KMeansInit, KMeansParams, kkz_seeds};
 pub use mcd::{EXACT_CANDIDATES, McdParams, McdSubset, UnivariateMcd};
 pub use mixture::GaussianMixture;
 pub use mrf_em::{
-    L2_DECREASE_TOLERANCE, MrfEm, MrfEmParams, MrfLabels, NeighbourKernel, NeighbourMixer,
-    neighbour_kernel,
+    Boundary, MrfEm, MrfEmParams, MrfLabels, NeighbourKernel, NeighbourMixer, neighbour_kernel,
 };
-pub use neighbour_size::{EvenRounding, NeighbourSize, NeighbourSizeParams};
+pub use neighbour_size::{EvenRounding, NeighbourCount, NeighbourSize, NeighbourSizeParams};
 pub use posteriors::Posteriors;
 pub use stats::chi2_quantile;

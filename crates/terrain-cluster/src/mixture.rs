@@ -1,14 +1,18 @@
 //! [`GaussianMixture`], the model shared by GMM-EM, MRF-EM and the
 //! initialisations, and the E-/M-step kernels both EM variants use.
 //!
-//! Densities are `terrain_dsp::Gaussian` log-densities through a Cholesky
-//! factor; posteriors are normalised in the log domain by
-//! `terrain_dsp::log_space` (ALGORITHMS.md §0, §4.2). The M-step uses the
-//! centred covariance form Σ_j = Σ_i w_ij (x_i−μ_j)(x_i−μ_j)ᵀ / Σ_i w_ij + reg·I
-//! (§4.2: the printed E[xxᵀ] − μμᵀ form cancels badly).
+//! Components are `terrain_dsp::Gaussian`s (Cholesky factors, ALGORITHMS.md
+//! §0); the E-step evaluates their log-densities in batches through the
+//! inverted factors (`density`, checked against `Gaussian::log_pdf`) and
+//! normalises in the log domain: shift by the row maximum, exponentiate, scale
+//! (the log-sum-exp of `terrain_dsp::log_space`, with one `exp` per entry
+//! instead of two; its edge cases go to `log_space::log_normalize`). The
+//! M-step uses the centred covariance form
+//! Σ_j = Σ_i w_ij (x_i−μ_j)(x_i−μ_j)ᵀ / Σ_i w_ij + reg·I, in two passes (§4.2:
+//! the printed E[xxᵀ] − μμᵀ form cancels badly).
 //!
 //! Both kernels run in parallel over fixed chunks of rows and reduce in chunk
-//! order ([`crate::par`]), so that their results do not depend on the number of
+//! order (`par`), so that their results do not depend on the number of
 //! threads.
 
 use rayon::prelude::*;
@@ -431,7 +435,10 @@ fn scatter_fixed<const D: usize>(xs: &[f64], ws: &[f64], means: &[f64], scatter:
         let mut mu = [0.0; D];
         mu.copy_from_slice(&means[j * D..(j + 1) * D]);
         let mut acc = [[[0.0; B]; D]; D];
-        for (xb, wb) in xs[..full * D].chunks_exact(B * D).zip(ws[..full * k].chunks_exact(B * k)) {
+        for (xb, wb) in xs[..full * D]
+            .chunks_exact(B * D)
+            .zip(ws[..full * k].chunks_exact(B * k))
+        {
             let mut c = [[0.0; B]; D];
             let mut wv = [0.0; B];
             for r in 0..B {
@@ -452,7 +459,10 @@ fn scatter_fixed<const D: usize>(xs: &[f64], ws: &[f64], means: &[f64], scatter:
                 }
             }
         }
-        for (row, wr) in xs[full * D..].chunks_exact(D).zip(ws[full * k..].chunks_exact(k)) {
+        for (row, wr) in xs[full * D..]
+            .chunks_exact(D)
+            .zip(ws[full * k..].chunks_exact(k))
+        {
             let wij = wr[j];
             let mut c = [0.0; D];
             for a in 0..D {

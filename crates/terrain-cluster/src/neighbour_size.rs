@@ -40,8 +40,20 @@ pub enum EvenRounding {
     Ceil,
 }
 
+/// What S_i counts (E29).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum NeighbourCount {
+    /// S_i = |V| = 2·l, both sides (E29, default).
+    #[default]
+    BothSides,
+    /// S_i = l, the printed argmax_l.
+    OneSide,
+}
+
 /// Parameters of [`NeighbourSize::estimate`]. Defaults: random k-means init with
-/// seed 0, confidence 0.95, ridge 1e-6, nearest-even rounding.
+/// seed 0, confidence 0.95, ridge 1e-6, nearest-even rounding (A34), S = 2l
+/// (E29).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NeighbourSizeParams {
     /// Number of clusters of the k-means run, ≥ 1.
@@ -56,6 +68,8 @@ pub struct NeighbourSizeParams {
     pub ridge: f64,
     /// Mapping of the mean to an even size.
     pub rounding: EvenRounding,
+    /// What S_i counts.
+    pub count: NeighbourCount,
 }
 
 impl NeighbourSizeParams {
@@ -68,6 +82,7 @@ impl NeighbourSizeParams {
             confidence: defaults::NEIGHBOUR_SIZE_CONFIDENCE,
             ridge: defaults::RIDGE,
             rounding: EvenRounding::Nearest,
+            count: NeighbourCount::BothSides,
         }
     }
 
@@ -161,7 +176,10 @@ impl NeighbourSize {
                     {
                         l += 1;
                     }
-                    2 * l
+                    match params.count {
+                        NeighbourCount::BothSides => 2 * l,
+                        NeighbourCount::OneSide => l,
+                    }
                 },
             )
             .collect();
@@ -269,6 +287,15 @@ mod tests {
                 .unwrap()
                 .size,
             2
+        );
+        let one = NeighbourSizeParams {
+            count: NeighbourCount::OneSide,
+            ..NeighbourSizeParams::new(2)
+        };
+        let r1 = NeighbourSize::from_labels(&x, 1, &[20], &labels, &one).unwrap();
+        assert_eq!(
+            r1.per_window,
+            want.iter().map(|s| s / 2).collect::<Vec<_>>()
         );
         // Sequence ends cap l: cut the path after window 2.
         let r = NeighbourSize::from_labels(&x, 1, &[3, 17], &labels, &NeighbourSizeParams::new(2))

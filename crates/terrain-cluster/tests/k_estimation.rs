@@ -378,4 +378,3 @@ fn literal_pm2000_bic_over_splits() {
     let literal = estimate_k_with(&input, &p).unwrap();
     assert!(literal.k >= corrected.k, "{} vs {}", literal.k, corrected.k);
 }
-

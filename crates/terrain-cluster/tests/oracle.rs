@@ -200,7 +200,11 @@ fn kmeans_matches_sklearn_lloyd() {
         }
         assert_eq!(km.iterations, c.n_iter, "{}", c.name);
         assert!(km.converged);
-        assert!((km.sse - c.inertia).abs() <= 1e-10 * c.inertia, "{}", c.name);
+        assert!(
+            (km.sse - c.inertia).abs() <= 1e-10 * c.inertia,
+            "{}",
+            c.name
+        );
         assert_eq!(kkz_seeds(&c.x, c.d, c.k).unwrap(), c.kkz, "{}", c.name);
     }
 }
@@ -241,10 +245,17 @@ fn gmm_em_matches_sklearn_per_iteration() {
             .collect();
         let m = max_rel(&means, &c.means, 1.0);
         let s = max_rel(&covs, &c.covariances, 1.0);
-        assert!(w <= 1e-11 && m <= 1e-11 && s <= 1e-11, "{}: {w:e} {m:e} {s:e}", c.name);
+        assert!(
+            w <= 1e-11 && m <= 1e-11 && s <= 1e-11,
+            "{}: {w:e} {m:e} {s:e}",
+            c.name
+        );
         assert_eq!(g.labels, c.labels, "{}", c.name);
         assert_eq!(g.posteriors.k(), c.k);
-        eprintln!("{}: log-likelihood {ll:e}, weights {w:e}, means {m:e}, covariances {s:e}", c.name);
+        eprintln!(
+            "{}: log-likelihood {ll:e}, weights {w:e}, means {m:e}, covariances {s:e}",
+            c.name
+        );
     }
 }
 
@@ -252,7 +263,13 @@ fn gmm_em_matches_sklearn_per_iteration() {
 fn chi2_quantiles_match_scipy() {
     for c in fixture().chi2 {
         let v = chi2_quantile(c.dof, c.q).unwrap();
-        assert!((v - c.value).abs() <= 1e-13 * c.value, "χ²_{{{},{}}}: {v} vs {}", c.dof, c.q, c.value);
+        assert!(
+            (v - c.value).abs() <= 1e-13 * c.value,
+            "χ²_{{{},{}}}: {v} vs {}",
+            c.dof,
+            c.q,
+            c.value
+        );
     }
 }
 
@@ -276,7 +293,12 @@ fn gaussian_kernel_matches_numpy() {
             }
         }
         for (a, b) in dense.iter().zip(&c.lambda) {
-            assert!((a - b).abs() <= 1e-14, "S = {} {:?}: {a} vs {b}", c.s, c.lengths);
+            assert!(
+                (a - b).abs() <= 1e-14,
+                "S = {} {:?}: {a} vs {b}",
+                c.s,
+                c.lengths
+            );
         }
     }
 }
@@ -284,11 +306,26 @@ fn gaussian_kernel_matches_numpy() {
 #[test]
 fn neighbour_size_matches_numpy() {
     for c in fixture().neighbour_size {
-        let r = NeighbourSize::from_labels(&c.x, c.d, &c.lengths, &c.labels, &NeighbourSizeParams::new(c.k)).unwrap();
+        let r = NeighbourSize::from_labels(
+            &c.x,
+            c.d,
+            &c.lengths,
+            &c.labels,
+            &NeighbourSizeParams::new(c.k),
+        )
+        .unwrap();
         assert_eq!(r.per_window, c.per_window, "{}", c.name);
         assert_eq!(r.size, c.size, "{}", c.name);
-        assert!((r.mean - c.mean).abs() <= 1e-12 * c.mean.max(1.0), "{}", c.name);
-        assert!((r.threshold - c.threshold).abs() <= 1e-10 * c.threshold, "{}", c.name);
+        assert!(
+            (r.mean - c.mean).abs() <= 1e-12 * c.mean.max(1.0),
+            "{}",
+            c.name
+        );
+        assert!(
+            (r.threshold - c.threshold).abs() <= 1e-10 * c.threshold,
+            "{}",
+            c.name
+        );
     }
 }
 
@@ -320,10 +357,18 @@ fn univariate_mcd_and_outliers_match_the_numpy_brute_force() {
             ("raw variance", m.raw_variance, c.raw_variance),
             ("variance", m.variance, c.variance),
             ("mean", m.mean, c.mean),
-            ("reweighted variance", m.reweighted_variance, c.reweighted_variance),
+            (
+                "reweighted variance",
+                m.reweighted_variance,
+                c.reweighted_variance,
+            ),
             ("threshold", m.threshold, c.threshold),
         ] {
-            assert!((a - b).abs() <= 1e-12 * b.abs(), "{} {what}: {a} vs {b}", c.name);
+            assert!(
+                (a - b).abs() <= 1e-12 * b.abs(),
+                "{} {what}: {a} vs {b}",
+                c.name
+            );
         }
         let flags: Vec<bool> = values
             .iter()
@@ -363,6 +408,9 @@ fn mrf_em_matches_the_numpy_transcription() {
             c.name
         );
         assert_eq!(m.labels, c.labels, "{}", c.name);
-        eprintln!("{}: objective {obj:e}, means {mu:e}, covariances {sg:e}, priors {pr:e}", c.name);
+        eprintln!(
+            "{}: objective {obj:e}, means {mu:e}, covariances {sg:e}, priors {pr:e}",
+            c.name
+        );
     }
 }

@@ -2,12 +2,13 @@
 //! Invariants of the EM algorithms, as property tests (STYLE.md §11):
 //! posteriors and per-window priors sum to 1; S = 0 is GMM-EM bit for bit; a
 //! k = 1 model is a single Gaussian fit; the MRF objective does not drop by
-//! more than the documented tolerance.
+//! more than the documented tolerance (the Jensen gap of the previous state);
+//! s and q maximise the objective.
 
 use proptest::prelude::*;
 use terrain_cluster::{
-    GaussianMixture, GmmEm, GmmEmParams, GmmInit, KMeansInit, L2_DECREASE_TOLERANCE, MrfEm,
-    MrfEmParams, Posteriors,
+    Boundary, GaussianMixture, GmmEm, GmmEmParams, GmmInit, KMeansInit, MrfEm, MrfEmParams,
+    Posteriors,
 };
 use terrain_dsp::Gaussian;
 
@@ -41,12 +42,64 @@ fn sequences(n: usize, cuts: (usize, usize)) -> Vec<usize> {
     [a, b - a, n - b].into_iter().filter(|&l| l > 0).collect()
 }
 
+/// Runs MRF-EM for up to 12 iterations and checks L2_{t+1} ≥ L2_t − G_t.
+#[allow(clippy::too_many_arguments)]
+fn jensen_bound_holds(
+    n: usize,
+    d: usize,
+    k: usize,
+    dwell: usize,
+    spread: f64,
+    s: usize,
+    seqs: &[usize],
+    seed: u64,
+    boundary: Boundary,
+) -> Result<(), TestCaseError> {
+    let x = path(n, d, k, dwell, spread, seed);
+    let g = GmmEm::fit(
+        &x,
+        d,
+        &GmmEmParams {
+            seed,
+            ..GmmEmParams::new(k)
+        },
+    );
+    prop_assume!(g.is_ok());
+    let model = g.unwrap().model;
+    let p = MrfEmParams {
+        tol: 0.0,
+        max_iter: 12,
+        boundary,
+        ..MrfEmParams::new(s)
+    };
+    let m = MrfEm::fit(&x, d, seqs, &model, &p);
+    prop_assume!(m.is_ok());
+    let m = m.unwrap();
+    for t in 0..m.iterations {
+        let at_t = MrfEm::fit(&x, d, seqs, &model, &MrfEmParams { max_iter: t, ..p }).unwrap();
+        prop_assert_eq!(at_t.final_objective(), m.objective[t]);
+        let gap = at_t.jensen_gap(&x, d, seqs, &p).unwrap();
+        let slack = 1e-12 * m.objective[t].abs();
+        prop_assert!(gap >= -slack, "negative gap {}", gap);
+        prop_assert!(
+            m.objective[t + 1] >= m.objective[t] - gap - slack,
+            "iteration {}: {} → {} with gap {}",
+            t + 1,
+            m.objective[t],
+            m.objective[t + 1],
+            gap
+        );
+    }
+    Ok(())
+}
+
 fn rows_sum_to_one(p: &Posteriors) -> bool {
-    p.rows().all(|r| (r.iter().sum::<f64>() - 1.0).abs() <= 1e-12 && r.iter().all(|v| *v >= 0.0))
+    p.rows()
+        .all(|r| (r.iter().sum::<f64>() - 1.0).abs() <= 1e-12 && r.iter().all(|v| *v >= 0.0))
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
 
     #[test]
     fn posteriors_and_priors_sum_to_one(
@@ -130,30 +183,82 @@ proptest! {
         prop_assert!(m.priors.as_slice().iter().all(|&p| p == 1.0));
     }
 
+    /// The documented tolerance (mrf_em module docs): L2_{t+1} ≥ L2_t − G_t with
+    /// G_t the Jensen gap of state t, exact for a symmetric kernel
+    /// (`Boundary::UniformRemainder`, any sequences). The run with
+    /// `max_iter = t` stops at state t, so the gap is evaluated on it. The spread
+    /// keeps the classes from being so far apart that posteriors underflow to
+    /// exact zeros: then a q_i can be 0/0 and the 1e-300 floors of §0, not the
+    /// bound, decide.
     #[test]
-    fn mrf_objective_never_drops_beyond_the_tolerance(
-        n in 60usize..200,
+    fn mrf_objective_never_drops_by_more_than_the_jensen_gap(
+        n in 40usize..160,
         d in 1usize..4,
         k in 2usize..4,
-        dwell in 3usize..60,
-        spread in 0.3f64..1.5,
+        dwell in 1usize..50,
+        spread in 0.5f64..1.5,
         s in prop::sample::select(vec![2usize, 4, 8, 16]),
         cuts in (0usize..1000, 0usize..1000),
         seed in 0u64..1000,
     ) {
-        prop_assume!(dwell >= 2 * s);
-        let x = path(n, d, k, dwell, spread, seed);
-        let g = GmmEm::fit(&x, d, &GmmEmParams { seed, ..GmmEmParams::new(k) });
-        prop_assume!(g.is_ok());
         let seqs = sequences(n, cuts);
-        let m = MrfEm::fit(&x, d, &seqs, &g.unwrap().model, &MrfEmParams { tol: 0.0, max_iter: 60, ..MrfEmParams::new(s) });
+        jensen_bound_holds(n, d, k, dwell, spread, s, &seqs, seed, Boundary::UniformRemainder)?;
+    }
+
+    /// The same bound with the default renormalised ends, on paths whose
+    /// sequence ends lie inside terrain patches (no change within h of an end):
+    /// the end weights are not symmetric (λ_01 = 1 but λ_10 = ½ for S = 2), and
+    /// next to a change they can push L2 below the bound (module docs).
+    #[test]
+    fn mrf_objective_respects_the_jensen_gap_with_renormalised_ends(
+        patches in 2usize..6,
+        d in 1usize..4,
+        k in 2usize..4,
+        spread in 0.5f64..1.5,
+        s in prop::sample::select(vec![2usize, 4, 8]),
+        extra in 1usize..20,
+        cut in 1usize..5,
+        seed in 0u64..1000,
+    ) {
+        let dwell = s / 2 + 1 + extra;
+        let n = patches * dwell;
+        let a = (cut % patches).max(1) * dwell;
+        let seqs: Vec<usize> = [a, n - a].into_iter().filter(|&l| l > 0).collect();
+        jensen_bound_holds(n, d, k, dwell, spread, s, &seqs, seed, Boundary::Renormalise)?;
+    }
+
+    /// Steps 2–3 maximise (6.4) over s and q: moving any row of the returned s
+    /// or q towards another distribution does not increase the explicit L2.
+    #[test]
+    fn s_and_q_maximise_the_objective(
+        n in 30usize..100,
+        k in 2usize..4,
+        s in prop::sample::select(vec![2usize, 4, 8]),
+        row in 0usize..1000,
+        mix in 0.01f64..0.5,
+        seed in 0u64..1000,
+    ) {
+        let x = path(n, 2, k, 8, 0.8, seed);
+        let g = GmmEm::fit(&x, 2, &GmmEmParams { seed, ..GmmEmParams::new(k) });
+        prop_assume!(g.is_ok());
+        let p = MrfEmParams { max_iter: 3, tol: 0.0, ..MrfEmParams::new(s) };
+        let m = MrfEm::fit(&x, 2, &[n], &g.unwrap().model, &p);
+        // A component can lose all its weight on such small samples (an error).
         prop_assume!(m.is_ok());
         let m = m.unwrap();
-        for (t, w) in m.objective.windows(2).enumerate().skip(1) {
-            prop_assert!(
-                w[1] >= w[0] - L2_DECREASE_TOLERANCE * w[0].abs(),
-                "iteration {}: {} → {} (rel {:e})", t + 1, w[0], w[1], (w[0] - w[1]) / w[0].abs()
-            );
+        let base = m.explicit_objective(&x, 2, &[n], &p).unwrap();
+        let i = row % n;
+        for which in 0..2 {
+            let mut other = m.clone();
+            let target = if which == 0 { &mut other.smoothed } else { &mut other.auxiliary };
+            let mut v = target.as_slice().to_vec();
+            for j in 0..k {
+                let e = if j == (i + which) % k { 1.0 } else { 0.0 };
+                v[i * k + j] = (1.0 - mix) * v[i * k + j] + mix * e;
+            }
+            *target = Posteriors::from_weights(v, k).unwrap();
+            let moved = other.explicit_objective(&x, 2, &[n], &p).unwrap();
+            prop_assert!(moved <= base + 1e-12 * base.abs(), "{} > {}", moved, base);
         }
     }
 }

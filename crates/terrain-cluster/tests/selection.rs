@@ -225,6 +225,33 @@ fn das_selection_as_a_feature_configuration() {
     assert_eq!(back, features);
 }
 
+/// A two-channel DAS stack (az then ax, 64 bins each): the selection names
+/// the channel of each kept bin.
+#[test]
+fn multi_channel_stack_selection() {
+    let n = 300;
+    let x = structured(n, 128, &[10, 64 + 5], 2, 30, 5);
+    let p = MiBackwardParams {
+        r: 126,
+        target: 2,
+        ..MiBackwardParams::new(2)
+    };
+    let sel = MiBackward::run(&x, 128, &[n], &p).unwrap();
+    assert_eq!(sel.selected, vec![10, 69]);
+    assert_eq!(sel.steps.len(), 1);
+    let base = FeatureConfig {
+        channels: vec![terrain_dsp::Channel::Az, terrain_dsp::Channel::Ax],
+        features: FeatureKind::Das,
+        ..FeatureConfig::default()
+    };
+    let features = sel.to_features(base).unwrap();
+    assert_eq!(features.names, vec!["az.das10", "ax.das5"]);
+    assert_eq!(
+        features.bands_hz,
+        vec![10.0 * 100.0 / 128.0, 5.0 * 100.0 / 128.0]
+    );
+}
+
 #[test]
 fn selection_is_deterministic_for_a_seed() {
     let n = 200;

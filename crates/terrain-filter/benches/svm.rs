@@ -11,6 +11,12 @@
 //! scikit-learn counterpart is `benches/python/svm_predict_proba.py`.
 //! Targets: ≤ 30 µs per window, ≥ 5× faster than scikit-learn's `predict_proba`.
 //!
+//! Besides criterion's wall-clock estimates, each model prints two numbers that
+//! hold up on a shared, loaded machine: the thread's on-CPU time per posterior
+//! over 20 000 calls (`/proc/thread-self/schedstat`, Linux), and the best
+//! per-call wall time over batches of 20 calls (the least disturbed batch).
+//! `benches/python/svm_predict_proba.py` prints the same two for scikit-learn.
+//!
 //! Run: `CARGO_TARGET_DIR=/work/targets/svm cargo bench -p terrain-filter --bench svm`.
 
 // Bench code: a failed unwrap is a failed run with a location.
@@ -87,6 +93,43 @@ fn fitted(f: &Features) -> Svm {
     svm
 }
 
+/// On-CPU time of this thread, ns (Linux; `None` elsewhere).
+fn thread_cpu_ns() -> Option<u64> {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
+}
+
+/// Prints on-CPU µs per posterior and the best wall µs per call over batches of 20.
+fn steady_state(name: &str, svm: &Svm, f: &Features) {
+    let mut scratch = vec![0.0; svm.scratch_len()];
+    let mut out = vec![0.0; svm.n_classes()];
+    let n = 20_000;
+    let mut rows = f.x.chunks_exact(f.dim).cycle();
+    let cpu0 = thread_cpu_ns();
+    let mut best = f64::INFINITY;
+    for _ in 0..n / 20 {
+        let t = Instant::now();
+        for _ in 0..20 {
+            svm.posterior(black_box(rows.next().unwrap()), &mut scratch, &mut out)
+                .unwrap();
+            black_box(&out);
+        }
+        best = best.min(t.elapsed().as_secs_f64() / 20.0);
+    }
+    let cpu = match (cpu0, thread_cpu_ns()) {
+        (Some(a), Some(b)) => format!("{:.2} µs", (b - a) as f64 / n as f64 / 1e3),
+        _ => "n/a".into(),
+    };
+    eprintln!(
+        "svm_posterior/{name}: on-CPU {cpu} per window, best batch {:.2} µs per window",
+        best * 1e6
+    );
+}
+
 fn bench_posterior(c: &mut Criterion) {
     let dir = data_dir();
     eprintln!("svm bench data: {}", dir.display());
@@ -104,6 +147,7 @@ fn bench_posterior(c: &mut Criterion) {
                 continue;
             }
             svm.set_coupling(coupling);
+            steady_state(&format!("{name}/{label}"), &svm, &f);
             let mut rows = f.x.chunks_exact(f.dim).cycle();
             group.bench_function(format!("{name}/{label}"), |b| {
                 b.iter(|| {

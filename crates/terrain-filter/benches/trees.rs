@@ -155,14 +155,14 @@ fn split(data: &Dataset, channels: Vec<Channel>, hop: usize) -> Split {
         test_x: Vec::new(),
         test_y: Vec::new(),
     };
-    for i in 0..set.len() {
-        if held_out(set.run[i]) {
+    for (i, (&label, &run)) in y.iter().zip(&set.run).enumerate() {
+        if held_out(run) {
             s.test_x.extend_from_slice(set.row(i));
-            s.test_y.push(y[i]);
+            s.test_y.push(label);
         } else {
             s.train_x.extend_from_slice(set.row(i));
-            s.train_y.push(y[i]);
-            s.train_g.push(set.run[i]);
+            s.train_y.push(label);
+            s.train_g.push(run);
         }
     }
     let z = ZScore::fit(&s.train_x, d).unwrap();

@@ -60,7 +60,9 @@ fn fit(x: &[f64], dim: usize, y: &[u32], k: usize, params: &SvmParams) -> Svm {
 
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
 }
 
 /// Decision values, support vectors, coefficients and ρ of every pairwise
@@ -105,10 +107,19 @@ fn pairwise_machines_match_sklearn() {
              |Δ coef| {d_coef:.1e} ({d_coef_f64:.1e}), |Δ rho| {d_rho:.1e} ({d_rho_f64:.1e})"
         );
         assert!(d_dec < 1e-6, "{name}: decision values off by {d_dec:e}");
-        assert!(d_coef < 1e-6 * case.c, "{name}: dual_coef off by {d_coef:e}");
+        assert!(
+            d_coef < 1e-6 * case.c,
+            "{name}: dual_coef off by {d_coef:e}"
+        );
         assert!(d_rho < 1e-6, "{name}: rho off by {d_rho:e}");
-        assert!(d_dec_f64 < 1e-8, "{name}: decision vs f64 optimum {d_dec_f64:e}");
-        assert!(d_coef_f64 < 1e-8, "{name}: dual_coef vs f64 optimum {d_coef_f64:e}");
+        assert!(
+            d_dec_f64 < 1e-8,
+            "{name}: decision vs f64 optimum {d_dec_f64:e}"
+        );
+        assert!(
+            d_coef_f64 < 1e-8,
+            "{name}: dual_coef vs f64 optimum {d_coef_f64:e}"
+        );
         assert!(d_rho_f64 < 1e-8, "{name}: rho vs f64 optimum {d_rho_f64:e}");
         assert!(svm.report().pairs.iter().all(|r| r.converged));
     }
@@ -162,7 +173,12 @@ fn exact_coupling_matches_numpy() {
         let mut p = vec![0.0; case.k];
         couple(Coupling::Exact, &case.r, case.k, &mut scratch, &mut p).unwrap();
         for (a, b) in p.iter().zip(&case.exact) {
-            assert!((a - b).abs() < 1e-10, "{}: {p:?} vs {:?}", case.name, case.exact);
+            assert!(
+                (a - b).abs() < 1e-10,
+                "{}: {p:?} vs {:?}",
+                case.name,
+                case.exact
+            );
         }
     }
 }
@@ -177,7 +193,14 @@ fn libsvm_iteration_matches_its_transcription_and_the_exact_solution() {
     for case in &cases.cases {
         let mut scratch = vec![0.0; coupling_scratch_len(case.k)];
         let mut p = vec![0.0; case.k];
-        couple(Coupling::LibsvmIteration, &case.r, case.k, &mut scratch, &mut p).unwrap();
+        couple(
+            Coupling::LibsvmIteration,
+            &case.r,
+            case.k,
+            &mut scratch,
+            &mut p,
+        )
+        .unwrap();
         for ((a, b), e) in p.iter().zip(&case.libsvm_iteration).zip(&case.exact) {
             assert!((a - b).abs() < 1e-12, "{}: {p:?}", case.name);
             assert!((a - e).abs() <= case.iteration_bound, "{}", case.name);
@@ -262,7 +285,10 @@ fn grouped_folds_change_only_the_sigmoids() {
     assert_ne!(a.sigmoids(), b.sigmoids());
     let pa = a.predict_batch(&case.x_test).unwrap();
     let pb = b.predict_batch(&case.x_test).unwrap();
-    let max_dp = pa.iter().zip(&pb).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    let max_dp = pa
+        .iter()
+        .zip(&pb)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
     assert!(max_dp < 0.1, "{max_dp}");
 }
 

@@ -52,10 +52,20 @@ pub struct RunArgs {
     #[arg(long, value_name = "OUT", requires = "replay", help_heading = "Replay")]
     pub out: Option<PathBuf>,
     /// IMU topic of an MCAP input (default: the one sensor_msgs/msg/Imu topic).
-    #[arg(long, value_name = "TOPIC", requires = "replay", help_heading = "Replay")]
+    #[arg(
+        long,
+        value_name = "TOPIC",
+        requires = "replay",
+        help_heading = "Replay"
+    )]
     pub topic: Option<String>,
     /// Pace: 1.0 replays at the recorded speed (default: as fast as possible).
-    #[arg(long, value_name = "FACTOR", requires = "replay", help_heading = "Replay")]
+    #[arg(
+        long,
+        value_name = "FACTOR",
+        requires = "replay",
+        help_heading = "Replay"
+    )]
     pub rate: Option<f64>,
     /// Also publish the estimates (and status) on iceoryx2.
     #[arg(long, requires = "replay", help_heading = "Replay")]

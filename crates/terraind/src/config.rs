@@ -404,7 +404,13 @@ impl Config {
         let l = &self.limits;
         check_range("limits.imu_buffer", l.imu_buffer, 16, 1 << 16, " samples")?;
         check_range("limits.imu_max_publishers", l.imu_max_publishers, 1, 64, "")?;
-        check_range("limits.imu_max_subscribers", l.imu_max_subscribers, 1, 64, "")?;
+        check_range(
+            "limits.imu_max_subscribers",
+            l.imu_max_subscribers,
+            1,
+            64,
+            "",
+        )?;
         check_range("limits.estimate_history", l.estimate_history, 0, 1024, "")?;
         check_range("limits.subscriber_buffer", l.subscriber_buffer, 1, 4096, "")?;
         check_range("limits.max_subscribers", l.max_subscribers, 1, 256, "")?;
@@ -433,7 +439,10 @@ impl Config {
         if !(g.filter_reset_after_s.is_finite() && g.filter_reset_after_s > 0.0) {
             return Err(invalid(
                 "ingest.filter_reset_after_s",
-                format!("{} must be a positive number of seconds", g.filter_reset_after_s),
+                format!(
+                    "{} must be a positive number of seconds",
+                    g.filter_reset_after_s
+                ),
             ));
         }
         check_range("status_period_ms", self.status_period_ms, 10, 60_000, " ms")?;
@@ -441,17 +450,29 @@ impl Config {
             return Err(invalid("log", "is empty (use e.g. \"info\")".to_string()));
         }
         let r = &self.record;
-        check_range("record.queue_capacity", r.queue_capacity, 16, 1 << 24, " items")?;
+        check_range(
+            "record.queue_capacity",
+            r.queue_capacity,
+            16,
+            1 << 24,
+            " items",
+        )?;
         check_range("record.chunk_kb", r.chunk_kb, 1, 64 << 10, " KiB")?;
         check_range("record.flush_ms", r.flush_ms, 1, 60_000, " ms")?;
         if r.rotate_mb != 0 && r.rotate_mb > 1 << 20 {
             return Err(invalid(
                 "record.rotate_mb",
-                format!("{} must be at most 1048576 (1 TiB), or 0 for never", r.rotate_mb),
+                format!(
+                    "{} must be at most 1048576 (1 TiB), or 0 for never",
+                    r.rotate_mb
+                ),
             ));
         }
         if r.rotate_s != 0 && r.rotate_s < 1 {
-            return Err(invalid("record.rotate_s", format!("{} must be ≥ 1", r.rotate_s)));
+            return Err(invalid(
+                "record.rotate_s",
+                format!("{} must be ≥ 1", r.rotate_s),
+            ));
         }
         // The writer's own rules (prefix, sizes) with its messages.
         let dir = r.dir.clone().unwrap_or_else(|| PathBuf::from("."));
@@ -511,11 +532,23 @@ mod tests {
             ("[services]\nimu = \"\"", "services.imu"),
             ("[services]\nstatus = \"terrain/imu\"", "services.status"),
             ("[limits]\nimu_buffer = 4", "limits.imu_buffer"),
-            ("[limits]\nimu_max_publishers = 0", "limits.imu_max_publishers"),
-            ("[limits]\nimu_max_subscribers = 0", "limits.imu_max_subscribers"),
-            ("[limits]\nestimate_history = 2000", "limits.estimate_history"),
+            (
+                "[limits]\nimu_max_publishers = 0",
+                "limits.imu_max_publishers",
+            ),
+            (
+                "[limits]\nimu_max_subscribers = 0",
+                "limits.imu_max_subscribers",
+            ),
+            (
+                "[limits]\nestimate_history = 2000",
+                "limits.estimate_history",
+            ),
             ("[limits]\nestimate_history = 65", "limits.estimate_history"),
-            ("[limits]\nsubscriber_buffer = 0", "limits.subscriber_buffer"),
+            (
+                "[limits]\nsubscriber_buffer = 0",
+                "limits.subscriber_buffer",
+            ),
             ("[limits]\nmax_subscribers = 0", "limits.max_subscribers"),
             ("[limits]\nmax_nodes = 1", "limits.max_nodes"),
             ("[wait]\nsleep_us = 0", "wait.sleep_us"),
@@ -524,7 +557,10 @@ mod tests {
             ("[ingest]\ndrift_tolerance = nan", "ingest.drift_tolerance"),
             ("[ingest]\ndrift_samples = 2", "ingest.drift_samples"),
             ("[ingest]\nresync_after = 0", "ingest.resync_after"),
-            ("[ingest]\nfilter_reset_after_s = -1.0", "ingest.filter_reset_after_s"),
+            (
+                "[ingest]\nfilter_reset_after_s = -1.0",
+                "ingest.filter_reset_after_s",
+            ),
             ("status_period_ms = 1", "status_period_ms"),
             ("log = \" \"", "log"),
             ("[record]\nqueue_capacity = 1", "record.queue_capacity"),

@@ -286,7 +286,14 @@ mod tests {
         }
         let n = c.counters();
         assert_eq!((n.samples_in, n.accepted), (100, 100));
-        assert_eq!(n, IngestCounters { samples_in: 100, accepted: 100, ..Default::default() });
+        assert_eq!(
+            n,
+            IngestCounters {
+                samples_in: 100,
+                accepted: 100,
+                ..Default::default()
+            }
+        );
         assert!(!c.degraded());
     }
 
@@ -314,7 +321,8 @@ mod tests {
         assert_eq!(n.invalid_flags, 1);
         assert_eq!(n.duplicate, 1);
         assert_eq!(n.time_backwards, 1);
-        assert_eq!(n.gap, 1);
+        // 0 → 2P (the NaN at P was dropped) and 2P → 5P.
+        assert_eq!(n.gap, 2);
         assert_eq!(n.seq_lost, 3);
         assert_eq!(n.accepted, 3);
         assert_eq!(n.samples_in, 7);
@@ -332,7 +340,10 @@ mod tests {
         assert_eq!(c.check(&s(2, 2 * P)), Verdict::Accept);
         assert_eq!(c.check(&s(3, 3 * P)), Verdict::Accept);
         let n = c.counters();
-        assert_eq!((n.time_backwards, n.time_rebases, n.seq_restarts), (3, 1, 1));
+        assert_eq!(
+            (n.time_backwards, n.time_rebases, n.seq_restarts),
+            (3, 1, 1)
+        );
         assert!(c.degraded());
     }
 

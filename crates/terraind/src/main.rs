@@ -8,6 +8,7 @@
 
 mod cli;
 mod commands;
+mod plots;
 mod progress;
 mod run;
 

@@ -16,6 +16,8 @@ use crate::ingest::{CheckParams, Fault, IngestCounters, SampleChecker, Verdict};
 
 /// What one sample did.
 #[derive(Debug)]
+// Boxing the estimate would allocate once per window; it is moved, not stored.
+#[allow(clippy::large_enum_variant)]
 pub enum Step {
     /// Rejected by the checks (counted).
     Rejected(Fault),
@@ -26,7 +28,7 @@ pub enum Step {
     /// [`Pipeline::window_features`].
     Window(TerrainEstimate),
     /// Accepted, but the engine failed on it (counted; the stream goes on).
-    EngineFailed(EngineError),
+    EngineFailed(Box<EngineError>),
 }
 
 /// Checks + engine; see the module docs.
@@ -97,7 +99,7 @@ impl Pipeline {
             }
             Err(e) => {
                 self.engine_errors += 1;
-                Step::EngineFailed(e)
+                Step::EngineFailed(Box::new(e))
             }
         }
     }

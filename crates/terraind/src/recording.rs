@@ -112,7 +112,8 @@ impl RecordContext {
                 len,
                 values,
             } => {
-                let (offset, total, len) = (usize::from(offset), usize::from(total), usize::from(len));
+                let (offset, total, len) =
+                    (usize::from(offset), usize::from(total), usize::from(len));
                 let window = (window_start_ns, window_end_ns);
                 if offset == 0 {
                     self.features_window = Some(window);
@@ -318,7 +319,11 @@ mod tests {
     #[test]
     fn items_stay_small() {
         // The queue holds `capacity` of these: keep the daemon's RSS small.
-        assert!(size_of::<RecordItem>() <= 344, "{}", size_of::<RecordItem>());
+        assert!(
+            size_of::<RecordItem>() <= 344,
+            "{}",
+            size_of::<RecordItem>()
+        );
     }
 
     #[test]

@@ -56,9 +56,7 @@ impl ReplayOutput {
     pub fn from_path(path: &Path) -> Result<Self, Error> {
         match path.extension().and_then(|e| e.to_str()) {
             Some(e) if e.eq_ignore_ascii_case("csv") => Ok(ReplayOutput::Csv(path.to_path_buf())),
-            Some(e) if e.eq_ignore_ascii_case("mcap") => {
-                Ok(ReplayOutput::Mcap(path.to_path_buf()))
-            }
+            Some(e) if e.eq_ignore_ascii_case("mcap") => Ok(ReplayOutput::Mcap(path.to_path_buf())),
             _ => Err(Error::Config {
                 field: "out",
                 reason: format!(
@@ -284,11 +282,13 @@ impl ReplayReport {
 enum Sink {
     None,
     Csv(BufWriter<File>, PathBuf),
-    Mcap {
-        writer: Option<LogWriter>,
-        ctx: RecordContext,
-        path: PathBuf,
-    },
+    Mcap(Box<McapSink>),
+}
+
+struct McapSink {
+    writer: LogWriter,
+    ctx: RecordContext,
+    path: PathBuf,
 }
 
 struct Publisher {
@@ -315,7 +315,7 @@ struct Run<'a> {
     seq: u64,
 }
 
-fn io_err(path: &Path, op: &'static str) -> impl Fn(std::io::Error) -> Error + '_ {
+fn io_err<'p>(path: &'p Path, op: &'static str) -> impl Fn(std::io::Error) -> Error + 'p {
     move |error| Error::Io {
         path: path.to_path_buf(),
         op,
@@ -325,7 +325,11 @@ fn io_err(path: &Path, op: &'static str) -> impl Fn(std::io::Error) -> Error + '
 
 /// Whether `path` is an MCAP input (a directory, `.mcap`, or the MCAP magic).
 fn is_mcap(path: &Path) -> bool {
-    if path.is_dir() || path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
+    if path.is_dir()
+        || path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+    {
         return true;
     }
     let mut magic = [0u8; 8];
@@ -348,11 +352,11 @@ pub fn run(job: &ReplayJob, stop: Option<&AtomicBool>) -> Result<ReplayReport, E
             write_csv_header(&mut w, &class_names).map_err(io_err(path, "write"))?;
             Sink::Csv(w, path.clone())
         }
-        ReplayOutput::Mcap(path) => Sink::Mcap {
-            writer: Some(mcap_writer(path, job.compression)?),
+        ReplayOutput::Mcap(path) => Sink::Mcap(Box::new(McapSink {
+            writer: mcap_writer(path, job.compression)?,
             ctx: RecordContext::new(class_names.clone(), model.features.column_names()),
             path: path.clone(),
-        },
+        })),
     };
     let publisher = match &job.publish {
         None => None,
@@ -415,14 +419,23 @@ impl Run<'_> {
                 path: path.clone(),
                 detail: format!(
                     "the model uses angular rates ({}) but the file has no gx,gy,gz (or wx,wy,wz) columns",
-                    gyro_used.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(",")
+                    gyro_used
+                        .iter()
+                        .map(|c| c.to_string())
+                        .collect::<Vec<_>>()
+                        .join(",")
                 ),
             });
         }
         self.report.inputs.push(path.clone());
-        let flags = ImuSample::ACCEL_VALID | if csv.has_gyro { ImuSample::GYRO_VALID } else { 0 };
+        let flags = ImuSample::ACCEL_VALID
+            | if csv.has_gyro {
+                ImuSample::GYRO_VALID
+            } else {
+                0
+            };
         for (i, r) in csv.samples.iter().enumerate() {
-            if i % 4096 == 0 && self.stopped() {
+            if i.is_multiple_of(4096) && self.stopped() {
                 break;
             }
             let s = ImuSample {
@@ -469,7 +482,7 @@ impl Run<'_> {
             while let Some(m) = cursor.next_message() {
                 let m = m?;
                 n += 1;
-                if n % 4096 == 0 && self.stopped() {
+                if n.is_multiple_of(4096) && self.stopped() {
                     break;
                 }
                 let imu = match decode_imu(m.data) {
@@ -505,9 +518,9 @@ impl Run<'_> {
 
     fn bad_message(&mut self, text: String) {
         if self.report.bad_messages == 0 {
-            self.report
-                .warnings
-                .push(format!("skipped an IMU message that does not decode: {text}"));
+            self.report.warnings.push(format!(
+                "skipped an IMU message that does not decode: {text}"
+            ));
         }
         self.report.bad_messages += 1;
     }
@@ -544,13 +557,8 @@ impl Run<'_> {
         }
         self.pace(s.timestamp_ns);
         let received = Instant::now();
-        if let Sink::Mcap {
-            writer: Some(w),
-            ctx,
-            ..
-        } = &mut self.sink
-        {
-            ctx.write_imu(w, log_time_ns, s)?;
+        if let Sink::Mcap(m) = &mut self.sink {
+            m.ctx.write_imu(&mut m.writer, log_time_ns, s)?;
         }
         let mut estimate = match self.pipeline.push(s) {
             Step::Window(e) => e,
@@ -567,21 +575,17 @@ impl Run<'_> {
             Sink::Csv(w, path) => {
                 write_csv_row(w, &self.class_names, &estimate).map_err(io_err(path, "write"))?;
             }
-            Sink::Mcap {
-                writer: Some(w),
-                ctx,
-                ..
-            } => {
-                ctx.write_features_values(
-                    w,
+            Sink::Mcap(m) => {
+                m.ctx.write_features_values(
+                    &mut m.writer,
                     log_time_ns,
                     estimate.window_start_ns,
                     estimate.window_end_ns,
                     self.pipeline.window_features(),
                 )?;
-                w.write_record(log_time_ns, &ctx.estimate_record(&estimate))?;
+                let record = m.ctx.estimate_record(&estimate);
+                m.writer.write_record(log_time_ns, &record)?;
             }
-            Sink::Mcap { writer: None, .. } => {}
         }
         if let Some(p) = self.publisher.as_mut() {
             let done = Instant::now();
@@ -592,7 +596,8 @@ impl Run<'_> {
                 Err(_) => p.counters.fault_publish += 1,
             }
             p.counters.estimates_degraded += u64::from(estimate.degraded());
-            p.histograms.record(estimate.latency_ns, estimate.latency_ns);
+            p.histograms
+                .record(estimate.latency_ns, estimate.latency_ns);
             self.publish_status_if_due();
         }
         Ok(())
@@ -617,14 +622,13 @@ impl Run<'_> {
                 w.flush().map_err(io_err(&path, "write"))?;
                 self.report.outputs.push(path);
             }
-            Sink::Mcap { writer, path, .. } => {
-                if let Some(w) = writer {
-                    let files = w.finish()?;
-                    // One file (rotation is off): give it the requested name.
-                    if let Some(first) = files.first() {
-                        std::fs::rename(first, &path).map_err(io_err(&path, "rename the log to"))?;
-                        self.report.outputs.push(path);
-                    }
+            Sink::Mcap(m) => {
+                let McapSink { writer, path, .. } = *m;
+                let files = writer.finish()?;
+                // One file (rotation is off): give it the requested name.
+                if let Some(first) = files.first() {
+                    std::fs::rename(first, &path).map_err(io_err(&path, "rename the log to"))?;
+                    self.report.outputs.push(path);
                 }
             }
         }

@@ -97,6 +97,7 @@ fn init_logging(filter: &str) {
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .with_target(false)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .try_init();
     // iceoryx2 logs on its own; keep it to real errors (IOX2_LOG_LEVEL wins).
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
@@ -185,7 +186,11 @@ fn print_report(r: &ReplayReport, timeline: bool) -> Result<()> {
         r.elapsed.as_secs_f64(),
         r.samples_per_second() / 1e6,
         r.model_id,
-        if faults.is_empty() { "none".to_string() } else { faults.join(", ") }
+        if faults.is_empty() {
+            "none".to_string()
+        } else {
+            faults.join(", ")
+        }
     )?;
     for o in &r.outputs {
         writeln!(err, "terraind: wrote {}", o.display())?;
@@ -198,7 +203,11 @@ fn print_report(r: &ReplayReport, timeline: bool) -> Result<()> {
             .first()
             .map(|p| p.display().to_string())
             .unwrap_or_default();
-        let topic = r.topic.as_ref().map(|t| format!(" ({t})")).unwrap_or_default();
+        let topic = r
+            .topic
+            .as_ref()
+            .map(|t| format!(" ({t})"))
+            .unwrap_or_default();
         writeln!(out, "terrain timeline of {input}{topic}")?;
         write!(out, "{}", r.timeline)?;
         out.flush()?;

@@ -16,12 +16,12 @@
 //!   [`ServiceLimits::estimate_history`] estimates for late joiners.
 
 use iceoryx2::node::{Node, NodeBuilder};
+use iceoryx2::port::backpressure_strategy::BackpressureStrategy;
 use iceoryx2::port::event_id::EventId;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::port::backpressure_strategy::BackpressureStrategy;
 use iceoryx2::prelude::{NodeName, SemanticString, ServiceName, SignalHandlingMode, ZeroCopySend};
 use iceoryx2::service::attribute::{
     AttributeKey, AttributeSpecifier, AttributeValue, AttributeVerifier,
@@ -121,11 +121,17 @@ impl ModelAttributes {
                 ),
             });
         }
-        let key = |k: &str| AttributeKey::new(k.as_bytes()).map_err(|e| Error::ipc("attribute key", k, e));
-        let value =
-            |v: &str| AttributeValue::new(v.as_bytes()).map_err(|e| Error::ipc("attribute value", v, e));
+        let key = |k: &str| {
+            AttributeKey::new(k.as_bytes()).map_err(|e| Error::ipc("attribute key", k, e))
+        };
+        let value = |v: &str| {
+            AttributeValue::new(v.as_bytes()).map_err(|e| Error::ipc("attribute value", v, e))
+        };
         Ok([
-            (key(ATTRIBUTE_MODEL_ID)?, value(&format!("{:016x}", self.model_id))?),
+            (
+                key(ATTRIBUTE_MODEL_ID)?,
+                value(&format!("{:016x}", self.model_id))?,
+            ),
             (key(ATTRIBUTE_CLASS_NAMES)?, value(&joined)?),
         ])
     }
@@ -369,7 +375,13 @@ pub fn estimate_subscriber(
     names: &ServiceNames,
     limits: &ServiceLimits,
     buffer: usize,
-) -> Result<(ListeningSubscriber<TerrainEstimate>, Option<ModelAttributes>), Error> {
+) -> Result<
+    (
+        ListeningSubscriber<TerrainEstimate>,
+        Option<ModelAttributes>,
+    ),
+    Error,
+> {
     let service = node
         .service_builder(&service_name(&names.estimate)?)
         .publish_subscribe::<TerrainEstimate>()

@@ -105,6 +105,18 @@ impl MiBackward {
         sequence_lengths: &[usize],
         params: &MiBackwardParams,
     ) -> Result<MiBackward, SelectionError> {
+        Self::run_with_first(x, d, sequence_lengths, params, None)
+    }
+
+    /// [`run`](Self::run), reusing `first`, a pipeline run on all d columns
+    /// with `params.pipeline`, as the first iteration's clustering.
+    pub(crate) fn run_with_first(
+        x: &[f64],
+        d: usize,
+        sequence_lengths: &[usize],
+        params: &MiBackwardParams,
+        first: Option<&ClusteringPipeline>,
+    ) -> Result<MiBackward, SelectionError> {
         params.validate()?;
         check_matrix("feature matrix", x, d)?;
         if params.target > d {
@@ -119,8 +131,19 @@ impl MiBackward {
         let mut steps = Vec::new();
         while active.len() > params.target {
             let sub = gather_columns(x, d, &active);
-            let run =
-                ClusteringPipeline::run(&sub, active.len(), sequence_lengths, &params.pipeline)?;
+            let fresh;
+            let run = match first.filter(|_| steps.is_empty()) {
+                Some(r) => r,
+                None => {
+                    fresh = ClusteringPipeline::run(
+                        &sub,
+                        active.len(),
+                        sequence_lengths,
+                        &params.pipeline,
+                    )?;
+                    &fresh
+                }
+            };
             let mi = ksg.per_column(&sub, active.len(), &run.labels)?;
             let count = params.r.min(active.len() - params.target);
             let removed = smallest(&active, &mi, count);

@@ -2,8 +2,9 @@
 //!
 //! Without labels, a column subset is judged by the clustering it produces:
 //! [`ClusteringPipeline`] (§8.1: z-score → outlier removal → PCA-MRF init →
-//! GMM-EM → MRF-EM with the estimated S̄) labels any subset, and the
-//! algorithms use those labels:
+//! GMM-EM → MRF-EM with the estimated S̄) labels any subset
+//! ([`PreparedFeatures`] holds its k-independent first steps, so that many k
+//! can share them), and the algorithms use those labels:
 //!
 //! - [`KsgMutualInformation`]: KSG MI, continuous–continuous (algorithm 1,
 //!   strict counts, E33; ψ(1) = −γ, E34) and continuous-vs-labels (Ross /

@@ -181,8 +181,17 @@ impl PreparedFeatures {
             },
             ..InitParams::new(k, init)
         };
-        let Some(o) = self.outliers.as_ref().filter(|_| init.refinement().is_some()) else {
-            return Ok(InitialModel::fit(&self.x, self.d, &self.sequences, &params)?);
+        let Some(o) = self
+            .outliers
+            .as_ref()
+            .filter(|_| init.refinement().is_some())
+        else {
+            return Ok(InitialModel::fit(
+                &self.x,
+                self.d,
+                &self.sequences,
+                &params,
+            )?);
         };
         let inliers = o.inliers();
         let d = self.d;
@@ -194,7 +203,10 @@ impl PreparedFeatures {
         let mut lens = Vec::with_capacity(self.sequences.len());
         let mut start = 0;
         for &len in &self.sequences {
-            let count = o.outliers[start..start + len].iter().filter(|&&b| !b).count();
+            let count = o.outliers[start..start + len]
+                .iter()
+                .filter(|&&b| !b)
+                .count();
             if count > 0 {
                 lens.push(count);
             }
@@ -356,7 +368,8 @@ mod tests {
         let prep = PreparedFeatures::new(&x, 2, &seqs, &p).unwrap();
         assert!(prep.outliers.as_ref().unwrap().count() >= 2);
         let ours = prep.initial_model(3, Init::PcaMrf, 0, p.em).unwrap();
-        let theirs = InitialModel::fit(&prep.x, 2, &seqs, &InitParams::new(3, Init::PcaMrf)).unwrap();
+        let theirs =
+            InitialModel::fit(&prep.x, 2, &seqs, &InitParams::new(3, Init::PcaMrf)).unwrap();
         assert_eq!(ours.model, theirs.model);
         let run = ClusteringPipeline::run(&x, 2, &seqs, &p).unwrap();
         assert_eq!(run, ClusteringPipeline::run_prepared(&prep, &p).unwrap());

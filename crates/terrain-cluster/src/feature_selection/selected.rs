@@ -62,8 +62,8 @@ impl SelectedFeatures {
         let all = base.column_names();
         let names = columns.iter().map(|&c| all[c].clone()).collect();
         let bands_hz = match column_frequencies_hz(&base) {
-            Some(f) => columns.iter().map(|&c| f[c]).collect(),
-            None => Vec::new(),
+            Some(f) if f.len() == all.len() => columns.iter().map(|&c| f[c]).collect(),
+            _ => Vec::new(),
         };
         Ok(Self {
             base,

@@ -20,14 +20,15 @@ mod outliers;
 mod pddp;
 mod random;
 
-pub use outliers::{OutlierParams, OutlierRemoval, knn_weights};
-pub use pddp::{Pddp, PddpParams, Refinement};
+pub use outliers::{OutlierParams, OutlierRemoval, OutlierSide, knn_weights};
+pub use pddp::{Pddp, PddpOptions, PddpParams, Refinement, SplitCriterion, SubclusterNeighbours};
 
 pub(crate) use kmeans::kmeans_mixture;
 pub(crate) use random::random_mixture;
 
 use crate::defaults;
 use crate::error::{ClusterError, check_matrix, check_sequences};
+use crate::gmm_em::RandomCovariance;
 use crate::kmeans::KMeansInit;
 use crate::mixture::GaussianMixture;
 use crate::mrf_em::MrfEmParams;
@@ -70,7 +71,8 @@ impl Init {
 }
 
 /// Parameters of [`InitialModel::fit`]. Defaults: PCA-MRF, seed 0, outlier
-/// removal with k = 16, [`MrfEmParams::default`] for the refinements.
+/// removal with k = 16, [`MrfEmParams::default`] for the refinements,
+/// [`PddpOptions::default`], global covariances for the random init (A29).
 #[derive(Debug, Clone, PartialEq)]
 pub struct InitParams {
     /// Number of components, ≥ 1.
@@ -83,6 +85,10 @@ pub struct InitParams {
     pub outliers: Option<OutlierParams>,
     /// EM settings of the refinements (and the ridge of every variant).
     pub em: MrfEmParams,
+    /// The divisive step's options (E30, E31, A37, A39).
+    pub pddp: PddpOptions,
+    /// Component covariances of the random init (A29).
+    pub random_covariance: RandomCovariance,
 }
 
 impl InitParams {
@@ -94,21 +100,24 @@ impl InitParams {
             seed: defaults::SEED,
             outliers: Some(OutlierParams::default()),
             em: MrfEmParams::default(),
+            pddp: PddpOptions::default(),
+            random_covariance: RandomCovariance::Global,
         }
     }
 
-    fn pddp(&self, refinement: Refinement) -> PddpParams {
+    fn pddp_params(&self, refinement: Refinement) -> PddpParams {
         PddpParams {
             k: self.k,
             refinement,
             outliers: self.outliers,
             em: self.em,
+            options: self.pddp,
         }
     }
 
     /// Checks every field; the error names the first bad one.
     pub fn validate(&self) -> Result<(), ClusterError> {
-        self.pddp(Refinement::None).validate()
+        self.pddp_params(Refinement::None).validate()
     }
 }
 
@@ -136,7 +145,7 @@ impl InitialModel {
         let ridge = params.em.ridge;
         match params.init.refinement() {
             Some(r) => {
-                let p = Pddp::fit(x, d, sequence_lengths, &params.pddp(r))?;
+                let p = Pddp::fit(x, d, sequence_lengths, &params.pddp_params(r))?;
                 Ok(InitialModel {
                     model: p.model.clone(),
                     pddp: Some(p),
@@ -144,7 +153,15 @@ impl InitialModel {
             }
             None => {
                 let model = if params.init == Init::Random {
-                    random_mixture(x, d, params.k, params.seed, 0, ridge)?
+                    random_mixture(
+                        x,
+                        d,
+                        params.k,
+                        params.seed,
+                        0,
+                        ridge,
+                        params.random_covariance,
+                    )?
                 } else {
                     kmeans_mixture(x, d, params.k, KMeansInit::Random, params.seed, 0, ridge)?
                 };

@@ -5,7 +5,8 @@
 //! & Pizzuti's weight). The inliers' weights are taken to be Gaussian; a
 //! [`UnivariateMcd`] of {w_i} estimates their mean μ_w and variance σ_w², and
 //! row i is an outlier iff w_i > μ_w and (w_i − μ_w)²/σ_w² > χ²_{1,0.975}
-//! (one-sided, A41: only large weights are outliers).
+//! (one-sided, A41: only large weights are outliers; [`OutlierSide::Both`]
+//! drops the w_i > μ_w condition).
 //!
 //! The neighbour search is exact brute force, O(n²·d), parallel over rows; the
 //! weights do not depend on how distance ties are broken (the k smallest
@@ -20,13 +21,27 @@ use crate::error::{ClusterError, check_matrix, invalid};
 use crate::kmeans::sq_dist;
 use crate::mcd::{McdParams, UnivariateMcd};
 
-/// Parameters of [`OutlierRemoval::fit`]. Defaults: k = 16, default MCD.
+/// Which k-NN weights can be outliers (A41).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum OutlierSide {
+    /// Only weights above μ_w (default): Angiulli et al. rank by the largest w.
+    #[default]
+    Upper,
+    /// Both tails of the standardised weight.
+    Both,
+}
+
+/// Parameters of [`OutlierRemoval::fit`]. Defaults: k = 16, default MCD, upper
+/// tail only.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OutlierParams {
     /// Neighbours per weight, ≥ 1 (insensitive for k ∈ [8, 32], §7.4.1).
     pub knn: usize,
     /// The MCD of the weights.
     pub mcd: McdParams,
+    /// Which tail is tested (A41).
+    pub side: OutlierSide,
 }
 
 impl Default for OutlierParams {
@@ -34,6 +49,7 @@ impl Default for OutlierParams {
         Self {
             knn: defaults::OUTLIER_KNN,
             mcd: McdParams::default(),
+            side: OutlierSide::Upper,
         }
     }
 }
@@ -79,7 +95,10 @@ impl OutlierRemoval {
         let outliers = match &mcd {
             Some(m) => weights
                 .iter()
-                .map(|&w| w > m.mean && m.distance_sq(w) > m.threshold)
+                .map(|&w| {
+                    (w > m.mean || params.side == OutlierSide::Both)
+                        && m.distance_sq(w) > m.threshold
+                })
                 .collect(),
             None => vec![false; weights.len()],
         };
@@ -181,6 +200,17 @@ mod tests {
         assert!(r.outliers[200] && r.outliers[201]);
         assert!(r.count() <= 10, "{}", r.count());
         assert_eq!(r.inliers().len(), 202 - r.count());
+        let both = OutlierRemoval::fit(
+            &x,
+            2,
+            &OutlierParams {
+                side: OutlierSide::Both,
+                ..OutlierParams::default()
+            },
+        )
+        .unwrap();
+        assert!(both.count() >= r.count());
+        assert!(r.outliers.iter().zip(&both.outliers).all(|(a, b)| !a || *b));
         let dup = vec![1.0; 60];
         let r = OutlierRemoval::fit(&dup, 2, &OutlierParams::default()).unwrap();
         assert!(r.mcd.is_none() && r.count() == 0);

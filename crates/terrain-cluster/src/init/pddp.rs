@@ -6,8 +6,9 @@
 //! clusters = [X']
 //! while |clusters| < k:
 //!     j = the cluster of LARGEST SSE_j = Σ ‖x − μ_j‖² (E30: Algorithm 3 prints
-//!         "minimum"), skipping clusters of < d + 2 rows (A37) and clusters that
-//!         cannot be split (zero spread); ties to the lowest cluster index
+//!         "minimum"; SplitCriterion), skipping clusters of < d + 2 rows (A37,
+//!         `min_split_rows`) and clusters that cannot be split (zero spread);
+//!         ties to the lowest cluster index
 //!     v = leading eigenvector of cov(cluster j) (terrain_dsp::Pca, sign of A11)
 //!     child 1 = {v·(x − μ_j) ≤ 0}, child 2 = {> 0}  ("≤ projected mean")
 //!     refine (Refinement): none | 2-means from the child means | 2-component
@@ -20,7 +21,10 @@
 //! **A39.** The members of a subcluster are not contiguous in time; the MRF
 //! refinement runs on the subsequence of its members in time order, so that
 //! "direct neighbours" are adjacent members, cut wherever the original rows
-//! change sequence.
+//! change sequence ([`SubclusterNeighbours::Subsequence`]).
+//! [`SubclusterNeighbours::Adjacent`] also cuts it between members that are
+//! not adjacent in the original time order, which for S = 2 is the "mask the
+//! non-members out" reading.
 //!
 //! **Failed refinements.** If a refinement fails (a singular covariance or an
 //! empty component in its EM) or leaves a child empty, the unrefined PCA split
@@ -53,9 +57,47 @@ pub enum Refinement {
     Mrf,
 }
 
+/// Which cluster is split next (§7.2.1, E30, E31).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum SplitCriterion {
+    /// The largest SSE_j = Σ_{x∈j} ‖x − μ_j‖² (§7.2.1's heuristic; E30 default).
+    #[default]
+    LargestSse,
+    /// The smallest SSE_j, as Algorithm 3 prints it.
+    SmallestSse,
+    /// The smallest per-cluster log-likelihood (E31)
+    /// L_j = n_j ln(n_j/n) − (d n_j/2) ln 2π − (n_j/2) ln|Σ_j| − d n_j/2,
+    /// Σ_j the member covariance plus the ridge.
+    SmallestLogLikelihood,
+}
+
+/// Which members neighbour each other in the PCA-MRF refinement (A39).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum SubclusterNeighbours {
+    /// Consecutive members in time order, within one sequence (default).
+    #[default]
+    Subsequence,
+    /// Only members that are adjacent rows in the original time order.
+    Adjacent,
+}
+
+/// Options of the divisive step. Defaults: largest SSE (E30), at least d + 2
+/// rows to split (A37), subsequence neighbours (A39).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PddpOptions {
+    /// Which cluster is split next.
+    pub split: SplitCriterion,
+    /// Fewest rows a cluster needs to be split; `None` is d + 2 (A37). ≥ 2.
+    pub min_split_rows: Option<usize>,
+    /// Neighbours of the PCA-MRF refinement.
+    pub neighbours: SubclusterNeighbours,
+}
+
 /// Parameters of [`Pddp::fit`]. Defaults: PCA-MRF refinement, outlier removal
-/// with k = 16, and [`MrfEmParams::default`] (S = 2, β = 0.5, ridge 1e-6,
-/// ε = 1e-3, 500 iterations) for the refining EM runs.
+/// with k = 16, [`MrfEmParams::default`] (S = 2, β = 0.5, ridge 1e-6,
+/// ε = 1e-3, 500 iterations) for the refining EM runs, [`PddpOptions::default`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct PddpParams {
     /// Number of clusters, ≥ 1.
@@ -64,9 +106,12 @@ pub struct PddpParams {
     pub refinement: Refinement,
     /// Outlier removal before splitting; `None` keeps every row.
     pub outliers: Option<OutlierParams>,
-    /// The refining EM runs: `neighbours`, `beta`, `kernel` for the MRF;
-    /// `max_iter`, `tol`, `ridge` for the GMM and the MRF; `ridge` also for θ.
+    /// The refining EM runs: `neighbours`, `beta`, `kernel`, `boundary` for the
+    /// MRF; `max_iter`, `tol`, `ridge`, `stop_rule` for the GMM and the MRF;
+    /// `ridge` also for θ.
     pub em: MrfEmParams,
+    /// Split order, minimum split size and the MRF's neighbours.
+    pub options: PddpOptions,
 }
 
 impl PddpParams {
@@ -77,6 +122,7 @@ impl PddpParams {
             refinement,
             outliers: Some(OutlierParams::default()),
             em: MrfEmParams::default(),
+            options: PddpOptions::default(),
         }
     }
 
@@ -84,6 +130,15 @@ impl PddpParams {
     pub fn validate(&self) -> Result<(), ClusterError> {
         if self.k == 0 || u32::try_from(self.k).is_err() {
             return Err(invalid("k", self.k, "must be between 1 and u32::MAX"));
+        }
+        if let Some(m) = self.options.min_split_rows
+            && m < 2
+        {
+            return Err(invalid(
+                "min_split_rows",
+                m,
+                "a split needs at least 2 rows",
+            ));
         }
         if let Some(o) = &self.outliers {
             o.validate()?;
@@ -146,14 +201,26 @@ impl Pddp {
         let mut clusters = vec![inliers];
         let mut blocked = vec![false];
         let mut fallbacks = 0;
+        let min_rows = params.options.min_split_rows.unwrap_or(d + 2);
+        let total = clusters[0].len();
         while clusters.len() < k {
             let mut order: Vec<(usize, f64)> = clusters
                 .iter()
                 .enumerate()
-                .filter(|(j, c)| !blocked[*j] && c.len() >= d + 2)
-                .map(|(j, c)| (j, sse(x, d, c)))
+                .filter(|(j, c)| !blocked[*j] && c.len() >= min_rows)
+                .map(|(j, c)| {
+                    let key = match params.options.split {
+                        SplitCriterion::LargestSse => -sse(x, d, c),
+                        SplitCriterion::SmallestSse => sse(x, d, c),
+                        SplitCriterion::SmallestLogLikelihood => {
+                            cluster_log_likelihood(x, d, c, total, params.em.ridge)
+                        }
+                    };
+                    (j, key)
+                })
                 .collect();
-            order.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+            // Ascending key: the first one is split; ties to the lowest index.
+            order.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
             let mut split_done = false;
             for (j, _) in order {
                 match split(x, d, &clusters[j], &sequence_of, params)? {
@@ -217,6 +284,18 @@ fn sse(x: &[f64], d: usize, members: &[usize]) -> f64 {
         .iter()
         .map(|&i| crate::kmeans::sq_dist(&x[i * d..(i + 1) * d], &mean))
         .sum()
+}
+
+/// E31's per-cluster L_j = n_j ln(n_j/n) − (d n_j/2) ln 2π − (n_j/2) ln|Σ_j| −
+/// d n_j/2 = n_j ln(n_j/n) + n_j·(log_norm of N(μ_j, Σ_j)) − d n_j/2; −∞ if Σ_j
+/// is singular even with the ridge (so that such a cluster is split first).
+fn cluster_log_likelihood(x: &[f64], d: usize, members: &[usize], total: usize, ridge: f64) -> f64 {
+    let nj = members.len() as f64;
+    let sub = gather_rows(x, d, members);
+    match terrain_dsp::Gaussian::fit_weighted(&sub, d, &vec![1.0; members.len()], ridge) {
+        Ok(g) => nj * (nj / total as f64).ln() + nj * g.log_norm - 0.5 * d as f64 * nj,
+        Err(_) => f64::NEG_INFINITY,
+    }
 }
 
 /// Splits one cluster: `None` if the PCA split leaves a child empty; else the
@@ -299,17 +378,18 @@ fn refine(
             if params.refinement == Refinement::Gmm {
                 return Ok(gmm.labels);
             }
-            // A39: the members' subsequence, cut where the sequence changes.
+            // A39: the members' subsequence, cut where the sequence changes
+            // (and, for `Adjacent`, between members that are not adjacent rows).
+            let adjacent_only = params.options.neighbours == SubclusterNeighbours::Adjacent;
             let mut lens: Vec<usize> = Vec::new();
-            let mut prev = usize::MAX;
-            for &i in members {
-                if sequence_of[i] == prev {
-                    if let Some(l) = lens.last_mut() {
-                        *l += 1;
-                    }
-                } else {
-                    lens.push(1);
-                    prev = sequence_of[i];
+            for (m, &i) in members.iter().enumerate() {
+                let joins = m > 0 && {
+                    let p = members[m - 1];
+                    sequence_of[i] == sequence_of[p] && (!adjacent_only || i == p + 1)
+                };
+                match lens.last_mut() {
+                    Some(l) if joins => *l += 1,
+                    _ => lens.push(1),
                 }
             }
             let mrf = MrfEm::fit(sub, d, &lens, &gmm.model, em)?;
@@ -382,6 +462,69 @@ mod tests {
                 assert!(c.iter().all(|&i| (i / 20) % 3 == blob), "{r:?}");
             }
         }
+    }
+
+    #[test]
+    fn split_criteria_and_options() {
+        let x = data();
+        let base = PddpParams::new(3, Refinement::Mrf);
+        let mut runs = vec![];
+        for split in [
+            SplitCriterion::LargestSse,
+            SplitCriterion::SmallestSse,
+            SplitCriterion::SmallestLogLikelihood,
+        ] {
+            for neighbours in [
+                SubclusterNeighbours::Subsequence,
+                SubclusterNeighbours::Adjacent,
+            ] {
+                let p = PddpParams {
+                    options: PddpOptions {
+                        split,
+                        neighbours,
+                        ..PddpOptions::default()
+                    },
+                    ..base.clone()
+                };
+                let r = Pddp::fit(&x, 2, &[60, 62], &p).unwrap();
+                assert_eq!(r.clusters.len(), 3);
+                runs.push((split, r));
+            }
+        }
+        // The printed "smallest SSE" splits the compact blob first: a worse init
+        // than the largest-SSE one, which separates all three blobs.
+        let pure = |r: &Pddp| {
+            r.clusters
+                .iter()
+                .all(|c| c.iter().all(|&i| (i / 20) % 3 == (c[0] / 20) % 3))
+        };
+        assert!(pure(&runs[0].1));
+        assert_ne!(runs[0].1.clusters, runs[2].1.clusters);
+        let big = PddpParams {
+            options: PddpOptions {
+                min_split_rows: Some(1000),
+                ..PddpOptions::default()
+            },
+            ..base.clone()
+        };
+        assert!(matches!(
+            Pddp::fit(&x, 2, &[60, 62], &big),
+            Err(ClusterError::DegenerateFeatures { .. })
+        ));
+        let bad = PddpParams {
+            options: PddpOptions {
+                min_split_rows: Some(1),
+                ..PddpOptions::default()
+            },
+            ..base
+        };
+        assert!(matches!(
+            bad.validate(),
+            Err(ClusterError::InvalidParam {
+                field: "min_split_rows",
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -191,11 +191,20 @@ pub(crate) fn prepare(
     sequence_lengths: &[usize],
     params: &BicParams,
 ) -> Result<PreparedFeatures, KError> {
-    Ok(PreparedFeatures::new(x, d, sequence_lengths, &params.pipeline())?)
+    Ok(PreparedFeatures::new(
+        x,
+        d,
+        sequence_lengths,
+        &params.pipeline(),
+    )?)
 }
 
 /// GMM-EM with k components from the initial model of `params`.
-pub(crate) fn fit_gmm(prepared: &PreparedFeatures, k: usize, params: &BicParams) -> Result<GmmEm, KError> {
+pub(crate) fn fit_gmm(
+    prepared: &PreparedFeatures,
+    k: usize,
+    params: &BicParams,
+) -> Result<GmmEm, KError> {
     let p = params.pipeline();
     let init = prepared.initial_model(k, params.init, params.seed, p.em)?;
     let gmm = GmmEmParams {

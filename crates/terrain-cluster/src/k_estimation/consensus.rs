@@ -29,7 +29,9 @@ use super::error::{KError, argmax_first, check_range, invalid};
 use crate::feature_selection::transforms::{
     self, SpectralData, Transform, TransformParams, Transformed,
 };
-use crate::feature_selection::{ClusteringPipeline, MiBackward, MiBackwardParams, SelectionError};
+use crate::feature_selection::{
+    ClusteringPipeline, MiBackward, MiBackwardParams, PreparedFeatures, SelectionError,
+};
 
 /// The agreement measure AM of the consensus index.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -205,36 +207,59 @@ impl Consensus {
                 what: "the raw windows (SpectralData::windows)",
             }));
         }
-        // The k-independent representations, once.
+        // The k-independent representations and their z-score and outlier
+        // step, once (the outlier weights dominate a pipeline run).
         let m = params.transform.m;
-        let fixed: Vec<(Representation, Result<Transformed, SelectionError>)> = params
-            .representations
-            .par_iter()
-            .filter_map(|&r| {
-                let t = match r {
-                    Representation::Le => transforms::low_energy(data, m),
-                    Representation::Lb => transforms::log_binning(data),
-                    Representation::Ld => transforms::low_dimensional(data),
-                    Representation::Pca => transforms::pca(data, m),
-                    _ => return None,
-                };
-                Some((r, t))
-            })
-            .collect();
-        let needs_pca = params.representations.iter().any(|r| {
+        let pp = &params.transform.pipeline;
+        let prepare = |t: Result<Transformed, SelectionError>| {
+            t.and_then(|t| PreparedFeatures::new(&t.x, t.d, data.sequences, pp))
+        };
+        let reps = &params.representations;
+        let needs_pca = reps.iter().any(|r| {
             matches!(
                 r,
                 Representation::Pca | Representation::PcaMi | Representation::PcaMiBinning
             )
         });
-        let pca = if needs_pca {
-            Some(transforms::pca(data, m)?)
-        } else {
-            None
-        };
+        let needs_das = reps
+            .iter()
+            .any(|r| matches!(r, Representation::MiBinning | Representation::MiBackward));
+        let (_, channels) = data.check()?;
+        let wanted: Vec<Representation> = reps
+            .iter()
+            .copied()
+            .filter(|r| {
+                matches!(
+                    r,
+                    Representation::Le | Representation::Lb | Representation::Ld
+                )
+            })
+            .chain(needs_pca.then_some(Representation::Pca))
+            .collect();
+        let mut fixed: Vec<(Representation, Result<PreparedFeatures, SelectionError>)> = wanted
+            .par_iter()
+            .map(|&r| {
+                let t = match r {
+                    Representation::Le => transforms::low_energy(data, m),
+                    Representation::Lb => transforms::log_binning(data),
+                    Representation::Ld => transforms::low_dimensional(data),
+                    _ => transforms::pca(data, m),
+                };
+                (r, prepare(t))
+            })
+            .collect();
+        if needs_das {
+            // Stored under MiBinning: the DAS itself, clustered by MI-binning
+            // and by MI backward's first step.
+            let cols = channels * data.das_bins;
+            fixed.push((
+                Representation::MiBinning,
+                PreparedFeatures::new(data.das, cols, data.sequences, pp),
+            ));
+        }
         let steps: Vec<ConsensusStep> = (params.k_min..=k_max)
             .into_par_iter()
-            .map(|k| consensus_at(data, k, params, &fixed, pca.as_ref()))
+            .map(|k| consensus_at(data, k, params, &fixed))
             .collect::<Result<_, _>>()?;
         let scores: Vec<(usize, f64)> = steps
             .iter()
@@ -272,67 +297,69 @@ impl Consensus {
     }
 }
 
+/// The prepared features of `r` (for `MiBinning`: the DAS).
+fn prepared_of(
+    fixed: &[(Representation, Result<PreparedFeatures, SelectionError>)],
+    r: Representation,
+) -> Result<&PreparedFeatures, SelectionError> {
+    match fixed.iter().find(|(f, _)| *f == r) {
+        Some((_, Ok(p))) => Ok(p),
+        Some((_, Err(e))) => Err(e.clone()),
+        None => Err(missing(r)),
+    }
+}
+
 fn consensus_at(
     data: &SpectralData<'_>,
     k: usize,
     params: &ConsensusParams,
-    fixed: &[(Representation, Result<Transformed, SelectionError>)],
-    pca: Option<&Transformed>,
+    fixed: &[(Representation, Result<PreparedFeatures, SelectionError>)],
 ) -> Result<ConsensusStep, KError> {
     let mut tp = params.transform;
     tp.pipeline.k = k;
     let seqs = data.sequences;
     let cluster =
         |t: &Transformed| ClusteringPipeline::run(&t.x, t.d, seqs, &tp.pipeline).map(|r| r.labels);
-    // Labels shared by several representations.
-    let pca_labels = pca.map(cluster);
-    let reps = &params.representations;
-    let das_labels = reps.contains(&Representation::MiBinning).then(|| {
-        let (_, channels) = data.check()?;
-        ClusteringPipeline::run(data.das, channels * data.das_bins, seqs, &tp.pipeline)
-            .map(|r| r.labels)
-    });
-    let results: Vec<(Representation, Result<Vec<u32>, SelectionError>)> = reps
+    let run_fixed = |r: Representation| {
+        prepared_of(fixed, r).and_then(|p| ClusteringPipeline::run_prepared(p, &tp.pipeline))
+    };
+    let has = |r: Representation| fixed.iter().any(|(f, _)| *f == r);
+    // Clusterings shared by several representations: PCA (PCA, PCA-MI,
+    // PCA-MI-binning) and the DAS (MI-binning, MI backward's first step).
+    let pca_run = has(Representation::Pca).then(|| run_fixed(Representation::Pca));
+    let das_run = has(Representation::MiBinning).then(|| run_fixed(Representation::MiBinning));
+    let shared =
+        |run: &Option<Result<ClusteringPipeline, SelectionError>>, r: Representation| match run {
+            Some(Ok(p)) => Ok(p.labels.clone()),
+            Some(Err(e)) => Err(e.clone()),
+            None => Err(missing(r)),
+        };
+    let results: Vec<(Representation, Result<Vec<u32>, SelectionError>)> = params
+        .representations
         .par_iter()
         .map(|&r| {
             let labels = match r {
-                Representation::Le | Representation::Lb | Representation::Ld => fixed
-                    .iter()
-                    .find(|(f, _)| *f == r)
-                    .map(|(_, t)| t.clone())
-                    .unwrap_or(Err(SelectionError::MissingInput {
-                        transform: r.name(),
-                        what: "its features",
-                    }))
+                Representation::Le | Representation::Lb | Representation::Ld => {
+                    run_fixed(r).map(|p| p.labels)
+                }
+                Representation::Pca => shared(&pca_run, r),
+                Representation::PcaMi => shared(&pca_run, r)
+                    .and_then(|l| transforms::mi_top_columns(data, &l, tp.m, &tp.ksg))
                     .and_then(|t| cluster(&t)),
-                Representation::Pca => pca_labels.clone().unwrap_or_else(|| Err(missing(r))),
-                Representation::PcaMi | Representation::PcaMiBinning => match pca_labels.as_ref() {
-                    Some(Ok(l)) => {
-                        let t = if r == Representation::PcaMi {
-                            transforms::mi_top_columns(data, l, tp.m, &tp.ksg)
-                        } else {
-                            transforms::mi_binning(
-                                data,
-                                l,
-                                tp.span,
-                                &tp.ksg,
-                                Transform::PcaMiBinning,
-                            )
-                        };
-                        t.and_then(|t| cluster(&t))
-                    }
-                    Some(Err(e)) => Err(e.clone()),
-                    None => Err(missing(r)),
-                },
-                Representation::MiBinning => match das_labels.as_ref() {
-                    Some(Ok(l)) => {
-                        transforms::mi_binning(data, l, tp.span, &tp.ksg, Transform::MiBinning)
-                            .and_then(|t| cluster(&t))
-                    }
-                    Some(Err(e)) => Err(e.clone()),
-                    None => Err(missing(r)),
-                },
-                Representation::MiBackward => mi_backward_labels(data, &tp, params.mi_backward_r),
+                Representation::PcaMiBinning => shared(&pca_run, r)
+                    .and_then(|l| {
+                        transforms::mi_binning(data, &l, tp.span, &tp.ksg, Transform::PcaMiBinning)
+                    })
+                    .and_then(|t| cluster(&t)),
+                Representation::MiBinning => shared(&das_run, r)
+                    .and_then(|l| {
+                        transforms::mi_binning(data, &l, tp.span, &tp.ksg, Transform::MiBinning)
+                    })
+                    .and_then(|t| cluster(&t)),
+                Representation::MiBackward => {
+                    let first = das_run.as_ref().and_then(|r| r.as_ref().ok());
+                    mi_backward_labels(data, &tp, params.mi_backward_r, first)
+                }
             };
             (r, labels)
         })
@@ -363,11 +390,13 @@ fn missing(r: Representation) -> SelectionError {
     }
 }
 
-/// Labels of the pipeline on the columns MI backward keeps.
+/// Labels of the pipeline on the columns MI backward keeps; `first` is the
+/// pipeline run on all DAS columns at this k, if already done.
 fn mi_backward_labels(
     data: &SpectralData<'_>,
     tp: &TransformParams,
     r: usize,
+    first: Option<&ClusteringPipeline>,
 ) -> Result<Vec<u32>, SelectionError> {
     let (_, channels) = data.check()?;
     let cols = channels * data.das_bins;
@@ -377,7 +406,7 @@ fn mi_backward_labels(
         pipeline: tp.pipeline,
         ksg: tp.ksg,
     };
-    let sel = MiBackward::run(data.das, cols, data.sequences, &p)?;
+    let sel = MiBackward::run_with_first(data.das, cols, data.sequences, &p, first)?;
     let mut x = Vec::with_capacity(data.das.len() / cols * sel.selected.len());
     for row in data.das.chunks_exact(cols) {
         x.extend(sel.selected.iter().map(|&c| row[c]));

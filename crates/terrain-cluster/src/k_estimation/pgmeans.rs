@@ -346,11 +346,9 @@ impl PgMeans {
                     capped: !accepted,
                 });
             }
-            model = match params.init {
-                PgMeansInit::PcaMrf => {
-                    fit_gmm(x, d, sequence_lengths, k + 1, &params.bic_params())?
-                }
-                PgMeansInit::Incremental => grow(x, d, &model, params)?,
+            model = match &prepared {
+                Some(p) => fit_gmm(p, k + 1, &params.bic_params())?,
+                None => grow(x, d, &model, params)?,
             };
         }
     }

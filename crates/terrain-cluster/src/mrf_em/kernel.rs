@@ -7,11 +7,14 @@
 //!
 //! **Sequences and ends (A31).** Neighbours never cross a sequence boundary.
 //! Within h of a sequence end, the out-of-range taps are dropped and the rest
-//! renormalised, so every row's weights sum to 1. (Away from the ends λ is
-//! symmetric, λ_il = λ_li, as the M-step derivation of §5.3 assumes; near the
-//! ends it is only approximately so.) A row with no neighbour at all (a
+//! renormalised, so every row's weights sum to 1 ([`Boundary::Renormalise`]).
+//! (Away from the ends λ is symmetric, λ_il = λ_li, as the M-step derivation
+//! of §5.3 assumes; near the ends it is only approximately so.)
+//! [`Boundary::UniformRemainder`] keeps λ symmetric instead and gives the
+//! missing mass to the uniform distribution. A row with no neighbour at all (a
 //! sequence of one window) gets the uniform distribution 1/k as its neighbour
-//! mixture, which makes its s and q equal to its π and p.
+//! mixture either way, which makes its s and q equal to its π and p. (How the
+//! M-step treats the uniform part is in the `mrf_em` docs.)
 
 use rayon::prelude::*;
 
@@ -23,9 +26,12 @@ use crate::par::CHUNK_ROWS;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[non_exhaustive]
 pub enum NeighbourKernel {
-    /// exp(−o²/(2σ²)) with σ = S/2 (A30).
+    /// exp(−o²/(2σ²)) with σ = S/2 = h (A30, default).
     #[default]
     Gaussian,
+    /// exp(−o²/(2σ²)) with σ = S/4 = h/2: "half of the neighbour set size"
+    /// read with S as the count on one side.
+    GaussianNarrow,
     /// Equal weights.
     Box,
     /// Linear decay, h + 1 − |o|.
@@ -36,14 +42,30 @@ impl NeighbourKernel {
     /// Unnormalised weight of offset `o` (1 ≤ |o| ≤ h).
     fn weight(self, o: usize, h: usize) -> f64 {
         match self {
-            NeighbourKernel::Gaussian => {
-                let sigma = h as f64;
+            NeighbourKernel::Gaussian | NeighbourKernel::GaussianNarrow => {
+                let sigma = if self == NeighbourKernel::Gaussian {
+                    h as f64
+                } else {
+                    0.5 * h as f64
+                };
                 (-((o * o) as f64) / (2.0 * sigma * sigma)).exp()
             }
             NeighbourKernel::Box => 1.0,
             NeighbourKernel::Tent => (h + 1 - o) as f64,
         }
     }
+}
+
+/// What happens to the taps that fall outside a sequence (A31).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum Boundary {
+    /// Drop them and renormalise the rest (default).
+    #[default]
+    Renormalise,
+    /// Keep the interior weights (λ stays symmetric) and mix the uniform
+    /// distribution with the missing weight.
+    UniformRemainder,
 }
 
 /// The normalised interior kernel for S neighbours: `S + 1` taps for offsets
@@ -71,14 +93,26 @@ pub struct NeighbourMixer {
     prefix: Vec<f64>,
     /// Sequence starts, then n.
     bounds: Vec<usize>,
+    boundary: Boundary,
 }
 
 impl NeighbourMixer {
     /// S neighbours (even, ≥ 2) of the given kernel over sequences of the given
-    /// lengths (each ≥ 1), which partition the rows in order.
+    /// lengths (each ≥ 1), which partition the rows in order; renormalised at
+    /// the sequence ends.
     pub fn new(
         neighbours: usize,
         kernel: NeighbourKernel,
+        sequence_lengths: &[usize],
+    ) -> Result<Self, ClusterError> {
+        Self::with_boundary(neighbours, kernel, Boundary::Renormalise, sequence_lengths)
+    }
+
+    /// [`NeighbourMixer::new`] with a choice of [`Boundary`].
+    pub fn with_boundary(
+        neighbours: usize,
+        kernel: NeighbourKernel,
+        boundary: Boundary,
         sequence_lengths: &[usize],
     ) -> Result<Self, ClusterError> {
         if neighbours == 0 || !neighbours.is_multiple_of(2) {
@@ -109,6 +143,7 @@ impl NeighbourMixer {
             taps,
             prefix,
             bounds,
+            boundary,
         })
     }
 
@@ -122,8 +157,10 @@ impl NeighbourMixer {
         self.len() == 0
     }
 
-    /// The neighbours of row i and their weights λ_il (summing to 1), in row
-    /// order; empty for a row without neighbours.
+    /// The neighbours of row i and their weights λ_il, in row order; they sum
+    /// to 1 except with [`Boundary::UniformRemainder`] near a sequence end, where
+    /// the uniform distribution has the rest. Empty for a row without
+    /// neighbours.
     ///
     /// # Panics
     /// If `i ≥ n` (a caller bug).
@@ -132,7 +169,10 @@ impl NeighbourMixer {
         let s = self.bounds.partition_point(|&b| b <= i) - 1;
         let (a, b) = (self.bounds[s], self.bounds[s + 1]);
         let (left, right) = (self.h.min(i - a), self.h.min(b - 1 - i));
-        let norm = self.prefix[left] + self.prefix[right];
+        let norm = match self.boundary {
+            Boundary::Renormalise => self.prefix[left] + self.prefix[right],
+            Boundary::UniformRemainder => 2.0 * self.prefix[self.h],
+        };
         let mut out = Vec::with_capacity(left + right);
         for o in (1..=left).rev() {
             out.push((i - o, self.taps[o] / norm));
@@ -182,7 +222,14 @@ impl NeighbourMixer {
     }
 
     /// [`NeighbourMixer::rows`] with two outputs of k columns each.
-    pub(crate) fn rows2<A, I, F>(&self, out1: &mut [f64], out2: &mut [f64], k: usize, init: I, f: F) -> Vec<A>
+    pub(crate) fn rows2<A, I, F>(
+        &self,
+        out1: &mut [f64],
+        out2: &mut [f64],
+        k: usize,
+        init: I,
+        f: F,
+    ) -> Vec<A>
     where
         A: Send,
         I: Fn() -> A + Sync,
@@ -194,7 +241,12 @@ impl NeighbourMixer {
             .map(|(c, (o1, o2))| {
                 let mut acc = init();
                 self.chunk_taps(c * CHUNK_ROWS, o1.len() / k, |r, t| {
-                    f(&mut acc, t, &mut o1[r * k..(r + 1) * k], &mut o2[r * k..(r + 1) * k]);
+                    f(
+                        &mut acc,
+                        t,
+                        &mut o1[r * k..(r + 1) * k],
+                        &mut o2[r * k..(r + 1) * k],
+                    );
                 });
                 acc
             })
@@ -213,12 +265,19 @@ impl NeighbourMixer {
             }
             let (a, b) = (self.bounds[s], self.bounds[s + 1]);
             let (left, right) = (h.min(i - a), h.min(b - 1 - i));
-            let inv = if left == h && right == h {
-                interior_inv
+            let interior = left == h && right == h;
+            let (inv, rest) = if interior {
+                (interior_inv, 0.0)
             } else if left + right == 0 {
-                0.0
+                (0.0, 1.0)
             } else {
-                1.0 / (self.prefix[left] + self.prefix[right])
+                match self.boundary {
+                    Boundary::Renormalise => (1.0 / (self.prefix[left] + self.prefix[right]), 0.0),
+                    Boundary::UniformRemainder => (
+                        interior_inv,
+                        1.0 - (self.prefix[left] + self.prefix[right]) * interior_inv,
+                    ),
+                }
             };
             f(
                 r,
@@ -227,6 +286,7 @@ impl NeighbourMixer {
                     left,
                     right,
                     inv,
+                    rest,
                     taps: &self.taps,
                 },
             );
@@ -234,30 +294,51 @@ impl NeighbourMixer {
     }
 }
 
-/// The neighbour taps of one row: `left` and `right` in-range offsets and the
-/// normaliser `inv` = 1/Σ w of those taps.
+/// The neighbour taps of one row: `left` and `right` in-range offsets, the
+/// scale `inv` of their weights and the weight `rest` of the uniform
+/// distribution (0 unless [`Boundary::UniformRemainder`] or no neighbours).
 pub(crate) struct RowTaps<'a> {
     /// The row.
     pub(crate) i: usize,
     left: usize,
     right: usize,
     inv: f64,
+    rest: f64,
     taps: &'a [f64],
 }
 
 impl RowTaps<'_> {
+    /// The weight δ_i of the uniform distribution in this row's mixture: 1 for
+    /// a row without neighbours, the missing tap weight near a sequence end with
+    /// [`Boundary::UniformRemainder`], 0 otherwise.
+    #[inline]
+    pub(crate) fn uniform_weight(&self) -> f64 {
+        self.rest
+    }
+
     /// `out` ← z_{N_i} (length k; uniform 1/k for a row without neighbours).
     /// `K` is k when it is known at compile time (the loops then unroll), or 0.
     #[inline]
     pub(crate) fn mix_into<const K: usize>(&self, z: &[f64], k: usize, out: &mut [f64]) {
         let k = if K > 0 { K } else { k };
+        self.mix_neighbours::<K>(z, k, out);
+        if self.rest > 0.0 {
+            let u = self.rest / k as f64;
+            out[..k].iter_mut().for_each(|v| *v += u);
+        }
+    }
+
+    /// `out` ← Σ_l λ_il z_l over the actual neighbours only (no uniform part;
+    /// zeros for a row without neighbours).
+    #[inline]
+    pub(crate) fn mix_neighbours<const K: usize>(&self, z: &[f64], k: usize, out: &mut [f64]) {
+        let k = if K > 0 { K } else { k };
         let out = &mut out[..k];
         let i = self.i;
+        out.iter_mut().for_each(|v| *v = 0.0);
         if self.left + self.right == 0 {
-            out.iter_mut().for_each(|v| *v = 1.0 / k as f64);
             return;
         }
-        out.iter_mut().for_each(|v| *v = 0.0);
         for t in 1..=self.left {
             let w = self.taps[t];
             let zr = &z[(i - t) * k..(i - t) * k + k];
@@ -303,6 +384,39 @@ mod tests {
             neighbour_kernel(2, NeighbourKernel::Box).unwrap(),
             vec![0.5, 0.0, 0.5]
         );
+    }
+
+    #[test]
+    fn narrow_gaussian_and_uniform_remainder() {
+        // S = 4, σ = 1: w1 = e^{-1/2}, w2 = e^{-2}.
+        let k = neighbour_kernel(4, NeighbourKernel::GaussianNarrow).unwrap();
+        let (w1, w2) = ((-0.5f64).exp(), (-2.0f64).exp());
+        assert!((k[3] - w1 / (2.0 * (w1 + w2))).abs() < 1e-15);
+        let m = NeighbourMixer::with_boundary(
+            4,
+            NeighbourKernel::Gaussian,
+            Boundary::UniformRemainder,
+            &[6, 1],
+        )
+        .unwrap();
+        // Symmetric weights; rows sum to 1 with the uniform remainder.
+        for i in 0..7 {
+            for (l, w) in m.weights_at(i) {
+                let back = m.weights_at(l).into_iter().find(|p| p.0 == i).unwrap().1;
+                assert_eq!(w, back);
+            }
+        }
+        let z: Vec<f64> = (0..14)
+            .map(|v| if v % 2 == 0 { 0.9 } else { 0.1 })
+            .collect();
+        let mut out = vec![0.0; 14];
+        m.mix(&z, 2, &mut out);
+        for r in out.chunks(2) {
+            assert!((r[0] + r[1] - 1.0).abs() < 1e-15);
+        }
+        let w0: f64 = m.weights_at(0).iter().map(|p| p.1).sum();
+        assert!((out[0] - (0.9 * w0 + 0.5 * (1.0 - w0))).abs() < 1e-15);
+        assert_eq!(&out[12..14], &[0.5, 0.5]);
     }
 
     #[test]

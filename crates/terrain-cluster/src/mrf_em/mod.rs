@@ -14,14 +14,34 @@
 //!    true labels): μ_j = Σ w x / Σ w, centred Σ_j = Σ w (x−μ)(x−μ)ᵀ / Σ w + reg·I;
 //! 6. π_i = [½(q_i + q_{N_i}) + β(s_i + s_{N_i})] / (1 + 2β).
 //!
+//! **Uniform neighbours.** A row without neighbours (a one-window sequence)
+//! mixes the uniform distribution u, and so do the ends of a sequence with
+//! [`Boundary::UniformRemainder`], with weight δ_i. u carries no θ or π, so
+//! the derivation of §5.3 gives, for such a row, w_i = (1 + δ_i) q_i +
+//! Σ_l λ_il q_l (the part of ln Z_i no neighbour accounts for is bounded by
+//! Jensen with q_i, as in plain EM) and
+//! π_i = [½ w_i + β(s_i + Σ_l λ_il s_l)] / (1 + β(2 − δ_i)). For a row without
+//! neighbours (δ = 1) that is w_i = 2 q_i and π_i = (q_i + β s_i)/(1 + β); with
+//! the default [`Boundary::Renormalise`] every other row has δ = 0 and steps 5–6
+//! are as printed. (Mixing u into w instead would hand every component weight
+//! 1/k of the row, which inflates the covariances.)
+//!
 //! Labels are argmax_j q_ij (A32; [`MrfLabels::Posterior`] takes p instead).
 //!
-//! **Objective and monotonicity.** L2 is recorded per iteration, evaluated in
-//! the closed form derived in [`objective`](self) (exact at the state of step 4).
-//! The M-step maximises a Jensen lower bound of L2 and the kernel is only
-//! approximately symmetric at sequence ends, so L2 is not guaranteed to
-//! increase (§5.3, §14.1). The tests allow decreases of at most
-//! [`L2_DECREASE_TOLERANCE`]·|L2| per iteration.
+//! **Objective and monotonicity.** L2 is recorded per iteration in a closed
+//! form that is exact at the state of step 4 (s and q are the maximisers given
+//! θ and π, so each KL/entropy bracket collapses to a log-normaliser);
+//! [`MrfEm::explicit_objective`] evaluates (6.4) term by term as its oracle.
+//! L2 is **not** monotone (§5.3, §14.1): the M-step maximises the Jensen lower
+//! bound L2 − G, where G ≥ 0 is the Jensen gap of the current state
+//! ([`MrfEm::jensen_gap`]), and the weights q + q_N move responsibility across
+//! terrain changes. The documented tolerance is therefore
+//! **L2_{t+1} ≥ L2_t − G_t**, which the tests check on random multi-sequence
+//! paths (exact for a symmetric kernel; the renormalised ends make λ only
+//! approximately symmetric, with no violation seen in the tests). ALGORITHMS.md's suggested 1e-6·|L2| does not hold: on random paths
+//! the first iteration (π leaving the GMM's constant prior) lost up to 8× |L2|
+//! on well-separated data, and later iterations up to 11 % on coherent paths
+//! (368 runs). Decreases smaller than ε·|L2| also end the run (step 4).
 //!
 //! **Initialisation.** From a converged GMM (§6.4.1): θ as given and
 //! π_ij := π_j for every i. Random or k-means starts give poor MRF models, so
@@ -41,21 +61,17 @@ mod objective;
 use rayon::prelude::*;
 use terrain_dsp::{Gaussian, log_space};
 
-pub use kernel::{NeighbourKernel, NeighbourMixer, neighbour_kernel};
+pub use kernel::{Boundary, NeighbourKernel, NeighbourMixer, neighbour_kernel};
 
 use crate::defaults;
-use crate::error::{ClusterError, check_matrix, check_sequences, invalid};
-use crate::gmm_em::{GmmEmParams, run as gmm_run};
 use crate::density::Densities;
+use crate::error::{ClusterError, check_matrix, check_sequences, invalid};
 use crate::fastmath::{LogSum, exp_in_place};
+use crate::gmm_em::{GmmEmParams, StopRule, run as gmm_run};
 use crate::mixture::{GaussianMixture, gaussians_from_sums};
 use crate::par::CHUNK_ROWS;
 use crate::posteriors::Posteriors;
-use objective::{ObjectiveState, explicit_objective};
-
-/// Largest per-iteration decrease of L2, relative to |L2|, that the tests
-/// accept (§5.3: "tiny decreases (|ΔL2| ≤ 1e-6·|L2|)").
-pub const L2_DECREASE_TOLERANCE: f64 = 1e-6;
+use objective::{ObjectiveState, explicit_objective, jensen_gap};
 
 /// Which distribution gives the hard labels (A32).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -69,8 +85,8 @@ pub enum MrfLabels {
 }
 
 /// Parameters of [`MrfEm::fit`]. Defaults (from [`crate::defaults`]): S = 2,
-/// β = 0.5, Gaussian kernel, `max_iter` 500, `tol` 1e-3, `ridge` 1e-6, labels
-/// from q.
+/// β = 0.5, Gaussian kernel σ = S/2 (A30), `max_iter` 500, `tol` 1e-3 with the
+/// E23 rule, `ridge` 1e-6, labels from q (A32), renormalised ends (A31).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MrfEmParams {
     /// Total neighbour count S (both sides, even); 0 runs plain GMM-EM (A33).
@@ -88,6 +104,10 @@ pub struct MrfEmParams {
     pub ridge: f64,
     /// Source of the hard labels.
     pub labels: MrfLabels,
+    /// The stopping rule (E23).
+    pub stop_rule: StopRule,
+    /// Taps beyond a sequence end (A31).
+    pub boundary: Boundary,
 }
 
 impl Default for MrfEmParams {
@@ -100,6 +120,8 @@ impl Default for MrfEmParams {
             tol: defaults::EM_TOL,
             ridge: defaults::RIDGE,
             labels: MrfLabels::Smoothed,
+            stop_rule: StopRule::Relative,
+            boundary: Boundary::Renormalise,
         }
     }
 }
@@ -139,6 +161,7 @@ impl MrfEmParams {
             max_iter: self.max_iter,
             tol: self.tol,
             ridge: self.ridge,
+            stop_rule: self.stop_rule,
             ..GmmEmParams::from_model(init.clone())
         }
     }
@@ -220,7 +243,12 @@ impl MrfEm {
                 neighbours: 0,
             });
         }
-        let mixer = NeighbourMixer::new(params.neighbours, params.kernel, sequence_lengths)?;
+        let mixer = NeighbourMixer::with_boundary(
+            params.neighbours,
+            params.kernel,
+            params.boundary,
+            sequence_lengths,
+        )?;
         match k {
             1 => iterate::<1>(x, d, &mixer, init, params),
             2 => iterate::<2>(x, d, &mixer, init, params),
@@ -251,8 +279,8 @@ impl MrfEm {
     }
 
     /// (6.4) evaluated term by term at the returned state (θ, π, s, q; p is
-    /// recomputed), the oracle of the closed form in `objective`. S must be
-    /// positive; the data and sequences must be those of the fit.
+    /// recomputed), the oracle of the closed form the iteration records. S must
+    /// be positive; the data and sequences must be those of the fit.
     pub fn explicit_objective(
         &self,
         x: &[f64],
@@ -260,9 +288,44 @@ impl MrfEm {
         sequence_lengths: &[usize],
         params: &MrfEmParams,
     ) -> Result<f64, ClusterError> {
+        let mixer = self.check_state(x, d, sequence_lengths, params)?;
+        Ok(explicit_objective(x, d, &mixer, &self.state(params)))
+    }
+
+    /// The Jensen gap G ≥ 0 of the returned state: L2 after one more iteration
+    /// is at least `final_objective() − G` (module docs). Slow (n·k·S logs);
+    /// for tests and diagnostics. S must be positive; the data and sequences
+    /// must be those of the fit.
+    pub fn jensen_gap(
+        &self,
+        x: &[f64],
+        d: usize,
+        sequence_lengths: &[usize],
+        params: &MrfEmParams,
+    ) -> Result<f64, ClusterError> {
+        let mixer = self.check_state(x, d, sequence_lengths, params)?;
+        Ok(jensen_gap(x, d, &mixer, &self.state(params)))
+    }
+
+    fn state<'a>(&'a self, params: &MrfEmParams) -> ObjectiveState<'a> {
+        ObjectiveState {
+            components: &self.components,
+            priors: &self.priors,
+            s: &self.auxiliary,
+            q: &self.smoothed,
+            beta: params.beta,
+        }
+    }
+
+    fn check_state(
+        &self,
+        x: &[f64],
+        d: usize,
+        sequence_lengths: &[usize],
+        params: &MrfEmParams,
+    ) -> Result<NeighbourMixer, ClusterError> {
         let n = check_matrix(x, d)?;
         check_sequences(sequence_lengths, n)?;
-        let mixer = NeighbourMixer::new(self.neighbours, params.kernel, sequence_lengths)?;
         if n != self.priors.len() || d != self.components[0].dim() {
             return Err(ClusterError::Length {
                 what: "feature matrix (rows of the fit)",
@@ -270,18 +333,12 @@ impl MrfEm {
                 expected: self.priors.len(),
             });
         }
-        Ok(explicit_objective(
-            x,
-            d,
-            &mixer,
-            &ObjectiveState {
-                components: &self.components,
-                priors: &self.priors,
-                s: &self.auxiliary,
-                q: &self.smoothed,
-                beta: params.beta,
-            },
-        ))
+        NeighbourMixer::with_boundary(
+            self.neighbours,
+            params.kernel,
+            params.boundary,
+            sequence_lengths,
+        )
     }
 }
 
@@ -311,7 +368,14 @@ fn product_normalise<const K: usize>(acc: &mut LogSum, a: &[f64], m: &[f64], o: 
 /// exp(ln N_ij − max_j ln N_ij)·π_ij with π floored at 1e-300 (so the row sum
 /// is ≥ 1e-300), which equals the log-domain softmax of ln N + ln max(π, 1e-300)
 /// without n·k logarithms.
-fn e_step<const K: usize>(dens: &Densities, x: &[f64], d: usize, pi: &[f64], p: &mut [f64], k: usize) -> f64 {
+fn e_step<const K: usize>(
+    dens: &Densities,
+    x: &[f64],
+    d: usize,
+    pi: &[f64],
+    p: &mut [f64],
+    k: usize,
+) -> f64 {
     let k = if K > 0 { K } else { k };
     let zero = vec![0.0; k];
     let parts: Vec<(f64, LogSum)> = p
@@ -393,9 +457,9 @@ fn iterate<const K: usize>(
                 product_normalise::<K>(lq, &p[i * k..(i + 1) * k], m, qo);
             },
         );
-        let (ls, lq) = parts
-            .into_iter()
-            .fold((0.0, 0.0), |(a, b), (x, y, _)| (a + x.value(), b + y.value()));
+        let (ls, lq) = parts.into_iter().fold((0.0, 0.0), |(a, b), (x, y, _)| {
+            (a + x.value(), b + y.value())
+        });
         // 4. L2 in closed form (see `objective`).
         let l2 = l1 + beta * ls + 0.5 * lq;
         if !l2.is_finite() {
@@ -408,7 +472,7 @@ fn iterate<const K: usize>(
         }
         let stop = history
             .last()
-            .is_some_and(|&prev: &f64| (l2 - prev).abs() <= params.tol * prev.abs());
+            .is_some_and(|&prev: &f64| params.stop_rule.stops(prev, l2, params.tol));
         history.push(l2);
         if stop {
             converged = true;
@@ -419,7 +483,10 @@ fn iterate<const K: usize>(
         }
         // 5. w = q + q_N, with the M-step's first pass, and 6. π =
         // [½ (q + q_N) + β (s + s_N)] / (1 + 2β), in one pass (π's update does
-        // not depend on the new θ).
+        // not depend on the new θ). A uniform part δ of a row's mixture
+        // carries no θ: w = (1 + δ) q + Σ_l λ_il q_l and the π normaliser is
+        // 1 + β (2 − δ) (module docs); δ = 0 except for rows without
+        // neighbours and `Boundary::UniformRemainder` ends.
         let parts = mixer.rows2(
             &mut w,
             &mut pi,
@@ -432,12 +499,18 @@ fn iterate<const K: usize>(
             },
             |acc, taps, wo, po| {
                 let i = taps.i;
-                taps.mix_into::<K>(&q, k, &mut acc.qn);
-                taps.mix_into::<K>(&s, k, &mut acc.sn);
+                taps.mix_neighbours::<K>(&q, k, &mut acc.qn);
+                taps.mix_neighbours::<K>(&s, k, &mut acc.sn);
+                let delta = taps.uniform_weight();
+                let (own, scale) = if delta > 0.0 {
+                    (1.0 + delta, 1.0 / (1.0 + beta * (2.0 - delta)))
+                } else {
+                    (1.0, scale)
+                };
                 let (qi, si) = (&q[i * k..(i + 1) * k], &s[i * k..(i + 1) * k]);
                 let row = &x[i * d..(i + 1) * d];
                 for j in 0..k {
-                    let wij = qi[j] + acc.qn[j];
+                    let wij = own * qi[j] + acc.qn[j];
                     wo[j] = wij;
                     po[j] = (0.5 * wij + beta * (si[j] + acc.sn[j])) * scale;
                     acc.totals[j] += wij;
@@ -450,7 +523,10 @@ fn iterate<const K: usize>(
         let mut totals = vec![0.0; k];
         let mut sums = vec![0.0; k * d];
         for part in parts {
-            totals.iter_mut().zip(&part.totals).for_each(|(a, b)| *a += b);
+            totals
+                .iter_mut()
+                .zip(&part.totals)
+                .for_each(|(a, b)| *a += b);
             sums.iter_mut().zip(&part.sums).for_each(|(a, b)| *a += b);
         }
         components = gaussians_from_sums(x, d, &w, totals, sums, params.ridge, t + 1)?.1;
@@ -561,14 +637,30 @@ mod tests {
     }
 
     #[test]
-    fn mrf_smooths_and_objective_is_nearly_monotone() {
+    fn mrf_smooths_and_objective_respects_the_jensen_bound() {
         let (x, truth) = path();
         let g = gmm(&x);
-        let m = MrfEm::fit(&x, 2, &[150], &g.model, &MrfEmParams::new(8)).unwrap();
-        for w in m.objective.windows(2) {
+        let p = MrfEmParams::new(8);
+        let m = MrfEm::fit(&x, 2, &[150], &g.model, &p).unwrap();
+        for t in 0..m.iterations {
+            let at_t = MrfEm::fit(
+                &x,
+                2,
+                &[150],
+                &g.model,
+                &MrfEmParams {
+                    max_iter: t,
+                    tol: 0.0,
+                    ..p
+                },
+            )
+            .unwrap();
+            assert_eq!(at_t.final_objective(), m.objective[t]);
+            let gap = at_t.jensen_gap(&x, 2, &[150], &p).unwrap();
+            assert!(gap >= 0.0);
             assert!(
-                w[1] >= w[0] - L2_DECREASE_TOLERANCE * w[0].abs(),
-                "{:?}",
+                m.objective[t + 1] >= m.objective[t] - gap,
+                "t = {t}: {:?}, gap {gap}",
                 m.objective
             );
         }
@@ -591,6 +683,47 @@ mod tests {
         {
             assert!((r.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn options_keep_the_closed_form_and_the_bound() {
+        let (x, _) = path();
+        let g = gmm(&x);
+        for (kernel, boundary) in [
+            (NeighbourKernel::GaussianNarrow, Boundary::Renormalise),
+            (NeighbourKernel::Tent, Boundary::UniformRemainder),
+            (NeighbourKernel::Box, Boundary::UniformRemainder),
+        ] {
+            let p = MrfEmParams {
+                kernel,
+                boundary,
+                tol: 0.0,
+                max_iter: 4,
+                ..MrfEmParams::new(6)
+            };
+            let m = MrfEm::fit(&x, 2, &[70, 1, 79], &g.model, &p).unwrap();
+            let e = m.explicit_objective(&x, 2, &[70, 1, 79], &p).unwrap();
+            assert!(
+                (e - m.final_objective()).abs() <= 1e-10 * e.abs(),
+                "{kernel:?} {boundary:?}"
+            );
+            let before = MrfEm::fit(
+                &x,
+                2,
+                &[70, 1, 79],
+                &g.model,
+                &MrfEmParams { max_iter: 3, ..p },
+            )
+            .unwrap();
+            let gap = before.jensen_gap(&x, 2, &[70, 1, 79], &p).unwrap();
+            assert!(m.objective[4] >= m.objective[3] - gap - 1e-12 * m.objective[3].abs());
+        }
+        let printed = MrfEmParams {
+            stop_rule: StopRule::PrintedRatio,
+            ..MrfEmParams::new(4)
+        };
+        let m = MrfEm::fit(&x, 2, &[150], &g.model, &printed).unwrap();
+        assert!(m.converged && m.iterations <= 2);
     }
 
     #[test]

@@ -90,3 +90,83 @@ pub(crate) fn explicit_objective(
     }
     total
 }
+
+/// The Jensen gap G ≥ 0 of a state: what the M-step's bound gives away,
+///
+/// ```text
+/// G = ½ Σ_ij q_ij [ln p_{N_i j} − Σ_l λ_il ln p_lj − δ_i ln(1/k)]
+///   + β Σ_ij s_ij [ln π_{N_i j} − Σ_l λ_il ln π_lj − δ_i ln(1/k)]
+///   + ½ Σ_i δ_i KL(q_i ‖ p_i)
+/// ```
+///
+/// (logs floored at 1e-300; δ_i the weight of the uniform distribution in row
+/// i's mixture, see the module docs; the last term is the plain-EM bound on
+/// the part of ln Z_i no neighbour accounts for, 0 for a row without
+/// neighbours, where q_i = p_i). L2 after the next M- and E-step is at least
+/// L2 − G: the M-step maximises the bound L2 − G over θ and π (exactly for a
+/// symmetric kernel, which the ends of a sequence only approximate).
+pub(crate) fn jensen_gap(
+    x: &[f64],
+    d: usize,
+    mixer: &NeighbourMixer,
+    st: &ObjectiveState<'_>,
+) -> f64 {
+    let n = x.len() / d;
+    let k = st.components.len();
+    let mut log_n = vec![0.0; n * k];
+    log_densities(st.components, x, d, &mut log_n);
+    let pi = st.priors.as_slice();
+    let mut p = vec![0.0; n * k];
+    for i in 0..n {
+        let a: Vec<f64> = (0..k)
+            .map(|j| log_n[i * k + j] + pi[i * k + j].max(log_space::PROB_FLOOR).ln())
+            .collect();
+        let lse = log_space::log_sum_exp(&a);
+        for j in 0..k {
+            p[i * k + j] = (a[j] - lse).exp();
+        }
+    }
+    let ln = |z: &[f64]| -> Vec<f64> {
+        z.iter()
+            .map(|v| v.max(log_space::PROB_FLOOR).ln())
+            .collect()
+    };
+    let gap = |z: &[f64], weights: &[f64]| -> f64 {
+        let mut mixed = vec![0.0; n * k];
+        mixer.mix(z, k, &mut mixed);
+        let logs = ln(z);
+        let mut total = 0.0;
+        for i in 0..n {
+            let taps = mixer.weights_at(i);
+            for j in 0..k {
+                // Neighbours, plus the uniform distribution with the weight
+                // they leave (all of it for a row without neighbours).
+                let tap_sum: f64 = taps.iter().map(|p| p.1).sum();
+                let jensen: f64 = taps.iter().map(|&(l, w)| w * logs[l * k + j]).sum::<f64>()
+                    + (1.0 - tap_sum).max(0.0) * (1.0 / k as f64).ln();
+                let ij = i * k + j;
+                if weights[ij] > 0.0 {
+                    total += weights[ij] * (mixed[ij].max(log_space::PROB_FLOOR).ln() - jensen);
+                }
+            }
+        }
+        total
+    };
+    let q = st.q.as_slice();
+    let mut em_gap = 0.0;
+    for i in 0..n {
+        let delta = 1.0 - mixer.weights_at(i).iter().map(|p| p.1).sum::<f64>();
+        if delta > 1e-15 {
+            for j in 0..k {
+                let ij = i * k + j;
+                if q[ij] > 0.0 {
+                    em_gap += delta
+                        * q[ij]
+                        * (q[ij].max(log_space::PROB_FLOOR).ln()
+                            - p[ij].max(log_space::PROB_FLOOR).ln());
+                }
+            }
+        }
+    }
+    0.5 * gap(&p, q) + st.beta * gap(pi, st.s.as_slice()) + 0.5 * em_gap
+}

@@ -41,9 +41,7 @@ use crate::error::Error;
 use crate::ingest::IngestCounters;
 use crate::pipeline::{Pipeline, Step};
 use crate::recording::{RecordContext, RecordItem, push_features};
-use crate::services::{
-    self, Ipc, ListeningSubscriber, ModelAttributes, NotifyingPublisher,
-};
+use crate::services::{self, Ipc, ListeningSubscriber, ModelAttributes, NotifyingPublisher};
 
 /// Most samples taken per wake-up before the status tick gets a turn.
 const MAX_BATCH: usize = 4096;
@@ -144,13 +142,17 @@ impl Daemon {
         let node = services::node(&format!("terraind-{}", std::process::id()))?;
         let (cleaned, failed) = services::cleanup_dead_nodes(&node);
         if cleaned + failed > 0 {
-            info!(cleaned, failed, "removed the resources of dead iceoryx2 nodes");
+            info!(
+                cleaned,
+                failed, "removed the resources of dead iceoryx2 nodes"
+            );
         }
         let names = &cfg.services;
         let limits = &cfg.limits;
         let imu_service = services::imu_service(&node, &names.imu, limits)?;
         let imu_event = services::event_service(&node, &names.imu_event, limits)?;
-        let imu = ListeningSubscriber::new(&imu_service, &imu_event, &names.imu, limits.imu_buffer)?;
+        let imu =
+            ListeningSubscriber::new(&imu_service, &imu_event, &names.imu, limits.imu_buffer)?;
         let estimate_service =
             services::estimate_service(&node, &names.estimate, limits, &attributes)?;
         let estimate_event = services::event_service(&node, &names.estimate_event, limits)?;
@@ -339,7 +341,12 @@ impl Daemon {
 }
 
 /// The status tick: publish, clean dead nodes, follow the publishers.
-fn tick(core: &mut Core, node: &Node<Ipc>, imu_service: &PubSubFactory<Ipc, ImuSample, ()>, now: Instant) {
+fn tick(
+    core: &mut Core,
+    node: &Node<Ipc>,
+    imu_service: &PubSubFactory<Ipc, ImuSample, ()>,
+    now: Instant,
+) {
     if now < core.next_status {
         return;
     }
@@ -349,15 +356,25 @@ fn tick(core: &mut Core, node: &Node<Ipc>, imu_service: &PubSubFactory<Ipc, ImuS
     // process needs one.
     let (cleaned, failed) = services::cleanup_dead_nodes(node);
     if cleaned + failed > 0 {
-        info!(cleaned, failed, "removed the resources of dead iceoryx2 nodes");
+        info!(
+            cleaned,
+            failed, "removed the resources of dead iceoryx2 nodes"
+        );
     }
     let publishers = imu_service.dynamic_config().number_of_publishers();
     if publishers != core.imu_publishers {
-        info!(before = core.imu_publishers, now = publishers, "IMU publishers changed");
+        info!(
+            before = core.imu_publishers,
+            now = publishers,
+            "IMU publishers changed"
+        );
         core.imu_publishers = publishers;
     }
     // Late joiners get their history on the next send or on this.
-    for e in [core.estimates.update_connections(), core.status.update_connections()] {
+    for e in [
+        core.estimates.update_connections(),
+        core.status.update_connections(),
+    ] {
         if let Err(e) = e {
             warn!("{e}");
         }

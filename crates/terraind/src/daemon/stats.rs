@@ -59,8 +59,10 @@ impl IntervalHistograms {
     /// Records one window. No allocation (values are within the bounds).
     #[inline]
     pub fn record(&mut self, window_ns: u64, latency_ns: u64) {
-        self.window.saturating_record(window_ns.clamp(1, HIST_MAX_NS));
-        self.latency.saturating_record(latency_ns.clamp(1, HIST_MAX_NS));
+        self.window
+            .saturating_record(window_ns.clamp(1, HIST_MAX_NS));
+        self.latency
+            .saturating_record(latency_ns.clamp(1, HIST_MAX_NS));
     }
 
     /// Windows recorded since the last reset.

@@ -13,7 +13,9 @@
 //!   three linear ones look at `n_f = ⌈√d⌉` random features (A22).
 //! - Fern `l` maps a window to the state `s = Σ_b bit_b·2^b` of its tests.
 //!   Class counts `N_{l,s,j}` come from the **full** training set, and
-//!   `p_l(j | s) = (N_{l,s,j} + 1)/(N_{l,s} + k)` (A23's Dirichlet prior, N_r = 1).
+//!   `p_l(j | s) = (N_{l,s,j} + 1)/(N_{l,s} + k)` (A23's Dirichlet prior with
+//!   N_r = 1, [`FernParams::prior_count`]); a state no training row reached
+//!   gives the uniform `1/k`.
 //! - The posterior ([`FernPosterior`]) is the mean of the `p_l` ("post", the
 //!   thesis's choice) or the fraction of ferns voting for each class ("vot").
 //!   There is no calibration step (E17: the one §10.1 mentions is never

@@ -9,6 +9,7 @@
 //! select until none moves, so the walks' loads overlap and the only branch is
 //! the loop's. [`Tree::leaf`] is the oracle it is tested against.
 
+use super::argmax;
 use super::tree::Tree;
 
 /// Trees walked in lockstep.
@@ -45,6 +46,8 @@ pub(super) struct Flat {
     leaf_of: Vec<u32>,
     /// Class counts, global leaf × k.
     counts: Vec<u32>,
+    /// Argmax of each leaf's counts (ties to the lowest class, A2): the V vote.
+    votes: Vec<u32>,
 }
 
 impl Flat {
@@ -86,6 +89,11 @@ impl Flat {
             }
             flat.counts.extend_from_slice(tree.counts());
         }
+        flat.votes = flat
+            .counts
+            .chunks_exact(k)
+            .map(|c| argmax(c) as u32)
+            .collect();
         let pad = pad.unwrap_or(0);
         while !flat.roots.len().is_multiple_of(GROUP) {
             flat.roots.push(pad);
@@ -102,6 +110,19 @@ impl Flat {
         k: usize,
         mut visit: impl FnMut(&'a [u32]),
     ) {
+        self.for_each_leaf_index(x, |leaf| visit(&self.counts[leaf * k..(leaf + 1) * k]));
+    }
+
+    /// Calls `visit(class)` with the vote (leaf argmax) of every tree.
+    #[inline]
+    pub(super) fn for_each_vote(&self, x: &[f64], mut visit: impl FnMut(usize)) {
+        self.for_each_leaf_index(x, |leaf| visit(self.votes[leaf] as usize));
+    }
+
+    /// Calls `visit(leaf)` with the global index of the leaf `x` reaches in
+    /// every tree.
+    #[inline]
+    fn for_each_leaf_index(&self, x: &[f64], mut visit: impl FnMut(usize)) {
         for (g, group) in self.roots.chunks_exact(GROUP).enumerate() {
             let mut at = [0u32; GROUP];
             at.copy_from_slice(group);
@@ -109,11 +130,13 @@ impl Flat {
                 let mut moved = false;
                 for a in &mut at {
                     let n = self.nodes[*a as usize];
-                    let next = if x[n.feature as usize] <= n.threshold {
-                        *a + 1
-                    } else {
-                        n.right
-                    };
+                    // A plain `if` compiles to a branch with the right-child
+                    // load sunk into it: the mispredictions this file avoids.
+                    let next = std::hint::select_unpredictable(
+                        x[n.feature as usize] <= n.threshold,
+                        *a + 1,
+                        n.right,
+                    );
                     moved |= next != *a;
                     *a = next;
                 }
@@ -123,8 +146,7 @@ impl Flat {
             }
             let real = self.n_trees.saturating_sub(g * GROUP).min(GROUP);
             for &a in &at[..real] {
-                let leaf = self.leaf_of[a as usize] as usize;
-                visit(&self.counts[leaf * k..(leaf + 1) * k]);
+                visit(self.leaf_of[a as usize] as usize);
             }
         }
     }

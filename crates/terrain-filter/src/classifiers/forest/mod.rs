@@ -221,7 +221,7 @@ impl RandomForest {
                     *o += (1.0 + f64::from(c)) * inv;
                 }
             }),
-            ForestPosterior::Vote => self.flat.for_each_leaf(x, k, |f| out[argmax(f)] += 1.0),
+            ForestPosterior::Vote => self.flat.for_each_vote(x, |class| out[class] += 1.0),
         }
         let n_t = self.trees.len() as f64;
         for o in out.iter_mut() {

@@ -101,7 +101,7 @@ impl Tree {
     }
 
     /// Class counts of leaf `leaf`.
-    #[inline]
+    #[cfg(test)]
     pub(super) fn leaf_counts(&self, leaf: usize, k: usize) -> &[u32] {
         &self.counts[leaf * k..(leaf + 1) * k]
     }

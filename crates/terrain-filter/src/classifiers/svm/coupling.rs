@@ -111,7 +111,7 @@ fn exact(r: &[f64], k: usize, scratch: &mut [f64], p: &mut [f64]) -> bool {
             }
         }
         let pv = a[piv * n + col];
-        if !(pv.abs() > scale * 1e-14) {
+        if pv.is_nan() || pv.abs() <= scale * 1e-14 {
             return false;
         }
         if piv != col {
@@ -163,7 +163,7 @@ fn libsvm_iteration(r: &[f64], k: usize, scratch: &mut [f64], p: &mut [f64]) {
         }
         for t in 0..k {
             let qtt = q[t * k + t];
-            if !(qtt > 0.0) {
+            if qtt.is_nan() || qtt <= 0.0 {
                 continue;
             }
             let diff = (pqp - qp[t]) / qtt;

@@ -2,8 +2,8 @@
 //! non-positive arguments, the kernel-row cache of SMO training, and the blocked
 //! support-vector layout of prediction.
 //!
-//! Everything is f64. LIBSVM caches kernel rows as f32 (`Qfloat`); we keep f64
-//! so that the decision values agree with the scikit-learn oracle to 1e-6.
+//! Everything is f64. LIBSVM caches kernel rows as f32 (`Qfloat`), which leaves
+//! its coefficients ~1e-6 off the optimum; we keep f64 and reach it to ~1e-10.
 
 /// Below this argument `exp` is under 3.3e-308: a kernel value that no
 /// coefficient can see. Clamping here keeps `2^k` a normal number.
@@ -35,9 +35,10 @@ const EXP_POLY: [f64; 12] = [
     2.499_424_717_793_240_4e-8,
 ];
 
-/// `e^x` for `x ≤ 0` (a kernel argument; rounding noise up to +1e-10 is fine),
-/// within a few ulp of `f64::exp` for x ≥ −708 and ≈ 3e-308 instead of the true
-/// (smaller) value below. Branch-free, so loops over it vectorise:
+/// `e^x` for a kernel argument x ≤ 0 (positive rounding noise is fine: the
+/// formula holds up to x = 709), within a few ulp of `f64::exp` for x ≥ −708,
+/// and ≈ 3e-308 instead of the true (smaller) value below. Branch-free, so
+/// loops over it vectorise:
 /// x = k·ln2 + r with |r| ≤ ln2/2, e^r by a minimax polynomial, 2^k from the
 /// exponent bits.
 #[inline(always)]
@@ -88,8 +89,18 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
             acc[l] += x[l] * y[l];
         }
     }
-    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
-    let s4 = [acc[0] + acc[4], acc[1] + acc[5], acc[2] + acc[6], acc[3] + acc[7]];
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    let s4 = [
+        acc[0] + acc[4],
+        acc[1] + acc[5],
+        acc[2] + acc[6],
+        acc[3] + acc[7],
+    ];
     (s4[0] + s4[2]) + (s4[1] + s4[3]) + tail
 }
 
@@ -233,7 +244,7 @@ pub(crate) struct SupportBlocks {
 }
 
 /// Support vectors per block.
-pub(crate) const LANES: usize = 8;
+pub(crate) const LANES: usize = 16;
 
 impl SupportBlocks {
     /// Lays out the `n × dim` row-major support vectors `sv` for width γ.
@@ -313,6 +324,10 @@ mod tests {
             let got = exp_nonpositive(x);
             worst = worst.max(((got - want) / want).abs());
         }
+        for i in 0..=1000 {
+            let x = i as f64 / 1000.0;
+            worst = worst.max(((exp_nonpositive(x) - x.exp()) / x.exp()).abs());
+        }
         assert!(worst < 4.0 * f64::EPSILON, "worst relative error {worst:e}");
         assert_eq!(exp_nonpositive(0.0), 1.0);
         assert!(exp_nonpositive(-1e6) <= 3.4e-308);
@@ -355,7 +370,7 @@ mod tests {
     #[test]
     fn blocked_kernels_equal_direct_kernels() {
         let dim = 5;
-        let n = 19; // two full blocks and a padded one
+        let n = 19; // one full block and a padded one
         let sv: Vec<f64> = (0..n * dim)
             .map(|i| ((i * 31) % 17) as f64 / 7.0 - 1.0)
             .collect();

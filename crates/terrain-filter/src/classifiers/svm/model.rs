@@ -179,10 +179,9 @@ fn check_finite(what: &'static str, v: &[f64]) -> Result<(), ClassifierError> {
 }
 
 impl Svm {
-    /// Builds the prediction layout and validates.
+    /// Validates, then builds the prediction layout.
     pub(crate) fn from_parts(p: SvmParts) -> Result<Self, ClassifierError> {
-        let blocks = SupportBlocks::new(&p.support_vectors, p.dim.max(1), p.gamma);
-        let svm = Svm {
+        let mut svm = Svm {
             n_classes: p.n_classes,
             dim: p.dim,
             gamma: p.gamma,
@@ -194,9 +193,10 @@ impl Svm {
             rho: p.rho,
             sigmoids: p.sigmoids,
             report: p.report,
-            blocks,
+            blocks: SupportBlocks::default(),
         };
         svm.validate()?;
+        svm.blocks = SupportBlocks::new(&svm.support_vectors, svm.dim, svm.gamma);
         Ok(svm)
     }
 
@@ -242,11 +242,13 @@ impl Svm {
         check_finite("dual_coef", &self.dual_coef)?;
         check_finite("rho", &self.rho)?;
         for (i, s) in self.sigmoids.iter().enumerate() {
-            check_finite("sigmoids", &[s.a, s.b]).map_err(|_| ClassifierError::NonFinite {
-                what: "sigmoids",
-                index: i,
-                value: if s.a.is_finite() { s.b } else { s.a },
-            })?;
+            if !(s.a.is_finite() && s.b.is_finite()) {
+                return Err(ClassifierError::NonFinite {
+                    what: "sigmoids",
+                    index: i,
+                    value: if s.a.is_finite() { s.b } else { s.a },
+                });
+            }
         }
         Ok(())
     }

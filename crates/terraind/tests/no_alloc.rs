@@ -1,0 +1,170 @@
+//! No heap allocation per sample or per window in steady state: the daemon's
+//! ingest → checks → engine → publish → recorder-queue path runs a thousand
+//! windows under a counting global allocator that counts only this thread's
+//! allocations (the recorder's writer thread builds JSON and may allocate;
+//! it is off the estimate path by design).
+//!
+//! One allocation per published sample is iceoryx2 0.10's own:
+//! `Publisher::loan_uninit` (and `send_copy`, which loans) creates an `Arc`
+//! for the loan's shared state (`ChunkMutSharedState::new`). The test
+//! measures that cost on a bare publisher and requires the daemon's path to
+//! add nothing to it: zero allocations per sample, and per window exactly
+//! what the one publish costs.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![allow(unsafe_code)]
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+use common::*;
+use terrain_msgs::ImuSample;
+use terraind::config::{Config, ServiceNames};
+use terraind::services;
+
+struct Counting;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    // const-initialised and without Drop: reading it never allocates.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn note() {
+    if COUNTING.with(Cell::get) {
+        if ALLOCATIONS.fetch_add(1, Ordering::Relaxed) == 0
+            && std::env::var_os("NO_ALLOC_TRACE").is_some()
+        {
+            COUNTING.with(|c| c.set(false));
+            eprintln!(
+                "first allocation:\n{}",
+                std::backtrace::Backtrace::force_capture()
+            );
+            COUNTING.with(|c| c.set(true));
+        }
+    }
+}
+
+// SAFETY: every method forwards to `System` with the caller's arguments
+// unchanged; counting touches only an atomic and a const thread-local, which
+// neither allocate nor unwind.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        // SAFETY: forwarded contract.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        // SAFETY: forwarded contract.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        // SAFETY: forwarded contract.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded contract.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn counted<T>(f: impl FnOnce() -> T) -> T {
+    COUNTING.with(|c| c.set(true));
+    let v = f();
+    COUNTING.with(|c| c.set(false));
+    v
+}
+
+#[test]
+fn steady_state_allocates_nothing_per_sample_or_window() {
+    let dir = scratch("no-alloc");
+    let model = model(&dir, "az,ax");
+    let base = format!("terrain-test/no-alloc/{}", std::process::id());
+    let mut cfg = Config::default();
+    cfg.model = Some(model);
+    cfg.services = ServiceNames::with_base(&base);
+    cfg.record.dir = Some(dir.join("rec"));
+    cfg.record.queue_capacity = 1 << 16;
+    cfg.status_period_ms = 60_000;
+    let mut daemon = terraind::Daemon::new(&cfg).unwrap();
+
+    let node = services::node("no-alloc-client").unwrap();
+    let publisher = services::imu_publisher(&node, &cfg.services, &cfg.limits).unwrap();
+    let (estimates, attrs) =
+        services::estimate_subscriber(&node, &cfg.services, &cfg.limits, 16).unwrap();
+    assert_eq!(attrs.unwrap().class_names.len(), 5);
+    publisher.update_connections().unwrap();
+
+    let data = terrain_eval::dataset::read_imu_csv(&mini().join("SNOW/imu_01.csv")).unwrap();
+    let n = data.samples.len() as u64;
+    let sample = |i: u64| {
+        let r = &data.samples[(i % n) as usize];
+        ImuSample::new(i * 10_000_000, i, r.accel, r.gyro)
+    };
+    let mut run = |from: u64, to: u64, count: bool| {
+        let mut received = 0u64;
+        for i in from..to {
+            publisher.publish(sample(i), true).unwrap();
+            let processed = if count {
+                counted(|| daemon.process_available())
+            } else {
+                daemon.process_available()
+            };
+            assert_eq!(processed, 1, "sample {i}");
+            while estimates.try_receive().unwrap().is_some() {
+                received += 1;
+            }
+            if !count {
+                daemon.tick(std::time::Instant::now());
+            }
+        }
+        received
+    };
+    // Warm-up: the first windows size every lazily grown buffer.
+    run(0, 5_000, false);
+    // 100 000 samples = 1000 windows, counted.
+    let windows = run(5_000, 105_000, true);
+    let allocations = ALLOCATIONS.swap(0, Ordering::Relaxed);
+    assert_eq!(windows, 1000, "every window published");
+
+    // What one iceoryx2 publish costs, on a bare publisher of the same type.
+    let names = ServiceNames::with_base(&format!("{base}/bare"));
+    let svc = services::status_service(&node, &names.status, &cfg.limits).unwrap();
+    let ev = services::event_service(&node, &names.status_event, &cfg.limits).unwrap();
+    let bare = services::NotifyingPublisher::new(&svc, &ev, &names.status).unwrap();
+    for _ in 0..10 {
+        bare.publish(terrain_msgs::Status::default(), true).unwrap();
+    }
+    counted(|| {
+        for _ in 0..100 {
+            bare.publish(terrain_msgs::Status::default(), true).unwrap();
+        }
+    });
+    let per_publish = ALLOCATIONS.swap(0, Ordering::Relaxed) / 100;
+    assert!(
+        per_publish <= 1,
+        "iceoryx2 publish allocates {per_publish} times"
+    );
+    assert_eq!(
+        allocations,
+        windows * per_publish,
+        "{allocations} allocations in 100000 samples / {windows} windows; iceoryx2's publish accounts for {}",
+        windows * per_publish
+    );
+    std::thread::sleep(Duration::from_millis(10));
+    let report = daemon.finish().unwrap();
+    assert_eq!(report.status.samples_in, 105_000);
+    let rec = report.recording.unwrap();
+    assert_eq!(rec.write_errors, 0, "{:?}", rec.first_error);
+    assert_eq!(report.status.fault_recorder_queue_full, 0);
+}
