@@ -407,3 +407,39 @@ fn a_restarted_publisher_is_picked_up_and_a_killed_daemon_leaves_readable_chunks
     assert!(err.contains("terraind started"), "{err}");
     wd.disarm();
 }
+
+#[test]
+fn a_replay_with_publish_sends_its_estimates_over_iceoryx2() {
+    let wd = Watchdog::new(Duration::from_secs(60));
+    let dir = scratch("replay-publish");
+    let model = train_model(&dir, "az,ax");
+    let base = unique_base("replay-publish");
+    let mut cmd = Command::new(terraind_bin());
+    cmd.arg("--replay")
+        .arg(snow())
+        .arg("--model")
+        .arg(&model)
+        .args(["--publish", "--rate", "20", "--service-base", &base]);
+    let r = Proc::spawn(cmd, "terraind --replay --publish", &wd);
+    let node = services::node("test-replay-subscriber").unwrap();
+    let (sub, attrs) = subscribe(&node, &base);
+    assert_eq!(attrs.class_names.len(), 5);
+    let mut got = Vec::new();
+    // Late joiners get the last estimates as history, then the live ones.
+    collect(&sub, &mut got, |e| e.last().is_some_and(|e| e.seq == 32));
+    let out = r.wait();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        got.last().map(|e| e.seq),
+        Some(32),
+        "{} estimates",
+        got.len()
+    );
+    assert!(got.windows(2).all(|w| w[1].seq > w[0].seq));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("33 windows"));
+    wd.disarm();
+}

@@ -35,13 +35,21 @@
 //! L2 is **not** monotone (§5.3, §14.1): the M-step maximises the Jensen lower
 //! bound L2 − G, where G ≥ 0 is the Jensen gap of the current state
 //! ([`MrfEm::jensen_gap`]), and the weights q + q_N move responsibility across
-//! terrain changes. The documented tolerance is therefore
-//! **L2_{t+1} ≥ L2_t − G_t**, which the tests check on random multi-sequence
-//! paths (exact for a symmetric kernel; the renormalised ends make λ only
-//! approximately symmetric, with no violation seen in the tests). ALGORITHMS.md's suggested 1e-6·|L2| does not hold: on random paths
-//! the first iteration (π leaving the GMM's constant prior) lost up to 8× |L2|
-//! on well-separated data, and later iterations up to 11 % on coherent paths
-//! (368 runs). Decreases smaller than ε·|L2| also end the run (step 4).
+//! terrain changes. The documented tolerance is **L2_{t+1} ≥ L2_t − G_t**:
+//!
+//! - exact for a symmetric kernel, i.e. [`Boundary::UniformRemainder`], on any
+//!   sequences (property-tested);
+//! - with the default renormalised ends, λ is not symmetric near a sequence
+//!   end (for S = 2, λ_01 = 1 but λ_10 = ½); the bound held in every test
+//!   whose sequence ends lie inside a terrain patch, but next to a change it
+//!   can be exceeded (a drop of 3.0 against G = 1.5 on a 54-window path);
+//! - posteriors that underflow to exact zeros hit the 1e-300 floors of §0,
+//!   which then decide instead of the bound.
+//!
+//! ALGORITHMS.md's suggested 1e-6·|L2| does not hold: on random paths the
+//! first iteration (π leaving the GMM's constant prior) lost up to 8× |L2| on
+//! well-separated data, and later iterations up to 11 % on coherent paths (368
+//! runs). Decreases smaller than ε·|L2| also end the run (step 4).
 //!
 //! **Initialisation.** From a converged GMM (§6.4.1): θ as given and
 //! π_ij := π_j for every i. Random or k-means starts give poor MRF models, so
