@@ -1,0 +1,161 @@
+//! The model file: a trained model saved and loaded predicts bit-identically,
+//! and every kind of damage is named on load.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+
+use terrain_dsp::{Channel, FeatureConfig, ImuReading};
+use terrain_eval::dataset::{extract_windows, open};
+use terrain_filter::EngineParams;
+use terrain_filter::model::{
+    ClassifierKind, MODEL_FORMAT, MODEL_VERSION, Model, ModelError, Provenance,
+};
+use terrain_filter::training::{TrainOptions, train};
+
+fn mini() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/borealtc-mini")
+}
+
+fn trained(kind: ClassifierKind) -> Model {
+    let data = open(&[mini()]).unwrap();
+    let config = FeatureConfig {
+        channels: vec![Channel::Az, Channel::Ax],
+        ..FeatureConfig::default()
+    };
+    let set = extract_windows(&data, &config).unwrap();
+    let mut opts = TrainOptions::new(kind);
+    opts.points = Some(vec![kind.default_params()]);
+    opts.folds = 3;
+    let out = train(&set, &opts, &|_, _| {}).unwrap();
+    Model {
+        format: MODEL_FORMAT.into(),
+        version: MODEL_VERSION,
+        class_names: set.class_names.clone(),
+        features: config,
+        normaliser: out.normaliser,
+        hyper_parameters: out.params,
+        classifier: out.classifier,
+        filter: out.filter,
+        provenance: Provenance {
+            tool: "test".into(),
+            created_unix_s: 0,
+            command: "test".into(),
+            inputs: vec![],
+            windows: out.rows.len(),
+            cv: None,
+            filter_selection: out.filter_choice,
+        },
+    }
+}
+
+fn estimates(model: &Model, samples: &[ImuReading]) -> Vec<(Vec<f64>, Vec<f64>, usize)> {
+    let mut engine = model.engine(EngineParams::default()).unwrap();
+    samples
+        .iter()
+        .filter_map(|s| engine.push(s).unwrap())
+        .map(|e| {
+            (
+                e.posterior().to_vec(),
+                e.filtered().to_vec(),
+                e.filtered_class,
+            )
+        })
+        .collect()
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("terrain-model-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+#[test]
+fn saved_and_loaded_models_predict_bit_identically() {
+    let data = open(&[mini()]).unwrap();
+    let samples = &data.recordings[4].samples;
+    for kind in ClassifierKind::ALL {
+        let model = trained(kind);
+        let path = temp(&format!("{kind}.json"));
+        model.save(&path).unwrap();
+        let back = Model::load(&path).unwrap();
+        assert_eq!(back.id(), model.id(), "{kind}");
+        let (a, b) = (estimates(&model, samples), estimates(&back, samples));
+        assert!(!a.is_empty());
+        for (x, y) in a.iter().zip(&b) {
+            // Bit-identical: compare the bit patterns, not within a tolerance.
+            let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&x.0), bits(&y.0), "{kind} posterior");
+            assert_eq!(bits(&x.1), bits(&y.1), "{kind} filtered");
+            assert_eq!(x.2, y.2);
+        }
+    }
+}
+
+fn load_text(text: &str) -> ModelError {
+    Model::from_json(text, Path::new("m.json")).unwrap_err()
+}
+
+#[test]
+fn damaged_models_are_named() {
+    let model = trained(ClassifierKind::Gmm);
+    let json: serde_json::Value = serde_json::from_str(&model.to_json().unwrap()).unwrap();
+    let with = |f: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = json.clone();
+        f(&mut v);
+        serde_json::to_string(&v).unwrap()
+    };
+
+    let e = load_text(&with(&|v| v["version"] = 7.into()));
+    assert!(matches!(e, ModelError::Version { found: 7, .. }), "{e}");
+    assert!(e.to_string().contains("version 7"), "{e}");
+
+    let e = load_text(&with(&|v| v["format"] = "something-else".into()));
+    assert!(matches!(e, ModelError::Format { .. }), "{e}");
+
+    // A feature configuration with more channels than the normaliser was fitted on.
+    let e = load_text(&with(&|v| {
+        v["features"]["channels"] = serde_json::json!(["az", "ax", "gz"]);
+    }));
+    assert!(
+        e.to_string().contains("normaliser") && e.to_string().contains("18"),
+        "{e}"
+    );
+
+    // One class name too many.
+    let e = load_text(&with(&|v| {
+        v["class_names"]
+            .as_array_mut()
+            .unwrap()
+            .push("GRAVEL".into());
+    }));
+    assert!(e.to_string().contains("class_names has 6"), "{e}");
+
+    // A non-finite number cannot be written as JSON; a string in its place, or
+    // an absurd magnitude that overflows to infinity, is refused.
+    let e = load_text(&with(&|v| v["normaliser"]["sd"][0] = "NaN".into()));
+    assert!(matches!(e, ModelError::Json { .. }), "{e}");
+    let text = with(&|v| v["normaliser"]["sd"][0] = 1.0.into()).replacen(
+        "\"sd\":[1.0",
+        "\"sd\":[1e999",
+        1,
+    );
+    let e = load_text(&text);
+    assert!(
+        matches!(e, ModelError::Json { .. } | ModelError::Invalid { .. }),
+        "{e}"
+    );
+
+    let e = load_text(&with(&|v| v["filter"]["n_classes"] = 4.into()));
+    assert!(e.to_string().contains("filter"), "{e}");
+
+    let e = load_text(&with(&|v| {
+        v["hyper_parameters"] = serde_json::json!({"kind": "knn", "params": {"k": 5}})
+    }));
+    assert!(e.to_string().contains("kind gmm"), "{e}");
+
+    let e = load_text("{ not json");
+    assert!(matches!(e, ModelError::Json { .. }), "{e}");
+    let e = Model::load(Path::new("/nonexistent/model.json")).unwrap_err();
+    assert!(e.to_string().contains("/nonexistent/model.json"), "{e}");
+}
