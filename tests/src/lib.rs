@@ -19,7 +19,7 @@ pub fn bundled_borealtc() -> PathBuf {
     workspace_root().join("data/borealtc-mini")
 }
 
-/// The `terraind` binary of this build (target/<profile>/terraind, next to
+/// The `terraind` binary of this build (`target/<profile>/terraind`, next to
 /// the test binary's `deps` folder). `cargo test --workspace` and `cargo test
 /// -p terraind -p terrain-tests` build it before any test runs.
 ///

@@ -346,7 +346,7 @@ fn a_restarted_publisher_is_picked_up_and_a_killed_daemon_leaves_readable_chunks
     let mut got = Vec::new();
 
     // The first IMU process dies (SIGKILL) in the middle of the drive...
-    let mut p1 = publisher(&base, &wd, &["--rate", "1000"]);
+    let p1 = publisher(&base, &wd, &["--rate", "1000"]);
     collect(&sub, &mut got, |e| e.len() >= 5);
     p1.signal("KILL");
     let _ = p1.wait();
@@ -370,7 +370,6 @@ fn a_restarted_publisher_is_picked_up_and_a_killed_daemon_leaves_readable_chunks
 
     // SIGKILL the daemon: the recording has no summary, but every complete
     // chunk (flushed every 200 ms) reads with the Python reader.
-    let mut d = d;
     d.signal("KILL");
     let _ = d.wait();
     let files = mcap_files(&rec);

@@ -7,11 +7,13 @@
 //! features, z-score, classifier, Bayes filter, publish, notify). Ping-pong:
 //! the next sample is published once the previous estimate arrived, so the
 //! numbers are latency, not queueing. The client spins on `receive()` for
-//! busy-poll and sleep, and blocks on the estimate event service for event.
+//! busy-poll and sleep, and blocks on the estimate event service for event
+//! (`--client spin|block` overrides).
 //!
 //! ```text
 //! cargo build --release -p terraind -p terrain-benches
 //! target/release/e2e_latency [--windows 100000] [--wait all|busy-poll|sleep|event]
+//!                             [--client auto|spin|block]
 //! ```
 //! Prints, per strategy, the end-to-end p50/p99/p99.9/max and the daemon's
 //! own latency (sample received → estimate published, the `latency_ns` field).
@@ -24,7 +26,12 @@ use terrain_benches::*;
 use terraind::config::{ServiceLimits, ServiceNames};
 use terraind::services::{self, NotifyingPublisher};
 
-fn run_strategy(strategy: &str, model: &std::path::Path, windows: usize) -> Result<(), String> {
+fn run_strategy(
+    strategy: &str,
+    model: &std::path::Path,
+    windows: usize,
+    client: &str,
+) -> Result<(), String> {
     let base = format!("terrain-bench/e2e/{}/{strategy}", std::process::id());
     let names = ServiceNames::with_base(&base);
     let limits = ServiceLimits::default();
@@ -62,7 +69,11 @@ fn run_strategy(strategy: &str, model: &std::path::Path, windows: usize) -> Resu
 
     let warmup = 2_000;
     let samples = stream(127 + warmup + windows)?;
-    let blocking = strategy == "event";
+    let blocking = match client {
+        "spin" => false,
+        "block" => true,
+        _ => strategy == "event",
+    };
     let mut e2e = histogram();
     let mut inside = histogram();
     let mut lost = 0u64;
@@ -94,7 +105,12 @@ fn run_strategy(strategy: &str, model: &std::path::Path, windows: usize) -> Resu
         }
     }
     let code = daemon.stop();
-    println!("{strategy:>9}: end-to-end {}", percentiles(&e2e));
+    let how = if blocking {
+        "client blocks"
+    } else {
+        "client spins"
+    };
+    println!("{strategy:>9}: end-to-end {} ({how})", percentiles(&e2e));
     println!(
         "{:>9}  daemon     {} (lost {lost}, daemon exit {code:?})",
         "",
@@ -107,6 +123,7 @@ fn main() -> ExitCode {
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     let windows: usize = arg("--windows", 100_000);
     let wait: String = arg("--wait", "all".to_string());
+    let client: String = arg("--client", "auto".to_string());
     let strategies: Vec<&str> = match wait.as_str() {
         "all" => vec!["busy-poll", "sleep", "event"],
         one => vec![one],
@@ -119,7 +136,7 @@ fn main() -> ExitCode {
             std::thread::available_parallelism().map_or(0, |n| n.get())
         );
         for s in strategies {
-            run_strategy(s, &model, windows)?;
+            run_strategy(s, &model, windows, &client)?;
         }
         Ok::<(), String>(())
     })();

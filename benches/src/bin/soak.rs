@@ -112,6 +112,8 @@ fn main() -> ExitCode {
 
         // Read the recording back.
         let mut imu_count = 0u64;
+        let mut imu_soak = 0u64;
+        let soak_end_ns = total as u64 * 10_000_000;
         let mut statuses: Vec<StatusRecord> = Vec::new();
         let mut files = std::fs::read_dir(&rec)
             .map_err(|e| e.to_string())?
@@ -120,11 +122,10 @@ fn main() -> ExitCode {
         files.sort();
         for f in &files {
             let log = LogReader::open(f, &ReadOptions::default()).map_err(|e| e.to_string())?;
-            imu_count += log
-                .imu(None)
-                .map_err(|e| e.to_string())?
-                .filter(|r| r.is_ok())
-                .count() as u64;
+            for r in log.imu(None).map_err(|e| e.to_string())?.flatten() {
+                imu_count += 1;
+                imu_soak += u64::from(r.timestamp_ns < soak_end_ns);
+            }
             statuses.extend(
                 log.json::<StatusRecord>(terrain_log::STATUS_TOPIC)
                     .map_err(|e| e.to_string())?
@@ -139,6 +140,24 @@ fn main() -> ExitCode {
             .copied()
             .unwrap_or_default();
         let last = statuses.last().copied().unwrap_or_default();
+        let during: Vec<&StatusRecord> = statuses
+            .iter()
+            .filter(|s| s.samples_in <= published)
+            .collect();
+        let p99_max = during.iter().map(|s| s.latency_p99_ns).max().unwrap_or(0);
+        let lat_max = during.iter().map(|s| s.latency_max_ns).max().unwrap_or(0);
+        let mut p50s: Vec<u64> = during
+            .iter()
+            .filter(|s| s.interval_windows > 0)
+            .map(|s| s.latency_p50_ns)
+            .collect();
+        p50s.sort_unstable();
+        let p50_median = p50s.get(p50s.len() / 2).copied().unwrap_or(0);
+        let win_p99 = during
+            .iter()
+            .map(|s| s.window_time_p99_ns)
+            .max()
+            .unwrap_or(0);
         println!(
             "soak: {published} samples at {rate} Hz in {soak_s:.1} s; daemon ingested {} (at the end of the soak), faults: non-finite {} backwards {} duplicate {} gap {} drift {} flags {} seq-lost {} publish {} queue-full {} write {}",
             soak_status.samples_in,
@@ -154,12 +173,19 @@ fn main() -> ExitCode {
             soak_status.fault_recorder_write
         );
         println!(
-            "soak: estimates {} (degraded {}), recorder queue high-water {} of {}, latency p99 {} µs (last interval)",
+            "soak: estimates {} (degraded {}), recorder queue high-water {} of {}; per-second status: latency p50 (median over intervals) {:.1} µs, p99 ≤ {:.1} µs, max {:.1} µs, window time p99 ≤ {:.1} µs",
             soak_status.estimates_out,
             soak_status.estimates_degraded,
             soak_status.recorder_queue_hwm,
             soak_status.recorder_queue_capacity,
-            soak_status.latency_p99_ns / 1000
+            p50_median as f64 / 1e3,
+            p99_max as f64 / 1e3,
+            lat_max as f64 / 1e3,
+            win_p99 as f64 / 1e3
+        );
+        println!(
+            "soak: {imu_soak} of the {published} soak samples are in the recording: lost between publisher and recorder: {}",
+            published as i64 - imu_soak as i64
         );
         println!(
             "burst: {} samples in {burst_s:.2} s ({:.0} k/s); daemon ingested {} in total, lost before ingest {} (counted), recorder queue full {}",
@@ -171,7 +197,7 @@ fn main() -> ExitCode {
         );
         let recorded_expected = last.samples_in;
         println!(
-            "recording: {} files, {imu_count} IMU messages; daemon ingested {recorded_expected}: lost between ingest and recorder: {}",
+            "recording (soak + burst): {} files, {imu_count} IMU messages; daemon ingested {recorded_expected}; dropped at the full recorder queue (counted): {}",
             files.len(),
             recorded_expected as i64 - imu_count as i64
         );
@@ -194,8 +220,7 @@ fn main() -> ExitCode {
             + soak_status.fault_publish
             + soak_status.fault_recorder_queue_full
             + soak_status.fault_recorder_write;
-        if soak_status.samples_in != published || soak_faults != 0 || imu_count != recorded_expected
-        {
+        if soak_status.samples_in != published || soak_faults != 0 || imu_soak != published {
             return Err("the soak lost samples or counted faults (see above)".into());
         }
         Ok::<(), String>(())

@@ -187,8 +187,12 @@ impl std::fmt::Display for WaitStrategy {
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WaitConfig {
-    /// The strategy (default `event`: measured p99 well inside the 200 µs
-    /// target at a few % CPU; see BENCHMARKS.md).
+    /// The strategy (default `event`: on the 2-vCPU test machine, publish of
+    /// the window-completing sample → estimate received took p50 23 µs /
+    /// p99 58 µs with a polling client (76 / 214 µs when the client blocks
+    /// on the estimate event too), against 4 / 6 µs for `busy-poll`, which
+    /// costs a whole core, and 287 / 437 µs for `sleep`; `e2e_latency`
+    /// in `benches/`).
     pub strategy: WaitStrategy,
     /// Sleep of the `sleep` strategy when nothing came, µs (default 200).
     pub sleep_us: u64,

@@ -15,8 +15,10 @@ fn the_committed_example_parses_and_lists_the_defaults() {
     cfg.validate().unwrap();
     // Every value in the example is the default, except the model and the
     // recording directory it names.
-    let mut expected = Config::default();
-    expected.model = Some("models/default.json".into());
+    let mut expected = Config {
+        model: Some("models/default.json".into()),
+        ..Config::default()
+    };
     expected.record.dir = Some("recordings".into());
     assert_eq!(cfg, expected);
     assert_eq!(cfg.wait.strategy, WaitStrategy::Event);

@@ -36,17 +36,18 @@ thread_local! {
 }
 
 fn note() {
-    if COUNTING.with(Cell::get) {
-        if ALLOCATIONS.fetch_add(1, Ordering::Relaxed) == 0
-            && std::env::var_os("NO_ALLOC_TRACE").is_some()
-        {
-            COUNTING.with(|c| c.set(false));
-            eprintln!(
-                "first allocation:\n{}",
-                std::backtrace::Backtrace::force_capture()
-            );
-            COUNTING.with(|c| c.set(true));
-        }
+    if !COUNTING.with(Cell::get) {
+        return;
+    }
+    let first = ALLOCATIONS.fetch_add(1, Ordering::Relaxed) == 0;
+    if first && std::env::var_os("NO_ALLOC_TRACE").is_some() {
+        // Where the first one comes from (the trace itself is not counted).
+        COUNTING.with(|c| c.set(false));
+        eprintln!(
+            "first allocation:\n{}",
+            std::backtrace::Backtrace::force_capture()
+        );
+        COUNTING.with(|c| c.set(true));
     }
 }
 
@@ -90,9 +91,11 @@ fn steady_state_allocates_nothing_per_sample_or_window() {
     let dir = scratch("no-alloc");
     let model = model(&dir, "az,ax");
     let base = format!("terrain-test/no-alloc/{}", std::process::id());
-    let mut cfg = Config::default();
-    cfg.model = Some(model);
-    cfg.services = ServiceNames::with_base(&base);
+    let mut cfg = Config {
+        model: Some(model),
+        services: ServiceNames::with_base(&base),
+        ..Config::default()
+    };
     cfg.record.dir = Some(dir.join("rec"));
     cfg.record.queue_capacity = 1 << 16;
     cfg.status_period_ms = 60_000;
