@@ -112,10 +112,19 @@ fn latest_status(sub: &ListeningSubscriber<Status>, until: impl Fn(&Status) -> b
 }
 
 fn stop(d: Proc) -> String {
-    d.signal("TERM");
+    stop_with(d, "TERM")
+}
+
+/// Stops the daemon with SIGTERM or SIGINT: it must drain, finish and exit 0.
+fn stop_with(d: Proc, signal: &str) -> String {
+    d.signal(signal);
     let out = d.wait();
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert_eq!(out.status.code(), Some(0), "terraind after SIGTERM:\n{err}");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "terraind after SIG{signal}:\n{err}"
+    );
     err
 }
 
@@ -328,7 +337,7 @@ fn bad_samples_are_counted_degrade_the_estimate_and_never_wedge_the_daemon() {
         got.len() - before
     );
     assert!(d.child.is_some());
-    stop(d);
+    stop_with(d, "INT");
     wd.disarm();
 }
 
@@ -380,6 +389,20 @@ fn a_restarted_publisher_is_picked_up_and_a_killed_daemon_leaves_readable_chunks
     assert!(imu > 1000, "{} IMU messages survived: {report}", imu);
     let error = report["error"].as_str().unwrap_or("").to_lowercase();
     assert!(!error.contains("crc"), "{error}");
+    // Every complete chunk: what our reader finds in them, Python reads too.
+    let ours = LogReader::open(
+        &files[0],
+        &ReadOptions {
+            allow_truncated: true,
+            ..ReadOptions::default()
+        },
+    )
+    .unwrap()
+    .imu(None)
+    .unwrap()
+    .filter(Result::is_ok)
+    .count() as u64;
+    assert_eq!(imu, ours, "IMU messages in the complete chunks");
     // Our replay reads the complete chunks too, with a warning.
     let o = Command::new(terraind_bin())
         .arg("--replay")

@@ -138,6 +138,7 @@ fn main() -> ExitCode {
         for s in strategies {
             run_strategy(s, &model, windows, &client)?;
         }
+        let _ = std::fs::remove_dir_all(&dir);
         Ok::<(), String>(())
     })();
     match result {

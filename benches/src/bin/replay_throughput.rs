@@ -152,6 +152,7 @@ fn main() -> ExitCode {
                 );
             }
         }
+        let _ = std::fs::remove_dir_all(&dir);
         Ok::<(), String>(())
     })();
     match result {

@@ -223,6 +223,7 @@ fn main() -> ExitCode {
         if soak_status.samples_in != published || soak_faults != 0 || imu_soak != published {
             return Err("the soak lost samples or counted faults (see above)".into());
         }
+        let _ = std::fs::remove_dir_all(&dir);
         Ok::<(), String>(())
     })();
     match result {
