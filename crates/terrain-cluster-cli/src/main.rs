@@ -6,6 +6,7 @@
 //!     [--init pca-mrf|pca-gmm|pca-kmeans|pca|kmeans|random] [--neighbours auto|N]
 //!     [--features lb --channels az,...] [--seed N] --out clusters.csv|clusters.mcap
 //!     [--report report.json]
+//! terrain-cluster select --input FILES --method mi-backward --r 8 --target 6 --out features.toml
 //! terrain-cluster eval --input BOREALTC_DIR --report docs/results/clustering.md
 //! ```
 //!
@@ -16,13 +17,14 @@ mod cluster;
 mod eval;
 mod input;
 mod output;
+mod select;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
-use terrain_dsp::{Channel, FeatureConfig, FeatureKind};
+use terrain_dsp::{FeatureConfig, FeatureKind};
 
 /// Temporally coherent clustering of logged drives: windows of the same
 /// terrain land in the same cluster.
@@ -44,17 +46,25 @@ struct Cli {
 enum Command {
     /// Reproduce the dissertation's clustering tables on BorealTC paths.
     Eval(eval::EvalArgs),
+    /// Unsupervised feature selection (chapter 8): writes a feature file
+    /// that `terraind` and `terrain-cluster` take with `--feature-config`.
+    Select(select::SelectArgs),
 }
 
-/// Feature options, as in `terraind`.
+/// Feature options, as in `terraind`: the flags, or a feature file written
+/// by `terrain-cluster select`.
 #[derive(Debug, Clone, Args)]
 pub struct FeatureOpts {
+    /// Feature configuration file (TOML, as `terrain-cluster select --out`
+    /// writes it); replaces the other feature flags.
+    #[arg(long, conflicts_with_all = ["channels", "features", "window", "hop", "sample_rate"])]
+    pub feature_config: Option<PathBuf>,
     /// Channels, comma-separated (ax, ay, az, gx, gy, gz, amag) or `all`.
     #[arg(long, default_value = "az")]
     pub channels: String,
-    /// Descriptor per channel: das, lb, ld or le:M.
-    #[arg(long, default_value = "lb")]
-    pub features: String,
+    /// Descriptor per channel: das, lb, ld or le:M [default: lb; das for `select`].
+    #[arg(long)]
+    pub features: Option<String>,
     /// Samples per window.
     #[arg(long, default_value_t = 128)]
     pub window: usize,
@@ -67,18 +77,26 @@ pub struct FeatureOpts {
 }
 
 impl FeatureOpts {
-    /// The validated feature configuration.
+    /// The validated feature configuration (LB when `--features` is not given).
     pub fn config(&self) -> Result<FeatureConfig> {
-        let c = FeatureConfig {
-            window: self.window,
-            hop: self.hop,
-            sample_rate_hz: self.sample_rate,
-            channels: Channel::parse_list(&self.channels).context("--channels")?,
-            features: self.features.parse::<FeatureKind>().context("--features")?,
-            ..FeatureConfig::default()
-        };
-        c.validate().context("feature options")?;
-        Ok(c)
+        self.config_or(FeatureKind::Lb)
+    }
+
+    /// The validated feature configuration, with `kind` when `--features`
+    /// is not given.
+    pub fn config_or(&self, kind: FeatureKind) -> Result<FeatureConfig> {
+        if let Some(path) = &self.feature_config {
+            return Ok(FeatureConfig::read_toml(path)?);
+        }
+        let features = self.features.clone().unwrap_or_else(|| kind.to_string());
+        FeatureConfig::from_names(
+            &self.channels,
+            &features,
+            self.window,
+            self.hop,
+            self.sample_rate,
+        )
+        .context("feature options (--channels, --features, --window, --hop, --sample-rate)")
     }
 }
 
@@ -213,6 +231,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Eval(a)) => eval::run(a),
+        Some(Command::Select(a)) => select::run(a),
         None => run_cluster(cli.cluster),
     };
     match result {

@@ -59,6 +59,14 @@ pub enum DspError {
         /// The accepted spellings.
         expected: &'static str,
     },
+    /// A feature configuration file could not be read, parsed or validated.
+    #[error("feature file {path}: {reason}")]
+    FeatureFile {
+        /// The file.
+        path: String,
+        /// What is wrong (the TOML error with line and column, or the invalid field and value).
+        reason: String,
+    },
     /// The FFT library refused the buffers (cannot happen with planned sizes; kept
     /// so that no path panics).
     #[error("FFT failed: {0}")]

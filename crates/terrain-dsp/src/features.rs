@@ -96,6 +96,13 @@ pub struct FeatureConfig {
     pub channels: Vec<Channel>,
     /// Descriptor per channel (default LB).
     pub features: FeatureKind,
+    /// The columns kept, as indices into the full channel-major stack
+    /// ([`FeatureConfig::stack_column_names`]), in output order; `None` (the
+    /// default) keeps every column. A feature selection run
+    /// (`terrain-cluster select`) writes this, so that the daemon computes the
+    /// whole stack once per window and keeps the chosen bands.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub columns: Option<Vec<usize>>,
 }
 
 impl Default for FeatureConfig {
@@ -108,6 +115,7 @@ impl Default for FeatureConfig {
             gap_tolerance: f.gap_tolerance,
             channels: f.channels,
             features: FeatureKind::Lb,
+            columns: None,
         }
     }
 }
@@ -124,7 +132,37 @@ impl FeatureConfig {
         }
     }
 
-    /// Checks every field, including that the descriptor fits the window.
+    /// The configuration the command-line flags `--channels`, `--features`,
+    /// `--window`, `--hop` and `--sample-rate` describe (every tool that
+    /// computes features takes these flags), validated; other fields default.
+    ///
+    /// ```
+    /// use terrain_dsp::FeatureConfig;
+    /// let c = FeatureConfig::from_names("az,gz", "le:8", 128, 100, 100.0)?;
+    /// assert_eq!(c.column_names()[8], "gz.le0");
+    /// # Ok::<(), terrain_dsp::DspError>(())
+    /// ```
+    pub fn from_names(
+        channels: &str,
+        features: &str,
+        window: usize,
+        hop: usize,
+        sample_rate_hz: f64,
+    ) -> Result<Self, DspError> {
+        let c = FeatureConfig {
+            window,
+            hop,
+            sample_rate_hz,
+            channels: Channel::parse_list(channels)?,
+            features: features.parse()?,
+            ..FeatureConfig::default()
+        };
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// Checks every field, including that the descriptor fits the window and
+    /// that the kept columns exist, are distinct and are not empty.
     pub fn validate(&self) -> Result<(), DspError> {
         // Also rejects a channel listed twice.
         self.framer_params().validate()?;
@@ -139,7 +177,28 @@ impl FeatureConfig {
             FeatureKind::Lb => LogBinning::new(self.window / 2).map(|_| ()),
             FeatureKind::Le(m) => LowEnergy::new(m, self.window / 2).map(|_| ()),
             FeatureKind::Das | FeatureKind::Ld => Ok(()),
+        }?;
+        if let Some(cols) = &self.columns {
+            if cols.is_empty() {
+                return Err(invalid("columns", "[]", "keep at least one column"));
+            }
+            let stack = self.stack_dim();
+            let mut seen = vec![false; stack];
+            for &c in cols {
+                match seen.get_mut(c) {
+                    None => {
+                        return Err(invalid(
+                            "columns",
+                            c,
+                            "column index beyond the feature stack (channels × values per channel)",
+                        ));
+                    }
+                    Some(true) => return Err(invalid("columns", c, "column listed twice")),
+                    Some(s) => *s = true,
+                }
+            }
         }
+        Ok(())
     }
 
     /// Values per channel.
@@ -155,14 +214,32 @@ impl FeatureConfig {
         }
     }
 
-    /// Total feature dimension, channels × per-channel values.
-    pub fn dim(&self) -> usize {
+    /// Dimension of the full stack, channels × per-channel values.
+    pub fn stack_dim(&self) -> usize {
         self.channels.len() * self.per_channel()
     }
 
-    /// Column names, channel-major (`az.lb0 … az.lb5, ax.lb0 …`).
+    /// Output feature dimension: the kept columns, or the full stack.
+    pub fn dim(&self) -> usize {
+        self.columns.as_ref().map_or(self.stack_dim(), Vec::len)
+    }
+
+    /// Output column names: the kept columns of
+    /// [`stack_column_names`](Self::stack_column_names), in order.
     pub fn column_names(&self) -> Vec<String> {
-        let mut names = Vec::with_capacity(self.dim());
+        let all = self.stack_column_names();
+        match &self.columns {
+            None => all,
+            Some(cols) => cols
+                .iter()
+                .map(|&c| all.get(c).cloned().unwrap_or_else(|| format!("column{c}")))
+                .collect(),
+        }
+    }
+
+    /// Names of the full stack, channel-major (`az.lb0 … az.lb5, ax.lb0 …`).
+    pub fn stack_column_names(&self) -> Vec<String> {
+        let mut names = Vec::with_capacity(self.stack_dim());
         for c in &self.channels {
             match self.features {
                 FeatureKind::Ld => names.extend(LD_NAMES.iter().map(|n| format!("{c}.ld.{n}"))),
@@ -189,6 +266,8 @@ pub struct FeatureExtractor {
     le: Option<LowEnergy>,
     /// DAS of the current channel, for LB/LE.
     spectrum: Vec<f64>,
+    /// The full stack when only some columns are kept (empty otherwise).
+    stack: Vec<f64>,
 }
 
 impl FeatureExtractor {
@@ -208,8 +287,13 @@ impl FeatureExtractor {
             FeatureKind::Le(m) => Some(LowEnergy::new(m, half)?),
             _ => None,
         };
+        let stack = match config.columns {
+            Some(_) => vec![0.0; config.stack_dim()],
+            None => Vec::new(),
+        };
         Ok(FeatureExtractor {
             spectrum: vec![0.0; half],
+            stack,
             das,
             lb,
             le,
@@ -235,6 +319,32 @@ impl FeatureExtractor {
         out: &mut [f64],
     ) -> Result<(), DspError> {
         crate::error::check_len("feature output", out.len(), self.dim())?;
+        if self.config.columns.is_none() {
+            return self.compute_stack(windows, out);
+        }
+        // The descriptors are per channel (an LB band needs the whole
+        // spectrum), so the full stack is computed and the kept columns
+        // gathered; the scratch stack was sized when planning, and taking it
+        // out of `self` for the call moves no heap memory.
+        let mut stack = std::mem::take(&mut self.stack);
+        let result = self.compute_stack(windows, &mut stack);
+        if let Some(cols) = &self.config.columns {
+            // Indices were validated against the stack when planning.
+            for (o, &c) in out.iter_mut().zip(cols) {
+                *o = stack.get(c).copied().unwrap_or(f64::NAN);
+            }
+        }
+        self.stack = stack;
+        result
+    }
+
+    /// The full stack into `out` (length [`FeatureConfig::stack_dim`]).
+    fn compute_stack<'w>(
+        &mut self,
+        windows: impl IntoIterator<Item = &'w [f64]>,
+        out: &mut [f64],
+    ) -> Result<(), DspError> {
+        crate::error::check_len("feature stack", out.len(), self.config.stack_dim())?;
         let per = self.config.per_channel();
         let mut n = 0;
         for (w, dst) in windows.into_iter().zip(out.chunks_exact_mut(per)) {
@@ -372,6 +482,56 @@ mod tests {
     }
 
     #[test]
+    fn kept_columns_are_the_stack_gathered() {
+        let full = FeatureConfig {
+            channels: vec![Channel::Az, Channel::Gx],
+            features: FeatureKind::Das,
+            ..FeatureConfig::default()
+        };
+        let cols = vec![100, 0, 63, 64, 7];
+        let kept = FeatureConfig {
+            columns: Some(cols.clone()),
+            ..full.clone()
+        };
+        assert_eq!(kept.dim(), 5);
+        assert_eq!(kept.stack_dim(), 128);
+        assert_eq!(
+            kept.column_names(),
+            ["gx.das36", "az.das0", "az.das63", "gx.das0", "az.das7"]
+        );
+        let az: Vec<f64> = (0..128)
+            .map(|i| (i as f64 * 0.3).sin() + 0.01 * i as f64)
+            .collect();
+        let gx: Vec<f64> = (0..128).map(|i| (i as f64 * 1.1).cos()).collect();
+        let mut all = vec![0.0; 128];
+        FeatureExtractor::new(full)
+            .unwrap()
+            .compute([az.as_slice(), gx.as_slice()], &mut all)
+            .unwrap();
+        let mut out = vec![0.0; 5];
+        let mut ex = FeatureExtractor::new(kept).unwrap();
+        ex.compute([az.as_slice(), gx.as_slice()], &mut out)
+            .unwrap();
+        let want: Vec<f64> = cols.iter().map(|&c| all[c]).collect();
+        assert_eq!(out, want);
+        // The output length is the kept columns', not the stack's.
+        assert!(
+            ex.compute([az.as_slice(), gx.as_slice()], &mut all)
+                .is_err()
+        );
+    }
+
+    #[test]
+    fn from_names_parses_the_flags() {
+        let c = FeatureConfig::from_names("az,gz", "das", 128, 50, 200.0).unwrap();
+        assert_eq!(c.channels, [Channel::Az, Channel::Gz]);
+        assert_eq!((c.hop, c.sample_rate_hz, c.dim()), (50, 200.0, 128));
+        assert!(FeatureConfig::from_names("az,zz", "lb", 128, 100, 100.0).is_err());
+        assert!(FeatureConfig::from_names("az", "mfcc", 128, 100, 100.0).is_err());
+        assert!(FeatureConfig::from_names("az", "lb", 127, 100, 100.0).is_err());
+    }
+
+    #[test]
     fn configs_are_validated() {
         let dup = FeatureConfig {
             channels: vec![Channel::Az, Channel::Az],
@@ -412,6 +572,9 @@ mod tests {
         assert!(s.contains("\"le:16\""), "{s}");
         assert_eq!(serde_json::from_str::<FeatureConfig>(&s).unwrap(), c);
         assert!(serde_json::from_str::<FeatureConfig>(&s.replace("le:16", "le:0x")).is_err());
+        // No `columns` key when every column is kept: model files written
+        // before column selection existed read and hash the same.
+        assert!(!s.contains("columns"), "{s}");
     }
 
     #[test]

@@ -42,6 +42,7 @@
 mod amplitude_spectrum;
 mod channel;
 mod error;
+mod feature_file;
 mod features;
 mod framer;
 mod gaussian;

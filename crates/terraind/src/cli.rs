@@ -226,6 +226,10 @@ pub struct EvalArgs {
 /// The feature options shared by every command that computes features.
 #[derive(Debug, Clone, Args)]
 pub struct FeatureOpts {
+    /// Feature configuration file (TOML, as `terrain-cluster select --out`
+    /// writes it); replaces the other feature flags.
+    #[arg(long, conflicts_with_all = ["channels", "features", "window", "hop", "sample_rate"])]
+    pub feature_config: Option<PathBuf>,
     /// Channels, comma-separated: ax, ay, az, gx, gy, gz, amag, or `all` (six axes).
     #[arg(long, default_value = "az")]
     pub channels: String,

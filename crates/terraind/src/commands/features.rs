@@ -14,7 +14,7 @@ use std::io::{self, BufWriter, Write};
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use terrain_dsp::{Channel, FeatureConfig, FeatureKind};
+use terrain_dsp::FeatureConfig;
 use terrain_eval::dataset::{WindowSet, extract_windows, open};
 
 use crate::cli::{FeatureOpts, FeaturesArgs};
@@ -43,18 +43,14 @@ impl FeaturesJob {
     }
 }
 
-/// The validated feature configuration of the shared feature options.
+/// The validated feature configuration of the shared feature options: the
+/// feature file, or the flags.
 pub fn feature_config(a: &FeatureOpts) -> Result<FeatureConfig> {
-    let config = FeatureConfig {
-        window: a.window,
-        hop: a.hop,
-        sample_rate_hz: a.sample_rate,
-        channels: Channel::parse_list(&a.channels).context("--channels")?,
-        features: a.features.parse::<FeatureKind>().context("--features")?,
-        ..FeatureConfig::default()
-    };
-    config.validate().context("feature options")?;
-    Ok(config)
+    if let Some(path) = &a.feature_config {
+        return Ok(FeatureConfig::read_toml(path)?);
+    }
+    FeatureConfig::from_names(&a.channels, &a.features, a.window, a.hop, a.sample_rate)
+        .context("feature options (--channels, --features, --window, --hop, --sample-rate)")
 }
 
 /// Reads the input, computes the features and writes the CSV.

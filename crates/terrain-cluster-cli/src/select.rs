@@ -1,0 +1,271 @@
+//! `terrain-cluster select`: unsupervised feature selection (dissertation
+//! Ch. 8; ALGORITHMS.md §8) from the command line.
+//!
+//! ```text
+//! terrain-cluster select --input FILES --method mi-backward --r 8 --target 6 --out features.toml
+//! ```
+//!
+//! The candidate columns are a full feature stack (by default the 64 DAS bins
+//! of `az`; `--channels az,gz` for a multi-channel stack). The chosen columns
+//! are written as a feature file: the base configuration with `columns`, so
+//! `terraind train|features|eval --feature-config features.toml` and
+//! `terrain-cluster --feature-config features.toml` compute exactly those
+//! columns. The file's header comments name the bands in Hz.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use serde::Serialize;
+use terrain_cluster::feature_selection::{
+    Criterion, ForwardParams, ForwardSelection, MiBackward, MiBackwardParams, PosteriorKl,
+    PosteriorKlParams, SelectedFeatures,
+};
+use terrain_dsp::{FeatureConfig, FeatureKind};
+
+use crate::{FeatureOpts, input};
+
+/// Arguments of `terrain-cluster select`.
+#[derive(Debug, Args)]
+pub struct SelectArgs {
+    /// Inputs: MCAP logs, IMU CSV files or one BorealTC folder (labels unused).
+    #[arg(long, short, required = true, num_args = 1..)]
+    input: Vec<PathBuf>,
+    /// IMU topic of MCAP inputs (default: the one with schema sensor_msgs/msg/Imu).
+    #[arg(long)]
+    topic: Option<String>,
+    /// Selection: mi-backward (the thesis's best), posterior-kl, or a forward
+    /// wrapper j-mi, j-sse, j-ll, j-mrf, j-cost, j-nip.
+    #[arg(long, default_value = "mi-backward")]
+    method: String,
+    /// Columns removed per MI-backward step (the thesis compares 1, 2, 4, 8, 56).
+    #[arg(long, default_value_t = 8)]
+    r: usize,
+    /// Columns to keep.
+    #[arg(long, default_value_t = 6)]
+    target: usize,
+    /// Clusters of the clustering pipeline that judges a subset.
+    #[arg(long, default_value_t = 5)]
+    k: usize,
+    /// Seed of every randomised step.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[command(flatten)]
+    feature: FeatureOpts,
+    /// The feature file to write (TOML).
+    #[arg(long, short)]
+    out: PathBuf,
+    /// JSON report: the selection's steps and scores.
+    #[arg(long)]
+    report: Option<PathBuf>,
+}
+
+/// The selection methods.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Method {
+    MiBackward,
+    PosteriorKl,
+    Forward(Criterion),
+}
+
+impl Method {
+    fn parse(s: &str) -> Result<Method> {
+        Ok(match s {
+            "mi-backward" => Method::MiBackward,
+            "posterior-kl" => Method::PosteriorKl,
+            "j-mi" => Method::Forward(Criterion::MutualInformation),
+            "j-sse" => Method::Forward(Criterion::Sse),
+            "j-ll" => Method::Forward(Criterion::LogLikelihood),
+            "j-mrf" => Method::Forward(Criterion::Mrf),
+            "j-cost" => Method::Forward(Criterion::Cost),
+            "j-nip" => Method::Forward(Criterion::IncoherentPairs),
+            other => bail!(
+                "--method {other}: expected mi-backward, posterior-kl, j-mi, j-sse, j-ll, \
+                 j-mrf, j-cost or j-nip"
+            ),
+        })
+    }
+}
+
+/// What the JSON report holds.
+#[derive(Debug, Serialize)]
+struct Report<'a> {
+    method: &'a str,
+    windows: usize,
+    k: usize,
+    seed: u64,
+    selected: &'a SelectedFeatures,
+    /// Per step: the columns still active (or the candidates) and their scores.
+    steps: Vec<Step>,
+}
+
+#[derive(Debug, Serialize)]
+struct Step {
+    columns: Vec<usize>,
+    scores: Vec<f64>,
+    chosen: Vec<usize>,
+}
+
+/// Runs the selection and writes the feature file.
+pub fn run(a: SelectArgs) -> Result<()> {
+    let method = Method::parse(&a.method)?;
+    let base = a.feature.config_or(FeatureKind::Das)?;
+    if base.columns.is_some() {
+        bail!(
+            "--feature-config: the file already keeps columns {:?}; select picks from a full \
+             stack (give its base: the same file without `columns`, or the flags)",
+            base.columns.as_deref().unwrap_or_default()
+        );
+    }
+    let d = base.dim();
+    if a.target == 0 || a.target > d {
+        bail!(
+            "--target {}: must be between 1 and the {d} candidate columns",
+            a.target
+        );
+    }
+    let data = input::load(&a.input, a.topic.as_deref())?;
+    let set = terrain_eval::dataset::extract_windows(&data, &base)?;
+    let sequences: Vec<usize> = (0..set.run_ids.len() as u32)
+        .map(|r| set.rows_of_run(r).len())
+        .filter(|&n| n > 0)
+        .collect();
+    if set.len() < 2 * a.k {
+        bail!(
+            "{} windows are too few for the k = {} clusters that judge a subset",
+            set.len(),
+            a.k
+        );
+    }
+    eprintln!(
+        "terrain-cluster select: {} windows of {d} columns ({} {}) from {} recordings, {} to {}",
+        set.len(),
+        base.features,
+        channel_list(&base),
+        sequences.len(),
+        a.method,
+        a.target
+    );
+    let (selected, steps) = match method {
+        Method::MiBackward => {
+            let mut p = MiBackwardParams {
+                r: a.r,
+                target: a.target,
+                ..MiBackwardParams::new(a.k)
+            };
+            p.pipeline.seed = a.seed;
+            let s = MiBackward::run(&set.features, d, &sequences, &p)?;
+            let steps = s
+                .steps
+                .iter()
+                .map(|st| Step {
+                    columns: st.active.clone(),
+                    scores: st.mi.clone(),
+                    chosen: st.removed.clone(),
+                })
+                .collect();
+            (s.to_features(base.clone())?, steps)
+        }
+        Method::PosteriorKl => {
+            let mut p = PosteriorKlParams {
+                target: a.target,
+                ..PosteriorKlParams::new(a.k)
+            };
+            p.pipeline.seed = a.seed;
+            let s = PosteriorKl::run(&set.features, d, &sequences, &p)?;
+            let steps = s
+                .steps
+                .iter()
+                .map(|st| Step {
+                    columns: st.active.clone(),
+                    scores: st.divergence.clone(),
+                    chosen: st.removed.clone(),
+                })
+                .collect();
+            (s.to_features(base.clone())?, steps)
+        }
+        Method::Forward(criterion) => {
+            let mut p = ForwardParams {
+                target: a.target,
+                ..ForwardParams::new(a.k, criterion)
+            };
+            p.pipeline.seed = a.seed;
+            let s = ForwardSelection::run(&set.features, d, &sequences, &p)?;
+            let steps = s
+                .steps
+                .iter()
+                .map(|st| Step {
+                    columns: st.candidates.clone(),
+                    scores: st.scores.clone(),
+                    chosen: vec![st.added],
+                })
+                .collect();
+            (s.to_features(base.clone())?, steps)
+        }
+    };
+    let config = FeatureConfig {
+        columns: Some(selected.columns.clone()),
+        ..base
+    };
+    let header = header_text(&a, &selected, set.len());
+    let text = config.to_toml_string(&header)?;
+    std::fs::write(&a.out, text).with_context(|| format!("writing {}", a.out.display()))?;
+    println!("{}", bands_text(&selected));
+    eprintln!("terrain-cluster select: wrote {}", a.out.display());
+    if let Some(path) = &a.report {
+        let report = Report {
+            method: &a.method,
+            windows: set.len(),
+            k: a.k,
+            seed: a.seed,
+            selected: &selected,
+            steps,
+        };
+        std::fs::write(path, serde_json::to_string_pretty(&report)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
+fn channel_list(c: &FeatureConfig) -> String {
+    c.channels
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// `az.das3  2.34 Hz` per selected column.
+fn bands_text(s: &SelectedFeatures) -> String {
+    let mut t = String::from("selected columns:");
+    for (i, name) in s.names.iter().enumerate() {
+        match s.bands_hz.get(i) {
+            Some(hz) => {
+                let _ = write!(t, "\n  {name:<12} {hz:7.2} Hz");
+            }
+            None => {
+                let _ = write!(t, "\n  {name}");
+            }
+        }
+    }
+    t
+}
+
+fn header_text(a: &SelectArgs, s: &SelectedFeatures, windows: usize) -> String {
+    let inputs: Vec<String> = a.input.iter().map(|p| p.display().to_string()).collect();
+    let mut h = format!(
+        "Feature file written by terrain-cluster select {}.\n\
+         --method {} --r {} --target {} --k {} --seed {} on {windows} windows of\n  {}\n\
+         Use with: terraind train --feature-config FILE, terrain-cluster --feature-config FILE.\n",
+        env!("CARGO_PKG_VERSION"),
+        a.method,
+        a.r,
+        a.target,
+        a.k,
+        a.seed,
+        inputs.join(" ")
+    );
+    h.push_str(&bands_text(s));
+    h
+}

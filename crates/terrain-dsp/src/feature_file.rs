@@ -1,0 +1,125 @@
+//! Feature configuration files (`features.toml`): one [`FeatureConfig`] as
+//! TOML, written by `terrain-cluster select` and read by `--feature-config`
+//! in `terraind` (features, train, eval) and `terrain-cluster`.
+//!
+//! The file is the configuration's serde form, so a file that parses and
+//! validates gives exactly the columns the writer computed:
+//!
+//! ```toml
+//! window = 128
+//! hop = 100
+//! sample_rate_hz = 100.0
+//! gap_tolerance = 1.5
+//! channels = ["az"]
+//! features = "das"
+//! columns = [2, 5, 9, 17, 30, 41]
+//! ```
+//!
+//! Unknown keys are refused (a misspelt `column` must not silently mean
+//! "every column").
+
+use std::path::Path;
+
+use crate::error::DspError;
+use crate::features::FeatureConfig;
+
+impl FeatureConfig {
+    /// Parses and validates a feature file's text; `origin` names it in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, DspError> {
+        let config: FeatureConfig = toml::from_str(text).map_err(|e| DspError::FeatureFile {
+            path: origin.to_string(),
+            reason: e.to_string(),
+        })?;
+        config.validate().map_err(|e| DspError::FeatureFile {
+            path: origin.to_string(),
+            reason: e.to_string(),
+        })?;
+        Ok(config)
+    }
+
+    /// Reads and validates a feature file.
+    pub fn read_toml(path: &Path) -> Result<Self, DspError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| DspError::FeatureFile {
+            path: origin.clone(),
+            reason: e.to_string(),
+        })?;
+        Self::from_toml_str(&text, &origin)
+    }
+
+    /// The configuration as feature-file text, after `header` (each line
+    /// written as a `#` comment: what made the file, the bands chosen).
+    pub fn to_toml_string(&self, header: &str) -> Result<String, DspError> {
+        self.validate()?;
+        let body = toml::to_string(self).map_err(|e| DspError::FeatureFile {
+            path: "(serialising)".to_string(),
+            reason: e.to_string(),
+        })?;
+        let mut text = String::with_capacity(header.len() + body.len() + 64);
+        for line in header.lines() {
+            text.push_str("# ");
+            text.push_str(line);
+            text.push('\n');
+        }
+        text.push_str(&body);
+        Ok(text)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Channel, FeatureKind};
+
+    #[test]
+    fn round_trip_with_columns() {
+        let c = FeatureConfig {
+            channels: vec![Channel::Az, Channel::Gx],
+            features: FeatureKind::Das,
+            columns: Some(vec![70, 3, 9]),
+            ..FeatureConfig::default()
+        };
+        let text = c.to_toml_string("made by a test\nbands 1 2 3").unwrap();
+        assert!(
+            text.starts_with("# made by a test\n# bands 1 2 3\n"),
+            "{text}"
+        );
+        let back = FeatureConfig::from_toml_str(&text, "t.toml").unwrap();
+        assert_eq!(back, c);
+        assert_eq!(back.column_names(), ["gx.das6", "az.das3", "az.das9"]);
+    }
+
+    #[test]
+    fn every_key_but_columns_is_required() {
+        // A feature file fixes the model's columns: a missing window must not
+        // silently become the default one.
+        let e = FeatureConfig::from_toml_str("features = \"ld\"\n", "t.toml").unwrap_err();
+        assert!(e.to_string().contains("missing field `window`"), "{e}");
+        let full = FeatureConfig::default().to_toml_string("").unwrap();
+        assert_eq!(
+            FeatureConfig::from_toml_str(&full, "t.toml").unwrap(),
+            FeatureConfig::default()
+        );
+    }
+
+    #[test]
+    fn errors_name_the_file_and_value() {
+        let base = FeatureConfig::default().to_toml_string("").unwrap();
+        let with = |extra: &str| format!("{base}{extra}\n");
+        let e = FeatureConfig::from_toml_str(&with("column = [1]"), "sel.toml").unwrap_err();
+        assert!(e.to_string().contains("sel.toml"), "{e}");
+        assert!(e.to_string().contains("unknown field `column`"), "{e}");
+        let e = FeatureConfig::from_toml_str(&with("columns = [6]"), "sel.toml").unwrap_err();
+        let s = e.to_string();
+        assert!(
+            s.contains("sel.toml") && s.contains("columns") && s.contains('6'),
+            "{s}"
+        );
+        let e = FeatureConfig::from_toml_str(&with("columns = [1, 1]"), "sel.toml").unwrap_err();
+        assert!(e.to_string().contains("twice"), "{e}");
+        let e = FeatureConfig::from_toml_str(&with("columns = []"), "sel.toml").unwrap_err();
+        assert!(e.to_string().contains("at least one"), "{e}");
+        let e = FeatureConfig::read_toml(Path::new("/nonexistent/f.toml")).unwrap_err();
+        assert!(e.to_string().contains("/nonexistent/f.toml"), "{e}");
+    }
+}
