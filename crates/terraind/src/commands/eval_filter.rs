@@ -329,7 +329,9 @@ pub fn run(
                 for (a, b) in filtered.iter_mut().zip(&r.filtered) {
                     *a += b;
                 }
-                if example.is_none() && *patch_len == Some(8).or(*patch_len) {
+                // The example path plotted: δ = 8 for artificial paths; var
+                // and natural paths have one setting (no patch length).
+                if example.is_none() && matches!(patch_len, Some(8) | None) {
                     example = r.classes;
                 }
             }
