@@ -1,0 +1,142 @@
+//! How far can Gaussian clustering of these features go? An in-sample
+//! supervised ceiling for the clustering experiment of
+//! `docs/results/clustering.md`.
+//!
+//! On each artificial BorealTC path (patches of δ windows, k = 5) this fits,
+//! beside the unsupervised GMM-EM → MRF-EM pipeline of the report, the five
+//! *class* Gaussians from the true labels of that same path (a QDA fitted
+//! in sample: no clustering can beat its likelihood structure by much), and
+//! runs MRF-EM from that oracle model. If the oracle's TPR is below the
+//! target, the target is out of reach of any Gaussian clustering of these
+//! features; if MRF-EM started at the oracle drifts below it, the
+//! unsupervised objective prefers other structure than terrain.
+//!
+//! ```text
+//! cargo run --release -p terrain-cluster-cli --example clustering_ceiling -- \
+//!     ../shared/data/borealtc az 20 16
+//! ```
+//!
+//! Arguments: BorealTC folder, channels (`az`, `all`, …), reruns, δ.
+
+use anyhow::{Context, Result, bail};
+use rayon::prelude::*;
+use terrain_cluster::{
+    GaussianMixture, GmmEm, GmmEmParams, Init, InitParams, InitialModel, MrfEm, MrfEmParams,
+    NeighbourSize, NeighbourSizeParams,
+};
+use terrain_dsp::log_space::argmax;
+use terrain_dsp::{DEFAULT_RIDGE, FeatureConfig, ZScore};
+use terrain_eval::dataset::{extract_windows, open};
+use terrain_eval::metrics::{adjusted_mutual_information, hungarian_tpr};
+use terrain_eval::paths::{
+    ArtificialPathParams, Construction, WindowPool, artificial_path, rerun_seeds,
+};
+
+const ROWS: [&str; 4] = [
+    "GMM-EM (PCA-MRF init)",
+    "MRF-EM (S̄) from the GMM",
+    "class Gaussians from the true labels (in-sample QDA)",
+    "MRF-EM (S̄) from the class Gaussians",
+];
+
+fn score(truth: &[u32], labels: &[u32]) -> Result<(f64, f64)> {
+    Ok((
+        hungarian_tpr(truth, labels)?.tpr(),
+        adjusted_mutual_information(truth, labels)?,
+    ))
+}
+
+fn one_path(x: &[f64], d: usize, truth: &[u32], k: usize, seed: u64) -> Result<Vec<(f64, f64)>> {
+    let z = ZScore::fit(x, d)?;
+    let mut x = x.to_vec();
+    z.transform(&mut x)?;
+    let seq = [truth.len()];
+    let start = InitialModel::fit(
+        &x,
+        d,
+        &seq,
+        &InitParams {
+            seed,
+            ..InitParams::new(k, Init::PcaMrf)
+        },
+    )?;
+    let gmm = GmmEm::fit(&x, d, &GmmEmParams::from_model(start.model))?;
+    let s = NeighbourSize::estimate(
+        &x,
+        d,
+        &seq,
+        &NeighbourSizeParams {
+            seed,
+            ..NeighbourSizeParams::new(k)
+        },
+    )?;
+    let mrf = MrfEm::fit(&x, d, &seq, &gmm.model, &MrfEmParams::new(s.size))?;
+    let oracle = GaussianMixture::from_labels(&x, d, truth, k, DEFAULT_RIDGE)?;
+    let (post, _) = oracle.posteriors(&x, d)?;
+    let oracle_labels: Vec<u32> = post
+        .as_slice()
+        .chunks_exact(k)
+        .map(|r| argmax(r) as u32)
+        .collect();
+    let from_oracle = MrfEm::fit(&x, d, &seq, &oracle, &MrfEmParams::new(s.size))?;
+    Ok(vec![
+        score(truth, &gmm.labels)?,
+        score(truth, &mrf.labels)?,
+        score(truth, &oracle_labels)?,
+        score(truth, &from_oracle.labels)?,
+    ])
+}
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let [dir, channels, reruns, delta] = args.as_slice() else {
+        bail!("usage: clustering_ceiling BOREALTC_DIR CHANNELS RERUNS DELTA");
+    };
+    let reruns: usize = reruns.parse().context("RERUNS")?;
+    let delta: usize = delta.parse().context("DELTA")?;
+    let config = FeatureConfig::from_names(channels, "lb", 128, 100, 100.0)?;
+    let data = open(&[dir.into()])?;
+    let set = extract_windows(&data, &config)?;
+    let labels = set.labels()?;
+    let k = set.class_names.len();
+    let all: Vec<usize> = (0..set.len()).collect();
+    let pool = WindowPool::new(&labels, &set.run, &all)?;
+    let d = set.dim();
+    let results: Vec<Result<Vec<(f64, f64)>>> = rerun_seeds(0, reruns)
+        .par_iter()
+        .map(|&seed| {
+            let path = artificial_path(
+                &pool,
+                &ArtificialPathParams {
+                    patch_len: delta,
+                    construction: Construction::Rounds,
+                    seed,
+                },
+            )?;
+            let x: Vec<f64> = path
+                .windows()
+                .iter()
+                .flat_map(|&w| set.row(w).iter().copied())
+                .collect();
+            one_path(&x, d, path.labels(), k, seed)
+        })
+        .collect();
+    let (ok, failed): (Vec<_>, Vec<_>) = results.into_iter().partition(Result::is_ok);
+    let ok: Vec<Vec<(f64, f64)>> = ok.into_iter().filter_map(Result::ok).collect();
+    if ok.is_empty() {
+        bail!("every path failed");
+    }
+    let n = ok.len() as f64;
+    println!(
+        "LB of {channels} ({d} columns), δ = {delta}, k = {k}, {} paths ({} failed)",
+        ok.len(),
+        failed.len()
+    );
+    println!("| model | TPR | AMI |\n|---|---|---|");
+    for (j, name) in ROWS.iter().enumerate() {
+        let tpr = ok.iter().map(|r| r[j].0).sum::<f64>() / n;
+        let ami = ok.iter().map(|r| r[j].1).sum::<f64>() / n;
+        println!("| {name} | {tpr:.3} | {ami:.3} |");
+    }
+    Ok(())
+}
