@@ -22,7 +22,7 @@ use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
 use terrain_cluster::{
     GaussianMixture, GmmEm, GmmEmParams, Init, InitParams, InitialModel, MrfEm, MrfEmParams,
-    NeighbourSize, NeighbourSizeParams,
+    MrfLabels, NeighbourKernel, NeighbourSize, NeighbourSizeParams,
 };
 use terrain_dsp::log_space::argmax;
 use terrain_dsp::{DEFAULT_RIDGE, FeatureConfig, ZScore};
@@ -32,11 +32,19 @@ use terrain_eval::paths::{
     ArtificialPathParams, Construction, WindowPool, artificial_path, rerun_seeds,
 };
 
-const ROWS: [&str; 4] = [
+const ROWS: [&str; 12] = [
     "GMM-EM (PCA-MRF init)",
     "MRF-EM (S̄) from the GMM",
     "class Gaussians from the true labels (in-sample QDA)",
     "MRF-EM (S̄) from the class Gaussians",
+    "MRF-EM, tolerance 1e-6 instead of 1e-3",
+    "MRF-EM, β = 1",
+    "MRF-EM, β = 2",
+    "MRF-EM, S = 2",
+    "MRF-EM, S = 4",
+    "MRF-EM, labels argmax p instead of q (A32)",
+    "MRF-EM, box kernel",
+    "MRF-EM from the initial model (no GMM-EM first)",
 ];
 
 fn score(truth: &[u32], labels: &[u32]) -> Result<(f64, f64)> {
@@ -60,7 +68,7 @@ fn one_path(x: &[f64], d: usize, truth: &[u32], k: usize, seed: u64) -> Result<V
             ..InitParams::new(k, Init::PcaMrf)
         },
     )?;
-    let gmm = GmmEm::fit(&x, d, &GmmEmParams::from_model(start.model))?;
+    let gmm = GmmEm::fit(&x, d, &GmmEmParams::from_model(start.model.clone()))?;
     let s = NeighbourSize::estimate(
         &x,
         d,
@@ -79,12 +87,37 @@ fn one_path(x: &[f64], d: usize, truth: &[u32], k: usize, seed: u64) -> Result<V
         .map(|r| argmax(r) as u32)
         .collect();
     let from_oracle = MrfEm::fit(&x, d, &seq, &oracle, &MrfEmParams::new(s.size))?;
-    Ok(vec![
+    let mut rows = vec![
         score(truth, &gmm.labels)?,
         score(truth, &mrf.labels)?,
         score(truth, &oracle_labels)?,
         score(truth, &from_oracle.labels)?,
-    ])
+    ];
+    let base = MrfEmParams::new(s.size);
+    let variants = [
+        MrfEmParams { tol: 1e-6, ..base },
+        MrfEmParams { beta: 1.0, ..base },
+        MrfEmParams { beta: 2.0, ..base },
+        MrfEmParams::new(2),
+        MrfEmParams::new(4),
+        MrfEmParams {
+            labels: MrfLabels::Posterior,
+            ..base
+        },
+        MrfEmParams {
+            kernel: NeighbourKernel::Box,
+            ..base
+        },
+    ];
+    for p in &variants {
+        rows.push(score(
+            truth,
+            &MrfEm::fit(&x, d, &seq, &gmm.model, p)?.labels,
+        )?);
+    }
+    let direct = MrfEm::fit(&x, d, &seq, &start.model, &base)?;
+    rows.push(score(truth, &direct.labels)?);
+    Ok(rows)
 }
 
 fn main() -> Result<()> {
