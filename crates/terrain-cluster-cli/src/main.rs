@@ -17,6 +17,7 @@ mod cluster;
 mod eval;
 mod input;
 mod output;
+mod progress;
 mod select;
 
 use std::path::PathBuf;
@@ -109,7 +110,10 @@ struct ClusterArgs {
     /// Number of clusters, or `auto` to estimate it (see --k-method).
     #[arg(long, default_value = "5")]
     k: String,
-    /// How to estimate k with `--k auto`: bic, xmeans, gmeans or pgmeans.
+    /// How to estimate k with `--k auto`: bic, xmeans, gmeans, pgmeans,
+    /// consensus-ari or consensus-ami (the consensus methods cluster eight
+    /// representations of the first --channels channel's DAS at every k,
+    /// k from 2; --k-max at least 2).
     #[arg(long, default_value = "bic")]
     k_method: String,
     /// Largest k considered by `--k auto`.
@@ -168,47 +172,49 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
             cluster::Neighbours::Fixed(s)
         }
     };
-    let data = input::load(&a.input, a.topic.as_deref())?;
+    // Everything that can be checked without the data is checked before reading it.
+    let k_fixed: Option<usize> = if a.k == "auto" {
+        terrain_cluster::k_estimation::KMethod::from_name(&a.k_method).context("--k-method")?;
+        None
+    } else {
+        let k: usize =
+            a.k.parse()
+                .with_context(|| format!("--k {}: expected a number or auto", a.k))?;
+        if k == 0 {
+            bail!("--k 0: at least one cluster is needed");
+        }
+        Some(k)
+    };
+    let progress = progress::Progress::stderr();
+    let data = input::load_with_progress(&a.input, a.topic.as_deref(), &progress)?;
+    progress.phase("features");
     let set = terrain_eval::dataset::extract_windows(&data, &config)?;
-    let sequences: Vec<usize> = (0..set.run_ids.len() as u32)
-        .map(|r| set.rows_of_run(r).len())
-        .filter(|&n| n > 0)
-        .collect();
-    let k_auto = if a.k == "auto" {
-        Some(output::estimate_k(
-            &set,
-            &sequences,
-            &a.k_method,
-            a.k_max,
-            a.seed,
-        )?)
+    progress.done(&format!("{} windows × {}", set.len(), set.dim()));
+    let mut checked = input::check_windows(&set, &data, k_fixed.unwrap_or(1))?;
+    let k_auto = if k_fixed.is_none() {
+        progress.phase(&format!("k estimation ({})", a.k_method));
+        let e = output::estimate_k(&data, &set, &checked.sequences, &a.k_method, a.k_max, a.seed)?;
+        progress.done(&format!("k = {}", e.k));
+        checked = input::check_windows(&set, &data, e.k)?;
+        Some(e)
     } else {
         None
     };
-    let k: usize = match &k_auto {
-        Some(e) => e.k,
-        None => {
-            a.k.parse()
-                .with_context(|| format!("--k {}: expected a number or auto", a.k))?
-        }
-    };
-    if k < 1 || set.len() < 2 * k {
-        bail!(
-            "{} windows are too few for k = {k} clusters (at least 2 per cluster)",
-            set.len()
-        );
+    let k = k_auto.as_ref().map_or(k_fixed.unwrap_or(1), |e| e.k);
+    for w in &checked.warnings {
+        progress.note(&format!("terrain-cluster: warning: {w}"));
     }
-    eprintln!(
+    progress.note(&format!(
         "terrain-cluster: {} windows of {} features from {} recordings, k = {k}, model {}",
         set.len(),
         set.dim(),
-        sequences.len(),
+        checked.sequences.len(),
         a.model
-    );
+    ));
     let c = cluster::cluster(
         &set.features,
         set.dim(),
-        &sequences,
+        &checked.sequences,
         cluster::Spec {
             k,
             model,
@@ -216,13 +222,23 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
             neighbours,
             seed: a.seed,
         },
+        &progress,
     )?;
-    output::write_clusters(&set, &c, &out)?;
+    let written = output::write_clusters(&set, &c, &out)?;
     let summary = output::summary(&set, &c, k_auto.as_ref())?;
-    println!("{}", output::summary_text(&summary));
     if let Some(report) = &a.report {
         std::fs::write(report, serde_json::to_string_pretty(&summary)?)
             .with_context(|| format!("writing {}", report.display()))?;
+    }
+    progress.finish();
+    for f in &written {
+        eprintln!("terrain-cluster: wrote {}", f.display());
+    }
+    // With the CSV on stdout the summary goes to stderr, so stdout stays one table.
+    if out.as_os_str() == "-" {
+        eprintln!("{}", output::summary_text(&summary));
+    } else {
+        println!("{}", output::summary_text(&summary));
     }
     Ok(())
 }

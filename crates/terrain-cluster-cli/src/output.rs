@@ -3,9 +3,9 @@
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use terrain_cluster::k_estimation::{KEstimate, KMethod, estimate_k as estimate};
 use terrain_eval::dataset::WindowSet;
@@ -14,30 +14,128 @@ use terrain_log::{ClusterRecord, LogWriter, LogWriterParams};
 
 use crate::cluster::Clustering;
 
-/// Writes one row per window: `window_start_ns,window_end_ns,[run_id,]cluster,q_0…`
-/// to a CSV file (or `-`), or `/terrain/cluster` records to an MCAP log when
-/// the path ends in `.mcap`.
-pub fn write_clusters(set: &WindowSet, c: &Clustering, out: &Path) -> Result<()> {
-    let k = c.sizes.len();
+/// Writes one row per window, `window_start_ns,window_end_ns,[run_id,]cluster,q_0…`
+/// (run_id when there are several recordings; q for the models with a
+/// posterior, see [`Clustering::posteriors`]), to a CSV file or `-` (stdout);
+/// or, when the path ends in `.mcap`, the `/terrain/cluster` records of
+/// [`write_mcap`]. Returns the files written.
+pub fn write_clusters(set: &WindowSet, c: &Clustering, out: &Path) -> Result<Vec<PathBuf>> {
     if out
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
     {
-        let dir = out
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        let prefix = out
-            .file_stem()
-            .map_or("clusters".into(), |s| s.to_string_lossy().into_owned());
+        return write_mcap(set, c, out);
+    }
+    let k = c.sizes.len();
+    let to_stdout = out.as_os_str() == "-";
+    let sink: Box<dyn Write> = if to_stdout {
+        Box::new(std::io::stdout().lock())
+    } else {
+        Box::new(File::create(out).with_context(|| format!("creating {}", out.display()))?)
+    };
+    let mut w = BufWriter::new(sink);
+    let with_run = set.run_ids.len() > 1;
+    let written = (|| -> std::io::Result<()> {
+        write!(w, "window_start_ns,window_end_ns")?;
+        if with_run {
+            write!(w, ",run_id")?;
+        }
+        write!(w, ",cluster")?;
+        if c.posteriors.is_some() {
+            for j in 0..k {
+                write!(w, ",q_{j}")?;
+            }
+        }
+        writeln!(w)?;
+        for i in 0..set.len() {
+            write!(w, "{},{}", set.start_ns[i], set.end_ns[i])?;
+            if with_run {
+                write!(w, ",{}", set.run_ids[set.run[i] as usize])?;
+            }
+            write!(w, ",{}", c.labels[i])?;
+            if let Some(p) = &c.posteriors {
+                // `{:?}` prints the shortest decimal that reads back to the same f64.
+                for v in &p[i * k..(i + 1) * k] {
+                    write!(w, ",{v:?}")?;
+                }
+            }
+            writeln!(w)?;
+        }
+        w.flush()
+    })();
+    written.with_context(|| format!("writing {}", out.display()))?;
+    Ok(if to_stdout {
+        Vec::new()
+    } else {
+        vec![out.to_path_buf()]
+    })
+}
+
+/// A run id as a file-name part: `ASPHALT/00` → `ASPHALT_00`.
+fn file_part(run_id: &str) -> String {
+    run_id
+        .chars()
+        .map(|ch| {
+            if ch.is_ascii_alphanumeric() || matches!(ch, '-' | '_' | '.') {
+                ch
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Writes `/terrain/cluster` (one [`ClusterRecord`] per window, log time =
+/// window end) to `out` itself for one recording. Several recordings get one
+/// file each, `<stem>_<run id>.mcap` beside `out`: a record has no run field
+/// and every recording has its own clock (BorealTC runs all start at 0), so in
+/// one log-time ordered file the windows of different runs could not be told
+/// apart.
+pub fn write_mcap(set: &WindowSet, c: &Clustering, out: &Path) -> Result<Vec<PathBuf>> {
+    let dir = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let stem = out
+        .file_stem()
+        .map_or("clusters".into(), |s| s.to_string_lossy().into_owned());
+    let runs: Vec<u32> = (0..set.run_ids.len() as u32)
+        .filter(|&r| !set.rows_of_run(r).is_empty())
+        .collect();
+    let targets: Vec<PathBuf> = if runs.len() == 1 {
+        vec![out.to_path_buf()]
+    } else {
+        runs.iter()
+            .map(|&r| {
+                dir.join(format!(
+                    "{stem}_{}.mcap",
+                    file_part(&set.run_ids[r as usize])
+                ))
+            })
+            .collect()
+    };
+    let mut sorted = targets.clone();
+    sorted.sort();
+    if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+        bail!(
+            "two runs would both be written to {}: their ids differ only in characters \
+             that cannot be part of a file name",
+            w[0].display()
+        );
+    }
+    let k = c.sizes.len();
+    for (&r, target) in runs.iter().zip(&targets) {
+        // LogWriter names its files itself (prefix, clock, sequence); write
+        // under a name of this process and move the one file into place.
         let mut w = LogWriter::create(LogWriterParams {
             dir: dir.to_path_buf(),
-            prefix,
+            prefix: format!(".{stem}.partial{}", std::process::id()),
             rotate_bytes: None,
             rotate_after: None,
             ..LogWriterParams::default()
-        })?;
-        for i in 0..set.len() {
+        })
+        .with_context(|| format!("creating an MCAP log in {}", dir.display()))?;
+        for i in set.rows_of_run(r) {
             let rec = ClusterRecord {
                 window_start_ns: set.start_ns[i],
                 window_end_ns: set.end_ns[i],
@@ -47,47 +145,23 @@ pub fn write_clusters(set: &WindowSet, c: &Clustering, out: &Path) -> Result<()>
                     .as_ref()
                     .map(|p| p[i * k..(i + 1) * k].to_vec()),
             };
-            w.write_record(set.end_ns[i], &rec)?;
+            w.write_record(set.end_ns[i], &rec)
+                .with_context(|| format!("writing {}", target.display()))?;
         }
-        let files = w.finish()?;
-        for f in files {
-            eprintln!("terrain-cluster: wrote {}", f.display());
-        }
-        return Ok(());
+        let files = w
+            .finish()
+            .with_context(|| format!("writing {}", target.display()))?;
+        let [file] = files.as_slice() else {
+            bail!(
+                "writing {}: the log writer made {} files, expected one",
+                target.display(),
+                files.len()
+            );
+        };
+        std::fs::rename(file, target)
+            .with_context(|| format!("moving {} to {}", file.display(), target.display()))?;
     }
-    let sink: Box<dyn Write> = if out.as_os_str() == "-" {
-        Box::new(std::io::stdout().lock())
-    } else {
-        Box::new(File::create(out).with_context(|| format!("creating {}", out.display()))?)
-    };
-    let mut w = BufWriter::new(sink);
-    let with_run = set.run_ids.len() > 1;
-    write!(w, "window_start_ns,window_end_ns")?;
-    if with_run {
-        write!(w, ",run_id")?;
-    }
-    write!(w, ",cluster")?;
-    if c.posteriors.is_some() {
-        for j in 0..k {
-            write!(w, ",q_{j}")?;
-        }
-    }
-    writeln!(w)?;
-    for i in 0..set.len() {
-        write!(w, "{},{}", set.start_ns[i], set.end_ns[i])?;
-        if with_run {
-            write!(w, ",{}", set.run_ids[set.run[i] as usize])?;
-        }
-        write!(w, ",{}", c.labels[i])?;
-        if let Some(p) = &c.posteriors {
-            for v in &p[i * k..(i + 1) * k] {
-                write!(w, ",{v:?}")?;
-            }
-        }
-        writeln!(w)?;
-    }
-    w.flush()
-        .with_context(|| format!("writing {}", out.display()))
+    Ok(targets)
 }
 
 /// Scores against labels, when the input has them.
@@ -129,23 +203,60 @@ pub struct KSummary {
     pub scores: Vec<(usize, f64)>,
 }
 
-/// Estimates k on the z-scored windows.
+/// Estimates k on the z-scored windows of `set` (time sequences
+/// `sequences`, candidates up to `k_max`). The consensus methods build their
+/// eight representations (ALGORITHMS.md §9.5, A52) from the DAS spectra and
+/// raw windows of the first configured channel of `data` (the thesis uses
+/// `az`), framed exactly as `set` was, so that they describe the same
+/// windows; every method's candidates and scores are in the estimate.
 pub fn estimate_k(
+    data: &terrain_eval::dataset::Dataset,
     set: &WindowSet,
     sequences: &[usize],
     method: &str,
     k_max: usize,
     seed: u64,
 ) -> Result<KEstimate> {
+    use terrain_cluster::feature_selection::{SpectralData, SpectralWindows};
+    use terrain_cluster::k_estimation::{KInput, KParams, estimate_k_with};
     let m = KMethod::from_name(method).context("--k-method")?;
-    Ok(estimate(
-        &set.features,
-        set.dim(),
+    if !m.needs_spectra() {
+        return Ok(estimate(
+            &set.features,
+            set.dim(),
+            sequences,
+            k_max,
+            m,
+            seed,
+        )?);
+    }
+    let Some(&channel) = set.config.channels.first() else {
+        bail!("--k-method {method}: the feature configuration has no channel");
+    };
+    let config = terrain_dsp::FeatureConfig {
+        channels: vec![channel],
+        ..set.config.clone()
+    };
+    let spectra = SpectralWindows::extract(data, &config)
+        .with_context(|| format!("--k-method {method}: DAS spectra of channel {channel}"))?;
+    if spectra.len() != set.len() {
+        bail!(
+            "--k-method {method}: the DAS of channel {channel} has {} windows, the features {}",
+            spectra.len(),
+            set.len()
+        );
+    }
+    let input = KInput {
+        x: &set.features,
+        d: set.dim(),
         sequences,
-        k_max,
-        m,
-        seed,
-    )?)
+        spectra: Some(
+            SpectralData::new(&spectra.das, spectra.das_bins, sequences)
+                .with_windows(&spectra.windows),
+        ),
+    };
+    estimate_k_with(&input, &KParams::new(m, k_max, seed))
+        .with_context(|| format!("--k-method {method} on the DAS of channel {channel}"))
 }
 
 /// Builds the summary, scoring against the window labels where present.

@@ -210,6 +210,19 @@ impl GmmEm {
     /// restarts, a failing restart is dropped and the error is returned only if
     /// all fail.
     pub fn fit(x: &[f64], d: usize, params: &GmmEmParams) -> Result<GmmEm, ClusterError> {
+        Self::fit_observed(x, d, params, &|_, _| {})
+    }
+
+    /// [`GmmEm::fit`], calling `observe(t, L(θ_t))` once per recorded
+    /// log-likelihood, in order, as the run makes it (for progress displays;
+    /// the result is the same). With several restarts each restart calls it
+    /// from its own rayon thread.
+    pub fn fit_observed(
+        x: &[f64],
+        d: usize,
+        params: &GmmEmParams,
+        observe: &(dyn Fn(usize, f64) + Sync),
+    ) -> Result<GmmEm, ClusterError> {
         params.validate()?;
         let n = check_matrix(x, d)?;
         if n < params.k {
@@ -228,13 +241,13 @@ impl GmmEm {
                     expected: d,
                 });
             }
-            return run(x, d, m.clone(), params);
+            return run_observed(x, d, m.clone(), params, observe);
         }
         let runs: Vec<Result<GmmEm, ClusterError>> = (0..params.restarts)
             .into_par_iter()
             .map(|r| {
                 let init = initial_model(x, d, params, r as u64)?;
-                run(x, d, init, params)
+                run_observed(x, d, init, params, observe)
             })
             .collect();
         let mut best: Option<GmmEm> = None;
@@ -303,8 +316,19 @@ fn initial_model(
 pub(crate) fn run(
     x: &[f64],
     d: usize,
+    model: GaussianMixture,
+    params: &GmmEmParams,
+) -> Result<GmmEm, ClusterError> {
+    run_observed(x, d, model, params, &|_, _| {})
+}
+
+/// [`run`], calling `observe(t, L_t)` for every recorded log-likelihood.
+pub(crate) fn run_observed(
+    x: &[f64],
+    d: usize,
     mut model: GaussianMixture,
     params: &GmmEmParams,
+    observe: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<GmmEm, ClusterError> {
     let n = x.len() / d;
     let k = model.k();
@@ -321,6 +345,7 @@ pub(crate) fn run(
                 value: ll,
             });
         }
+        observe(t, ll);
         if let Some(&prev) = history.last() {
             let prev: f64 = prev;
             if params.stop_rule.stops(prev, ll, params.tol) {
@@ -441,6 +466,18 @@ mod tests {
             let direct = g.model.log_likelihood(&x, 2).unwrap();
             assert_eq!(direct, g.final_log_likelihood());
         }
+    }
+
+    #[test]
+    fn the_observer_sees_every_recorded_likelihood_in_order() {
+        let x = data();
+        let params = GmmEmParams::new(2).with_init(GmmInit::KMeans(KMeansInit::Kkz));
+        let seen = std::sync::Mutex::new(Vec::new());
+        let g =
+            GmmEm::fit_observed(&x, 2, &params, &|t, l| seen.lock().unwrap().push((t, l))).unwrap();
+        let expected: Vec<(usize, f64)> = g.log_likelihood.iter().copied().enumerate().collect();
+        assert_eq!(seen.into_inner().unwrap(), expected);
+        assert_eq!(g, GmmEm::fit(&x, 2, &params).unwrap());
     }
 
     #[test]

@@ -75,7 +75,7 @@ use crate::defaults;
 use crate::density::Densities;
 use crate::error::{ClusterError, check_matrix, check_sequences, invalid};
 use crate::fastmath::{LogSum, exp_in_place};
-use crate::gmm_em::{GmmEmParams, StopRule, run as gmm_run};
+use crate::gmm_em::{GmmEmParams, StopRule, run_observed as gmm_run};
 use crate::mixture::{GaussianMixture, gaussians_from_sums};
 use crate::par::CHUNK_ROWS;
 use crate::posteriors::Posteriors;
@@ -215,6 +215,20 @@ impl MrfEm {
         init: &GaussianMixture,
         params: &MrfEmParams,
     ) -> Result<MrfEm, ClusterError> {
+        Self::fit_observed(x, d, sequence_lengths, init, params, &|_, _| {})
+    }
+
+    /// [`MrfEm::fit`], calling `observe(t, L2_t)` once per recorded objective,
+    /// in order, as the run makes it (for progress displays; the result is the
+    /// same). For S = 0 it sees the GMM log-likelihoods.
+    pub fn fit_observed(
+        x: &[f64],
+        d: usize,
+        sequence_lengths: &[usize],
+        init: &GaussianMixture,
+        params: &MrfEmParams,
+        observe: &(dyn Fn(usize, f64) + Sync),
+    ) -> Result<MrfEm, ClusterError> {
         params.validate()?;
         let n = check_matrix(x, d)?;
         check_sequences(sequence_lengths, n)?;
@@ -235,7 +249,7 @@ impl MrfEm {
             });
         }
         if params.neighbours == 0 {
-            let g = gmm_run(x, d, init.clone(), &params.gmm(init))?;
+            let g = gmm_run(x, d, init.clone(), &params.gmm(init), observe)?;
             // The weights exactly (`repeat_row` would renormalise them).
             let priors = Posteriors::from_normalised(g.model.weights.repeat(n), k);
             return Ok(MrfEm {
@@ -258,15 +272,15 @@ impl MrfEm {
             sequence_lengths,
         )?;
         match k {
-            1 => iterate::<1>(x, d, &mixer, init, params),
-            2 => iterate::<2>(x, d, &mixer, init, params),
-            3 => iterate::<3>(x, d, &mixer, init, params),
-            4 => iterate::<4>(x, d, &mixer, init, params),
-            5 => iterate::<5>(x, d, &mixer, init, params),
-            6 => iterate::<6>(x, d, &mixer, init, params),
-            7 => iterate::<7>(x, d, &mixer, init, params),
-            8 => iterate::<8>(x, d, &mixer, init, params),
-            _ => iterate::<0>(x, d, &mixer, init, params),
+            1 => iterate::<1>(x, d, &mixer, init, params, observe),
+            2 => iterate::<2>(x, d, &mixer, init, params, observe),
+            3 => iterate::<3>(x, d, &mixer, init, params, observe),
+            4 => iterate::<4>(x, d, &mixer, init, params, observe),
+            5 => iterate::<5>(x, d, &mixer, init, params, observe),
+            6 => iterate::<6>(x, d, &mixer, init, params, observe),
+            7 => iterate::<7>(x, d, &mixer, init, params, observe),
+            8 => iterate::<8>(x, d, &mixer, init, params, observe),
+            _ => iterate::<0>(x, d, &mixer, init, params, observe),
         }
     }
 
@@ -435,6 +449,7 @@ fn iterate<const K: usize>(
     mixer: &NeighbourMixer,
     init: &GaussianMixture,
     params: &MrfEmParams,
+    observe: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<MrfEm, ClusterError> {
     let n = x.len() / d;
     let k = if K > 0 { K } else { init.k() };
@@ -478,6 +493,7 @@ fn iterate<const K: usize>(
                 value: l2,
             });
         }
+        observe(t, l2);
         let stop = history
             .last()
             .is_some_and(|&prev: &f64| params.stop_rule.stops(prev, l2, params.tol));
@@ -641,6 +657,23 @@ mod tests {
                     "S={s} T={max_iter}: {explicit} vs {fast}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_observer_sees_every_recorded_objective_in_order() {
+        let (x, _) = path();
+        let g = gmm(&x);
+        for s in [0, 4] {
+            let p = MrfEmParams::new(s);
+            let seen = std::sync::Mutex::new(Vec::new());
+            let m = MrfEm::fit_observed(&x, 2, &[70, 80], &g.model, &p, &|t, l| {
+                seen.lock().unwrap().push((t, l));
+            })
+            .unwrap();
+            let expected: Vec<(usize, f64)> = m.objective.iter().copied().enumerate().collect();
+            assert_eq!(seen.into_inner().unwrap(), expected, "S = {s}");
+            assert_eq!(m, MrfEm::fit(&x, 2, &[70, 80], &g.model, &p).unwrap());
         }
     }
 
