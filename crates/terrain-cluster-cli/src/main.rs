@@ -136,7 +136,9 @@ struct ClusterArgs {
     /// Seed of every randomised step.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Output: a CSV file (`-` for stdout) or an MCAP file (`/terrain/cluster`).
+    /// Output: a CSV file (`-` for stdout) or an MCAP file (`/terrain/cluster`;
+    /// with several recordings, one `NAME_<run>.mcap` per recording, since
+    /// each recording has its own time base).
     #[arg(long, short)]
     out: Option<PathBuf>,
     /// JSON report: model, objective per iteration, S̄, cluster sizes and means,
