@@ -6,10 +6,12 @@
 //! fail, never skip, without them.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 use serde_json::Value;
 use terrain_cluster::{
@@ -20,12 +22,9 @@ use terrain_dsp::{Channel, FeatureConfig, FeatureKind, ZScore};
 use terrain_eval::dataset::{WindowSet, extract_windows, open, read_imu_csv};
 use terrain_log::{ClusterRecord, LogReader, LogWriter, LogWriterParams, ReadOptions};
 
-const BIN: &str = env!("CARGO_BIN_EXE_terrain-cluster");
-const PIP_INSTALL: &str = "pip install mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9";
+use common::{fail, mini, scratch, succeed};
 
-fn mini() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/borealtc-mini")
-}
+const PIP_INSTALL: &str = "pip install mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9";
 
 /// Four runs of four terrains whose file stems differ (so their run ids do).
 fn four_runs() -> Vec<PathBuf> {
@@ -38,41 +37,6 @@ fn four_runs() -> Vec<PathBuf> {
     .iter()
     .map(|f| mini().join(f))
     .collect()
-}
-
-/// A fresh, empty directory under the target's tmp dir.
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("terrain-cluster-cli")
-        .join(format!("{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn run<S: AsRef<OsStr>>(args: &[S]) -> Output {
-    Command::new(BIN).args(args).output().unwrap()
-}
-
-/// Runs the binary, which must succeed; returns its stdout.
-fn succeed<S: AsRef<OsStr>>(args: &[S]) -> String {
-    let out = run(args);
-    assert!(
-        out.status.success(),
-        "terrain-cluster {:?} failed:\n{}",
-        args.iter().map(|a| a.as_ref()).collect::<Vec<_>>(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-/// Runs the binary, which must fail; returns its exit code and stderr.
-fn fail<S: AsRef<OsStr>>(args: &[S]) -> (i32, String) {
-    let out = run(args);
-    let code = out.status.code().unwrap();
-    assert_ne!(code, 0, "terrain-cluster succeeded where it should fail");
-    assert!(out.stdout.is_empty(), "an error run printed on stdout");
-    (code, String::from_utf8(out.stderr).unwrap())
 }
 
 /// The CLI's default features (window 128, hop 100, 100 Hz, LB of az).

@@ -4,27 +4,13 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
+use std::ffi::OsString;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
+use common::{fail, mini, scratch, succeed};
 use terrain_dsp::{FeatureConfig, FeatureKind};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_terrain-cluster"))
-}
-
-fn mini() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/borealtc-mini")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("terrain-cluster")
-        .join(format!("{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Three recordings of three terrains: quick in debug, enough windows for
 /// k = 3 on a few columns.
@@ -35,35 +21,18 @@ fn three_runs() -> Vec<PathBuf> {
         .collect()
 }
 
-fn ok(o: &Output) -> String {
-    assert!(
-        o.status.success(),
-        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
-        o.status.code(),
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).into_owned()
+fn select(inputs: &[PathBuf], out: &Path, extra: &[&str]) -> Vec<OsString> {
+    let mut args: Vec<OsString> = vec!["select".into(), "--input".into()];
+    args.extend(inputs.iter().map(|p| p.clone().into_os_string()));
+    args.extend(["--k", "3", "--target", "4"].map(OsString::from));
+    args.extend(extra.iter().map(OsString::from));
+    args.push("--out".into());
+    args.push(out.as_os_str().to_owned());
+    args
 }
 
-fn fails(o: &Output) -> String {
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(!o.status.success(), "succeeded unexpectedly:\n{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    err
-}
-
-fn select(inputs: &[PathBuf], out: &Path, extra: &[&str]) -> Output {
-    bin()
-        .arg("select")
-        .arg("--input")
-        .args(inputs)
-        .args(["--k", "3", "--target", "4"])
-        .args(extra)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .unwrap()
+fn os(parts: &[&dyn AsRef<std::ffi::OsStr>]) -> Vec<OsString> {
+    parts.iter().map(|p| p.as_ref().to_owned()).collect()
 }
 
 fn body(text: &str) -> Vec<&str> {
@@ -77,7 +46,7 @@ fn mi_backward_writes_a_feature_file_that_clustering_takes() {
     let report = dir.join("select.json");
     // 64 DAS columns need clusters of at least 66 windows to split (PCA-MRF
     // initialisation), so the whole bundled set (503 windows).
-    let stdout = ok(&select(
+    let stdout = succeed(&select(
         &[mini()],
         &file,
         &[
@@ -121,17 +90,18 @@ fn mi_backward_writes_a_feature_file_that_clustering_takes() {
     // Clustering takes the file unchanged and clusters exactly its columns.
     let clusters = dir.join("c.csv");
     let summary = dir.join("c.json");
-    ok(&bin()
-        .arg("--input")
-        .arg(mini())
-        .args(["--k", "3", "--feature-config"])
-        .arg(&file)
-        .arg("--out")
-        .arg(&clusters)
-        .arg("--report")
-        .arg(&summary)
-        .output()
-        .unwrap());
+    succeed(&os(&[
+        &"--input",
+        &mini(),
+        &"--k",
+        &"3",
+        &"--feature-config",
+        &file,
+        &"--out",
+        &clusters,
+        &"--report",
+        &summary,
+    ]));
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     assert_eq!(s["columns"], serde_json::json!(config.column_names()));
@@ -149,7 +119,7 @@ fn a_forward_wrapper_selects_over_a_two_channel_stack() {
         "--features",
         "lb",
     ];
-    ok(&select(&three_runs(), &file, &args));
+    succeed(&select(&three_runs(), &file, &args));
     let config = FeatureConfig::read_toml(&file).unwrap();
     assert_eq!(config.stack_dim(), 12);
     assert_eq!(config.dim(), 4);
@@ -161,7 +131,7 @@ fn a_forward_wrapper_selects_over_a_two_channel_stack() {
     );
     // Same seed, same selection.
     let again = dir.join("again.toml");
-    ok(&select(&three_runs(), &again, &args));
+    succeed(&select(&three_runs(), &again, &args));
     let text = std::fs::read_to_string(&file).unwrap();
     assert_eq!(body(&std::fs::read_to_string(&again).unwrap()), body(&text));
 }
@@ -170,17 +140,18 @@ fn a_forward_wrapper_selects_over_a_two_channel_stack() {
 fn bad_selection_options_are_named() {
     let dir = scratch("select-bad");
     let file = dir.join("f.toml");
-    let err = fails(&select(&three_runs(), &file, &["--method", "mi-forward"]));
+    let (_, err) = fail(&select(&three_runs(), &file, &["--method", "mi-forward"]));
     assert!(err.contains("mi-forward"), "{err}");
-    let err = fails(
-        &bin()
-            .args(["select", "--target", "65", "--input"])
-            .arg(mini().join("SNOW/imu_01.csv"))
-            .arg("--out")
-            .arg(&file)
-            .output()
-            .unwrap(),
-    );
+    let snow = mini().join("SNOW/imu_01.csv");
+    let (_, err) = fail(&os(&[
+        &"select",
+        &"--target",
+        &"65",
+        &"--input",
+        &snow,
+        &"--out",
+        &file,
+    ]));
     assert!(err.contains("--target 65") && err.contains("64"), "{err}");
     // A file that already keeps columns is not a base to select from.
     let kept = dir.join("kept.toml");
@@ -190,17 +161,15 @@ fn bad_selection_options_are_named() {
         ..FeatureConfig::default()
     };
     std::fs::write(&kept, c.to_toml_string("").unwrap()).unwrap();
-    let err = fails(
-        &bin()
-            .args(["select", "--input"])
-            .arg(mini().join("SNOW/imu_01.csv"))
-            .arg("--feature-config")
-            .arg(&kept)
-            .arg("--out")
-            .arg(&file)
-            .output()
-            .unwrap(),
-    );
+    let (_, err) = fail(&os(&[
+        &"select",
+        &"--input",
+        &snow,
+        &"--feature-config",
+        &kept,
+        &"--out",
+        &file,
+    ]));
     assert!(err.contains("already keeps columns"), "{err}");
     assert!(!file.exists(), "nothing written on error");
 }
