@@ -195,7 +195,14 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
     let mut checked = input::check_windows(&set, &data, k_fixed.unwrap_or(1))?;
     let k_auto = if k_fixed.is_none() {
         progress.phase(&format!("k estimation ({})", a.k_method));
-        let e = output::estimate_k(&data, &set, &checked.sequences, &a.k_method, a.k_max, a.seed)?;
+        let e = output::estimate_k(
+            &data,
+            &set,
+            &checked.sequences,
+            &a.k_method,
+            a.k_max,
+            a.seed,
+        )?;
         progress.done(&format!("k = {}", e.k));
         checked = input::check_windows(&set, &data, e.k)?;
         Some(e)

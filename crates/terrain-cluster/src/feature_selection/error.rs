@@ -77,6 +77,15 @@ pub enum SelectionError {
         /// The missing input.
         what: &'static str,
     },
+    /// A channel needs sensor columns that a recording does not have (a
+    /// gyroscope channel of an accelerometer-only file).
+    #[error("{}: channel {channel} needs angular rates, which the recording does not have", path.display())]
+    MissingChannel {
+        /// The recording's file.
+        path: std::path::PathBuf,
+        /// The channel's name.
+        channel: &'static str,
+    },
     /// Every candidate subset of a wrapper step failed to cluster.
     #[error(
         "all {candidates} candidate subsets of size {size} failed to cluster; first error: {first}"

@@ -171,23 +171,96 @@ impl KsgMutualInformation {
             .collect()
     }
 
+    /// [`per_column`](Self::per_column) for the columns `columns` of the
+    /// row-major `n × d` matrix `x`, whose columns were sorted once in
+    /// `sorted` ([`SortedColumns::new`] of the same `x`). Equal to
+    /// `per_column` of those columns gathered, bit for bit: the sorted orders
+    /// of the label groups and of the kept rows are the global order filtered
+    /// (a stable filter of an order by (value, row) is the order by (value,
+    /// row) of the subset), so every search sees the same points in the same
+    /// order. Saves the two sorts per column and estimate, which add up when
+    /// the same columns are ranked against many labellings (MI backward at
+    /// every candidate k).
+    pub(crate) fn per_column_sorted(
+        &self,
+        x: &[f64],
+        d: usize,
+        sorted: &SortedColumns,
+        columns: &[usize],
+        labels: &[u32],
+    ) -> Result<Vec<f64>, SelectionError> {
+        let n = check_matrix("feature matrix", x, d)?;
+        check_len("labels", labels.len(), n)?;
+        check_len("sorted columns (rows)", sorted.n, n)?;
+        check_len("sorted columns (columns)", sorted.order.len(), d)?;
+        if let Some(&c) = columns.iter().find(|&&c| c >= d) {
+            return Err(SelectionError::ColumnOutOfRange {
+                what: "feature matrix",
+                column: c,
+                columns: d,
+            });
+        }
+        let groups = LabelGroups::new(labels)?;
+        columns
+            .par_iter()
+            .map(|&j| {
+                let col: Vec<f64> = x.iter().skip(j).step_by(d).copied().collect();
+                self.continuous_discrete_ordered(&col, &groups, Some(&sorted.order[j]))
+            })
+            .collect()
+    }
+
     fn continuous_discrete_grouped(
         &self,
         c: &[f64],
         groups: &LabelGroups,
     ) -> Result<f64, SelectionError> {
+        self.continuous_discrete_ordered(c, groups, None)
+    }
+
+    /// The Ross estimator; `order`, if given, is the rows sorted by (value,
+    /// row), from which the sorted group and kept orders are filtered instead
+    /// of sorted.
+    fn continuous_discrete_ordered(
+        &self,
+        c: &[f64],
+        groups: &LabelGroups,
+        order: Option<&[u32]>,
+    ) -> Result<f64, SelectionError> {
         let n = check_matrix("KSG feature", c, 1)?;
         check_len("labels", groups.n, n)?;
+        // Per group, its members' positions (local indices) in value order.
+        let group_orders: Option<Vec<Vec<usize>>> = order.map(|order| {
+            let mut local_of = vec![0usize; n];
+            for members in &groups.members {
+                for (local, &i) in members.iter().enumerate() {
+                    local_of[i] = local;
+                }
+            }
+            let mut orders: Vec<Vec<usize>> = groups
+                .members
+                .iter()
+                .map(|m| Vec::with_capacity(m.len()))
+                .collect();
+            for &i in order {
+                let i = i as usize;
+                orders[groups.group_of[i]].push(local_of[i]);
+            }
+            orders
+        });
         // Radius and k_i per kept point, from the neighbours within its label.
         let mut radius = vec![0.0; n];
         let mut k_of = vec![0usize; n];
-        for members in &groups.members {
+        for (g, members) in groups.members.iter().enumerate() {
             if members.len() < 2 {
                 continue;
             }
             let k = self.params.k.min(members.len() - 1);
             let vals: Vec<f64> = members.iter().map(|&i| c[i]).collect();
-            let sorted = SortedPoints::new(&vals, 1);
+            let sorted = match &group_orders {
+                Some(orders) => SortedPoints::from_order(&vals, 1, orders[g].clone()),
+                None => SortedPoints::new(&vals, 1),
+            };
             for (local, &i) in members.iter().enumerate() {
                 radius[i] = below(sorted.kth_distance(local, k));
                 k_of[i] = k;
@@ -202,7 +275,23 @@ impl KsgMutualInformation {
             });
         }
         let vals: Vec<f64> = kept.iter().map(|&i| c[i]).collect();
-        let all = SortedPoints::new(&vals, 1);
+        let all = match order {
+            Some(order) => {
+                // Kept rows are ascending, so a row's local index is its rank
+                // among the kept rows.
+                let mut local_of = vec![usize::MAX; n];
+                for (local, &i) in kept.iter().enumerate() {
+                    local_of[i] = local;
+                }
+                let kept_order: Vec<usize> = order
+                    .iter()
+                    .map(|&i| local_of[i as usize])
+                    .filter(|&l| l != usize::MAX)
+                    .collect();
+                SortedPoints::from_order(&vals, 1, kept_order)
+            }
+            None => SortedPoints::new(&vals, 1),
+        };
         let terms: Vec<f64> = kept
             .par_iter()
             .enumerate()
@@ -222,6 +311,38 @@ impl KsgMutualInformation {
         } else {
             mi
         }
+    }
+}
+
+/// Every column of a row-major matrix sorted once: per column, the rows by
+/// ascending (value, row), for [`KsgMutualInformation::per_column_sorted`].
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct SortedColumns {
+    n: usize,
+    order: Vec<Vec<u32>>,
+}
+
+impl SortedColumns {
+    /// Sorts the columns of the row-major `n × d` matrix `x` (d ≥ 1, n below
+    /// 2³²), in parallel.
+    pub(crate) fn new(x: &[f64], d: usize) -> Result<Self, SelectionError> {
+        let n = check_matrix("feature matrix", x, d)?;
+        if u32::try_from(n).is_err() {
+            return Err(invalid("rows", n, "at most u32::MAX rows"));
+        }
+        let order = (0..d)
+            .into_par_iter()
+            .map(|j| {
+                let mut o: Vec<u32> = (0..n as u32).collect();
+                o.sort_by(|&a, &b| {
+                    x[a as usize * d + j]
+                        .total_cmp(&x[b as usize * d + j])
+                        .then(a.cmp(&b))
+                });
+                o
+            })
+            .collect();
+        Ok(Self { n, order })
     }
 }
 
@@ -294,6 +415,14 @@ impl<'a> SortedPoints<'a> {
         let n = data.len() / dims;
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by(|&a, &b| data[a * dims].total_cmp(&data[b * dims]).then(a.cmp(&b)));
+        Self::from_order(data, dims, order)
+    }
+
+    /// From `order`, the point indices by ascending (first coordinate,
+    /// index), as [`new`](Self::new) sorts them.
+    fn from_order(data: &'a [f64], dims: usize, order: Vec<usize>) -> Self {
+        let n = data.len() / dims;
+        debug_assert_eq!(order.len(), n);
         let keys = order.iter().map(|&i| data[i * dims]).collect();
         let mut rank = vec![0; n];
         for (p, &i) in order.iter().enumerate() {
@@ -370,11 +499,14 @@ impl<'a> SortedPoints<'a> {
 
     /// #{j : ‖z_i − z_j‖_∞ ≤ r}, i itself included.
     fn count_within(&self, i: usize, r: f64) -> usize {
-        let key = self.keys[self.rank[i]];
+        let p = self.rank[i];
+        let key = self.keys[p];
         // Both predicates hold on a prefix of the ascending keys, because the
-        // rounded differences are monotone in the key.
-        let lo = self.keys.partition_point(|&v| v < key && key - v > r);
-        let hi = self.keys.partition_point(|&v| v <= key || v - key <= r);
+        // rounded differences are monotone in the key; so the boundaries are
+        // unique, and a search outwards from i's own position finds the ones
+        // a binary search over all keys finds, in O(log count) steps.
+        let lo = partition_point_near(&self.keys, p, |v| v < key && key - v > r);
+        let hi = partition_point_near(&self.keys, p, |v| v <= key || v - key <= r);
         if self.dims == 1 {
             hi - lo
         } else {
@@ -383,6 +515,43 @@ impl<'a> SortedPoints<'a> {
                 .filter(|&&j| self.distance(i, j) <= r)
                 .count()
         }
+    }
+}
+
+/// `keys.partition_point(pred)` for a predicate that holds on a prefix,
+/// found by galloping outwards from `hint` (then bisecting the last bracket).
+fn partition_point_near(keys: &[f64], hint: usize, pred: impl Fn(f64) -> bool) -> usize {
+    let n = keys.len();
+    let hint = hint.min(n);
+    let mut step = 1;
+    if hint < n && pred(keys[hint]) {
+        // The boundary is right of hint; pred holds at lo − 1.
+        let mut lo = hint + 1;
+        loop {
+            let probe = lo + step - 1;
+            if probe >= n {
+                return lo + keys[lo..].partition_point(|&v| pred(v));
+            }
+            if pred(keys[probe]) {
+                lo = probe + 1;
+                step *= 2;
+            } else {
+                return lo + keys[lo..probe].partition_point(|&v| pred(v));
+            }
+        }
+    }
+    // The boundary is at or left of hint; pred fails at hi (or hi = n).
+    let mut hi = hint;
+    loop {
+        if hi < step {
+            return keys[..hi].partition_point(|&v| pred(v));
+        }
+        let probe = hi - step;
+        if pred(keys[probe]) {
+            return probe + 1 + keys[probe + 1..hi].partition_point(|&v| pred(v));
+        }
+        hi = probe;
+        step *= 2;
     }
 }
 
@@ -520,6 +689,75 @@ mod tests {
         assert!((got - brute_cd(&c, &l2, 3)).abs() < 1e-12);
         let per = raw(3).per_column(&c, 1, &labels).unwrap();
         assert_eq!(per[0], raw(3).continuous_discrete(&c, &labels).unwrap());
+    }
+
+    /// The presorted path equals `per_column` bit for bit: continuous
+    /// columns, a column with many ties, a singleton label and a label with
+    /// two rows, for several k.
+    #[test]
+    fn presorted_columns_equal_per_column_bit_for_bit() {
+        let n = 500;
+        let u = lcg(21, n * 4);
+        let labels: Vec<u32> = (0..n).map(|i| ((i / 25) % 5) as u32).collect();
+        let mut x = Vec::with_capacity(n * 4);
+        for i in 0..n {
+            let l = labels[i] as f64;
+            x.extend([
+                u[i * 4] + 0.3 * l,
+                (u[i * 4 + 1] * 6.0).floor() + l,
+                u[i * 4 + 2],
+                -2.0 * u[i * 4 + 3] + 0.1 * l,
+            ]);
+        }
+        let sorted = SortedColumns::new(&x, 4).unwrap();
+        let mut odd = labels.clone();
+        odd[3] = 9;
+        odd[7] = 8;
+        odd[8] = 8;
+        for k in [1, 3, 6] {
+            for l in [&labels, &odd] {
+                let est = raw(k);
+                let want = est.per_column(&x, 4, l).unwrap();
+                let got = est
+                    .per_column_sorted(&x, 4, &sorted, &[0, 1, 2, 3], l)
+                    .unwrap();
+                let bits = |v: &[f64]| v.iter().map(|m| m.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&got), bits(&want), "k = {k}");
+                let some = est.per_column_sorted(&x, 4, &sorted, &[3, 1], l).unwrap();
+                assert_eq!(bits(&some), bits(&[want[3], want[1]]));
+            }
+        }
+        assert!(
+            raw(3)
+                .per_column_sorted(&x, 4, &sorted, &[4], &labels)
+                .is_err()
+        );
+        let other = SortedColumns::new(&x[..8], 4).unwrap();
+        assert!(
+            raw(3)
+                .per_column_sorted(&x, 4, &other, &[0], &labels)
+                .is_err()
+        );
+    }
+
+    /// The galloping search equals the binary search from every hint.
+    #[test]
+    fn galloping_partition_point_equals_binary_search() {
+        let keys: Vec<f64> = [0.0, 0.5, 0.5, 1.0, 1.0, 1.0, 2.0, 3.5, 3.5, 9.0]
+            .into_iter()
+            .collect();
+        for cut in [-1.0, 0.0, 0.5, 0.7, 1.0, 2.0, 3.5, 8.0, 9.0, 10.0] {
+            let pred = |v: f64| v <= cut;
+            let want = keys.partition_point(|&v| pred(v));
+            for hint in 0..=keys.len() + 2 {
+                assert_eq!(
+                    partition_point_near(&keys, hint, pred),
+                    want,
+                    "{cut} {hint}"
+                );
+            }
+        }
+        assert_eq!(partition_point_near(&[], 0, |_| true), 0);
     }
 
     #[test]

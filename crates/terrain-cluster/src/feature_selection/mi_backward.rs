@@ -20,6 +20,8 @@
 //! MI is computed on the input columns as given: KSG counts are invariant
 //! under the per-column z-score the pipeline applies.
 
+use std::sync::Arc;
+
 use terrain_dsp::FeatureConfig;
 
 use super::error::{SelectionError, check_len, check_matrix, gather_columns, invalid};
@@ -105,17 +107,41 @@ impl MiBackward {
         sequence_lengths: &[usize],
         params: &MiBackwardParams,
     ) -> Result<MiBackward, SelectionError> {
-        Self::run_with_first(x, d, sequence_lengths, params, None)
+        // Validate first, so that errors come in the order of `run_with`.
+        params.validate()?;
+        let ksg = KsgMutualInformation::new(params.ksg)?;
+        Self::run_with(
+            x,
+            d,
+            params,
+            |active| {
+                let sub = gather_columns(x, d, active);
+                let run = ClusteringPipeline::run(
+                    &sub,
+                    active.len(),
+                    sequence_lengths,
+                    &params.pipeline,
+                )?;
+                Ok(Arc::new(Clustered {
+                    neighbours: run.neighbours,
+                    labels: run.labels,
+                }))
+            },
+            |active, labels| ksg.per_column(&gather_columns(x, d, active), active.len(), labels),
+        )
     }
 
-    /// [`run`](Self::run), reusing `first`, a pipeline run on all d columns
-    /// with `params.pipeline`, as the first iteration's clustering.
-    pub(crate) fn run_with_first(
+    /// The loop of [`run`](Self::run) with its two steps supplied:
+    /// `cluster(active)` must return what the pipeline with
+    /// `params.pipeline` gives on the columns `active` of `x`, and
+    /// `rank(active, labels)` the KSG MI of those columns with `labels`
+    /// (the consensus serves both from caches shared across candidate k).
+    pub(crate) fn run_with(
         x: &[f64],
         d: usize,
-        sequence_lengths: &[usize],
         params: &MiBackwardParams,
-        first: Option<&ClusteringPipeline>,
+        mut cluster: impl FnMut(&[usize]) -> Result<Arc<Clustered>, SelectionError>,
+        mut rank: impl FnMut(&[usize], &[u32]) -> Result<Vec<f64>, SelectionError>,
     ) -> Result<MiBackward, SelectionError> {
         params.validate()?;
         check_matrix("feature matrix", x, d)?;
@@ -126,25 +152,12 @@ impl MiBackward {
                 "cannot keep more columns than the matrix has",
             ));
         }
-        let ksg = KsgMutualInformation::new(params.ksg)?;
+        KsgMutualInformation::new(params.ksg)?;
         let mut active: Vec<usize> = (0..d).collect();
         let mut steps = Vec::new();
         while active.len() > params.target {
-            let sub = gather_columns(x, d, &active);
-            let fresh;
-            let run = match first.filter(|_| steps.is_empty()) {
-                Some(r) => r,
-                None => {
-                    fresh = ClusteringPipeline::run(
-                        &sub,
-                        active.len(),
-                        sequence_lengths,
-                        &params.pipeline,
-                    )?;
-                    &fresh
-                }
-            };
-            let mi = ksg.per_column(&sub, active.len(), &run.labels)?;
+            let run = cluster(&active)?;
+            let mi = rank(&active, &run.labels)?;
             let count = params.r.min(active.len() - params.target);
             let removed = smallest(&active, &mi, count);
             steps.push(MiBackwardStep {
@@ -166,6 +179,15 @@ impl MiBackward {
     pub fn to_features(&self, base: FeatureConfig) -> Result<SelectedFeatures, SelectionError> {
         SelectedFeatures::from_columns(base, self.selected.clone())
     }
+}
+
+/// What MI backward needs of one clustering.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Clustered {
+    /// The pipeline's labels.
+    pub(crate) labels: Vec<u32>,
+    /// The neighbour count S̄ its MRF used.
+    pub(crate) neighbours: usize,
 }
 
 /// The `count` columns of `cols` with the smallest `score`, smallest first;

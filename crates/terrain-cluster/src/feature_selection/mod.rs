@@ -17,6 +17,10 @@
 //! - [`transforms`]: LE, LD, LB, PCA and the MI-based PCA-MI, MI-binning,
 //!   PCA-MI-binning ([`Transform`], A53).
 //!
+//! [`SpectralWindows`] frames a data set's recordings into the DAS spectra
+//! and raw windows these transforms (and the consensus k estimate) take, row
+//! for row the windows of `terrain_eval::dataset::extract_windows`.
+//!
 //! A selection is expressed as [`SelectedFeatures`]: the base
 //! [`FeatureConfig`](terrain_dsp::FeatureConfig), the chosen column indices
 //! and names, and for spectral columns their centre frequencies (DAS bin n ↔
@@ -58,6 +62,7 @@ mod mi_backward;
 mod pipeline;
 mod posterior_kl;
 mod selected;
+mod spectra;
 pub mod transforms;
 mod wrappers;
 
@@ -69,6 +74,11 @@ pub use mi_backward::{
 pub use pipeline::{ClusteringPipeline, NeighbourChoice, PipelineParams, PreparedFeatures};
 pub use posterior_kl::{PosteriorKl, PosteriorKlParams, PosteriorKlStep, drop_one_divergences};
 pub use selected::{SelectedFeatures, column_frequencies_hz};
+pub use spectra::SpectralWindows;
+
+pub(crate) use error::gather_columns;
+pub(crate) use ksg::SortedColumns;
+pub(crate) use mi_backward::Clustered;
 pub use transforms::{SpectralData, Transform, TransformParams, Transformed};
 pub use wrappers::{
     Criterion, ForwardParams, ForwardSelection, ForwardStep, incoherent_pairs,

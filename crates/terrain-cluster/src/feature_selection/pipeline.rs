@@ -13,7 +13,7 @@
 //! estimate.
 //!
 //! **Prepare once.** Steps 1–2 do not depend on k, and the k-NN outlier
-//! weights (O(n²d)) dominate a run, so they are split off:
+//! weights are the costliest part of them, so they are split off:
 //! [`PreparedFeatures::new`] z-scores and finds the outliers, and
 //! [`ClusteringPipeline::run_prepared`] does the rest for any k (the k
 //! estimators and the consensus run many k on one subset). The initial model
@@ -125,6 +125,22 @@ impl PreparedFeatures {
         sequence_lengths: &[usize],
         params: &PipelineParams,
     ) -> Result<PreparedFeatures, SelectionError> {
+        Self::new_with(x, d, sequence_lengths, params, |z, d, o| {
+            Ok(OutlierRemoval::fit(z, d, o)?)
+        })
+    }
+
+    /// [`new`](Self::new) with the outlier step delegated to `outliers`,
+    /// which receives the z-scored matrix, d and the outlier parameters and
+    /// must return what [`OutlierRemoval::fit`] returns for them (the
+    /// consensus caches it per feature subset across candidate k).
+    pub(crate) fn new_with(
+        x: &[f64],
+        d: usize,
+        sequence_lengths: &[usize],
+        params: &PipelineParams,
+        outliers: impl FnOnce(&[f64], usize, &OutlierParams) -> Result<OutlierRemoval, SelectionError>,
+    ) -> Result<PreparedFeatures, SelectionError> {
         params.validate()?;
         let n = check_matrix("feature matrix", x, d)?;
         if n < 2 {
@@ -147,7 +163,7 @@ impl PreparedFeatures {
             ZScore::fit(x, d)?.transform(&mut z)?;
         }
         let outliers = match (&params.outliers, params.init.refinement()) {
-            (Some(o), Some(_)) => Some(OutlierRemoval::fit(&z, d, o)?),
+            (Some(o), Some(_)) => Some(outliers(&z, d, o)?),
             _ => None,
         };
         Ok(PreparedFeatures {

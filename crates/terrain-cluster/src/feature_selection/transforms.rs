@@ -335,6 +335,16 @@ pub fn mi_top_columns(
     m: usize,
     ksg: &KsgParams,
 ) -> Result<Transformed, SelectionError> {
+    mi_top_columns_with(data, m, |das, cols| mi_ranking(das, cols, labels, ksg))
+}
+
+/// [`mi_top_columns`] with the MI ranking of the DAS columns supplied by
+/// `mi(das, cols)` (the consensus computes it once per labelling).
+pub(crate) fn mi_top_columns_with(
+    data: &SpectralData<'_>,
+    m: usize,
+    mi: impl FnOnce(&[f64], usize) -> Result<Vec<f64>, SelectionError>,
+) -> Result<Transformed, SelectionError> {
     let (_, channels) = data.check()?;
     let cols = data.das_cols(channels);
     if m == 0 || m > cols {
@@ -344,7 +354,7 @@ pub fn mi_top_columns(
             "must be between 1 and the number of DAS columns",
         ));
     }
-    let mi = mi_ranking(data.das, cols, labels, ksg)?;
+    let mi = mi(data.das, cols)?;
     let top = largest(&mi, m);
     Ok(Transformed {
         transform: Transform::PcaMi,
@@ -365,7 +375,20 @@ pub fn mi_binning(
     ksg: &KsgParams,
     transform: Transform,
 ) -> Result<Transformed, SelectionError> {
-    let (n, channels) = data.check()?;
+    mi_binning_with(data, span, transform, |das, cols| {
+        mi_ranking(das, cols, labels, ksg)
+    })
+}
+
+/// [`mi_binning`] with the MI ranking of the DAS columns supplied by
+/// `mi(das, cols)`.
+pub(crate) fn mi_binning_with(
+    data: &SpectralData<'_>,
+    span: usize,
+    transform: Transform,
+    mi: impl FnOnce(&[f64], usize) -> Result<Vec<f64>, SelectionError>,
+) -> Result<Transformed, SelectionError> {
+    let (_, channels) = data.check()?;
     let cols = data.das_cols(channels);
     if span == 0 || !span.is_power_of_two() || span > cols {
         return Err(invalid(
@@ -374,19 +397,13 @@ pub fn mi_binning(
             "must be a power of two no larger than the number of DAS columns",
         ));
     }
-    let mi = mi_ranking(data.das, cols, labels, ksg)?;
+    let mi = mi(data.das, cols)?;
     let top = largest(&mi, span);
     let lb = LogBinning::new(2 * span)?;
     let bins: Vec<Vec<usize>> = (0..lb.bins())
         .map(|i| lb.bin_range(i).map(|p| top[p]).collect())
         .collect();
-    let mut x = Vec::with_capacity(n * bins.len());
-    for row in data.das.chunks_exact(cols) {
-        x.extend(
-            bins.iter()
-                .map(|b| b.iter().map(|&c| row[c]).sum::<f64>() / b.len() as f64),
-        );
-    }
+    let x = bin_means(data.das, cols, &bins);
     Ok(Transformed {
         transform,
         d: bins.len(),
@@ -394,6 +411,19 @@ pub fn mi_binning(
         bins,
         mi,
     })
+}
+
+/// Row by row, the mean of each bin's columns (in the bin's order) of the
+/// row-major `n × cols` matrix `das`: MI-binning's output.
+pub(crate) fn bin_means(das: &[f64], cols: usize, bins: &[Vec<usize>]) -> Vec<f64> {
+    let mut x = Vec::with_capacity(das.len() / cols * bins.len());
+    for row in das.chunks_exact(cols) {
+        x.extend(
+            bins.iter()
+                .map(|b| b.iter().map(|&c| row[c]).sum::<f64>() / b.len() as f64),
+        );
+    }
+    x
 }
 
 #[cfg(test)]

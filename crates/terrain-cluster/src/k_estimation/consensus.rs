@@ -20,17 +20,40 @@
 //! picks the one k̂ is taken from (cons_ARI, cons_AMI). The thesis then
 //! clusters LB with the MRF at k̂.
 //!
-//! The candidate k run in parallel; within one k the representations do.
+//! **Work shared, results unchanged.** The candidate k run in parallel, and
+//! within one k the representations do. Nothing is approximated: a test
+//! checks every step (labellings, failures, both indices) against the
+//! unshared reference, §9.5 as printed. What is shared:
+//! - the k-independent representations (LE, LB, LD, PCA, the DAS) are
+//!   computed, z-scored and outlier-filtered once for all k;
+//! - every pipeline run is keyed by its feature matrix (the representation,
+//!   or the DAS columns / bins it is made of) and k, so the PCA clustering
+//!   serves PCA, PCA-MI and PCA-MI-binning, the DAS clustering serves
+//!   MI-binning and MI backward's first step, and no matrix is clustered
+//!   twice at one k;
+//! - the outlier step of each DAS-derived matrix is cached across k (MI
+//!   backward at different k often visits the same column subsets);
+//! - each k ranks the DAS columns by KSG MI once per labelling (DAS, PCA),
+//!   and every ranking reuses one sort of the DAS columns.
+//!
+//! Measured on 3 600 BorealTC windows, k ≤ 10 (BENCHMARKS.md): the MRF/GMM
+//! fits of MI backward's 56- to 16-column subsets are most of the time.
+
+use std::collections::HashMap;
+use std::hash::Hash;
+use std::sync::{Arc, Mutex, PoisonError};
 
 use rayon::prelude::*;
 use terrain_eval::metrics::Contingency;
 
 use super::error::{KError, argmax_first, check_range, invalid};
+use crate::OutlierRemoval;
 use crate::feature_selection::transforms::{
-    self, SpectralData, Transform, TransformParams, Transformed,
+    self, SpectralData, Transform, TransformParams, Transformed, bin_means,
 };
 use crate::feature_selection::{
-    ClusteringPipeline, MiBackward, MiBackwardParams, PreparedFeatures, SelectionError,
+    Clustered, ClusteringPipeline, KsgMutualInformation, MiBackward, MiBackwardParams,
+    PipelineParams, PreparedFeatures, SelectionError, SortedColumns, gather_columns,
 };
 
 /// The agreement measure AM of the consensus index.
@@ -207,59 +230,10 @@ impl Consensus {
                 what: "the raw windows (SpectralData::windows)",
             }));
         }
-        // The k-independent representations and their z-score and outlier
-        // step, once (the outlier weights dominate a pipeline run).
-        let m = params.transform.m;
-        let pp = &params.transform.pipeline;
-        let prepare = |t: Result<Transformed, SelectionError>| {
-            t.and_then(|t| PreparedFeatures::new(&t.x, t.d, data.sequences, pp))
-        };
-        let reps = &params.representations;
-        let needs_pca = reps.iter().any(|r| {
-            matches!(
-                r,
-                Representation::Pca | Representation::PcaMi | Representation::PcaMiBinning
-            )
-        });
-        let needs_das = reps
-            .iter()
-            .any(|r| matches!(r, Representation::MiBinning | Representation::MiBackward));
-        let (_, channels) = data.check()?;
-        let wanted: Vec<Representation> = reps
-            .iter()
-            .copied()
-            .filter(|r| {
-                matches!(
-                    r,
-                    Representation::Le | Representation::Lb | Representation::Ld
-                )
-            })
-            .chain(needs_pca.then_some(Representation::Pca))
-            .collect();
-        let mut fixed: Vec<(Representation, Result<PreparedFeatures, SelectionError>)> = wanted
-            .par_iter()
-            .map(|&r| {
-                let t = match r {
-                    Representation::Le => transforms::low_energy(data, m),
-                    Representation::Lb => transforms::log_binning(data),
-                    Representation::Ld => transforms::low_dimensional(data),
-                    _ => transforms::pca(data, m),
-                };
-                (r, prepare(t))
-            })
-            .collect();
-        if needs_das {
-            // Stored under MiBinning: the DAS itself, clustered by MI-binning
-            // and by MI backward's first step.
-            let cols = channels * data.das_bins;
-            fixed.push((
-                Representation::MiBinning,
-                PreparedFeatures::new(data.das, cols, data.sequences, pp),
-            ));
-        }
+        let ws = Workspace::new(*data, params)?;
         let steps: Vec<ConsensusStep> = (params.k_min..=k_max)
             .into_par_iter()
-            .map(|k| consensus_at(data, k, params, &fixed))
+            .map(|k| consensus_at(&ws, k, params))
             .collect::<Result<_, _>>()?;
         let scores: Vec<(usize, f64)> = steps
             .iter()
@@ -297,71 +271,278 @@ impl Consensus {
     }
 }
 
-/// The prepared features of `r` (for `MiBinning`: the DAS).
-fn prepared_of(
-    fixed: &[(Representation, Result<PreparedFeatures, SelectionError>)],
-    r: Representation,
-) -> Result<&PreparedFeatures, SelectionError> {
-    match fixed.iter().find(|(f, _)| *f == r) {
-        Some((_, Ok(p))) => Ok(p),
-        Some((_, Err(e))) => Err(e.clone()),
-        None => Err(missing(r)),
+/// A feature matrix that some representation clusters, as the cache key of
+/// its outlier step and of its pipeline runs.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+enum FeatureKey {
+    /// LE, LB, LD or PCA: k-independent, prepared once.
+    Fixed(Representation),
+    /// These DAS columns, in this order (all of them: the DAS itself; MI
+    /// backward's subsets; PCA-MI's top columns).
+    Columns(Vec<usize>),
+    /// The means of these DAS bins (the MI-binnings).
+    Bins(Vec<Vec<usize>>),
+}
+
+/// Compute-if-absent maps shared by the parallel candidates. A value is
+/// computed outside the lock and the first one stored wins; a race only
+/// duplicates work, because every value is a deterministic function of its
+/// key. (A blocking once-cell could deadlock: a rayon worker waiting inside
+/// one computation may steal a task that asks for the same key.)
+struct Memo<K, V> {
+    map: Mutex<HashMap<K, V>>,
+}
+
+impl<K: Eq + Hash + Clone, V: Clone> Memo<K, V> {
+    fn new() -> Self {
+        Self {
+            map: Mutex::new(HashMap::new()),
+        }
+    }
+
+    fn get(&self, key: &K, compute: impl FnOnce() -> V) -> V {
+        // A panic elsewhere cannot leave a half-written entry: inserts are
+        // single calls, so a poisoned map is still consistent.
+        let lock = || self.map.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some(v) = lock().get(key) {
+            return v.clone();
+        }
+        let v = compute();
+        lock().entry(key.clone()).or_insert(v).clone()
+    }
+}
+
+/// Pipeline labels and S̄, shared.
+type Run = Result<Arc<Clustered>, SelectionError>;
+
+/// What the candidates share: the k-independent representations prepared
+/// once (z-score and outlier step), the outlier steps of the DAS-derived
+/// matrices (keyed by columns or bins: MI backward at different k often
+/// visits the same subsets), every pipeline run by (matrix, k) (so no two
+/// representations cluster the same matrix at the same k twice), and the
+/// DAS columns sorted once for all KSG rankings.
+struct Workspace<'a> {
+    data: SpectralData<'a>,
+    cols: usize,
+    /// The pipeline of the preparations (its k is irrelevant there).
+    pipeline: PipelineParams,
+    ksg: KsgMutualInformation,
+    fixed: Vec<(FeatureKey, Result<PreparedFeatures, SelectionError>)>,
+    /// `None` if no representation ranks by MI.
+    sorted: Option<SortedColumns>,
+    outliers: Memo<FeatureKey, Result<OutlierRemoval, SelectionError>>,
+    runs: Memo<(FeatureKey, usize), Run>,
+}
+
+impl<'a> Workspace<'a> {
+    fn new(data: SpectralData<'a>, params: &ConsensusParams) -> Result<Self, KError> {
+        let (_, channels) = data.check()?;
+        let cols = channels * data.das_bins;
+        let m = params.transform.m;
+        let pp = params.transform.pipeline;
+        let reps = &params.representations;
+        let needs_pca = reps.iter().any(|r| {
+            matches!(
+                r,
+                Representation::Pca | Representation::PcaMi | Representation::PcaMiBinning
+            )
+        });
+        let needs_das = reps
+            .iter()
+            .any(|r| matches!(r, Representation::MiBinning | Representation::MiBackward));
+        let needs_mi = needs_das
+            || reps
+                .iter()
+                .any(|r| matches!(r, Representation::PcaMi | Representation::PcaMiBinning));
+        let wanted: Vec<FeatureKey> = reps
+            .iter()
+            .copied()
+            .filter(|r| {
+                matches!(
+                    r,
+                    Representation::Le | Representation::Lb | Representation::Ld
+                )
+            })
+            .chain(needs_pca.then_some(Representation::Pca))
+            .map(FeatureKey::Fixed)
+            .chain(needs_das.then(|| FeatureKey::Columns((0..cols).collect())))
+            .collect();
+        let prepare = |t: Result<Transformed, SelectionError>| {
+            t.and_then(|t| PreparedFeatures::new(&t.x, t.d, data.sequences, &pp))
+        };
+        let (fixed, sorted) = rayon::join(
+            || {
+                wanted
+                    .par_iter()
+                    .map(|key| {
+                        let prepared = match key {
+                            FeatureKey::Fixed(Representation::Le) => {
+                                prepare(transforms::low_energy(&data, m))
+                            }
+                            FeatureKey::Fixed(Representation::Lb) => {
+                                prepare(transforms::log_binning(&data))
+                            }
+                            FeatureKey::Fixed(Representation::Ld) => {
+                                prepare(transforms::low_dimensional(&data))
+                            }
+                            FeatureKey::Fixed(_) => prepare(transforms::pca(&data, m)),
+                            _ => PreparedFeatures::new(data.das, cols, data.sequences, &pp),
+                        };
+                        (key.clone(), prepared)
+                    })
+                    .collect()
+            },
+            // Only fails beyond 2³² rows, where the rankings sort per call.
+            || {
+                needs_mi
+                    .then(|| SortedColumns::new(data.das, cols).ok())
+                    .flatten()
+            },
+        );
+        Ok(Self {
+            data,
+            cols,
+            pipeline: pp,
+            ksg: KsgMutualInformation::new(params.transform.ksg)?,
+            fixed,
+            sorted,
+            outliers: Memo::new(),
+            runs: Memo::new(),
+        })
+    }
+
+    /// The DAS itself.
+    fn das_key(&self) -> FeatureKey {
+        FeatureKey::Columns((0..self.cols).collect())
+    }
+
+    /// The pipeline's labels of `key`'s matrix with `pipeline` (its k).
+    fn run(&self, key: &FeatureKey, pipeline: &PipelineParams) -> Run {
+        self.runs.get(&(key.clone(), pipeline.k), || {
+            let run = |p: &PreparedFeatures| {
+                ClusteringPipeline::run_prepared(p, pipeline).map(|r| {
+                    Arc::new(Clustered {
+                        labels: r.labels,
+                        neighbours: r.neighbours,
+                    })
+                })
+            };
+            if let Some((_, prepared)) = self.fixed.iter().find(|(f, _)| f == key) {
+                return prepared.as_ref().map_err(Clone::clone).and_then(run);
+            }
+            let (x, d) = match key {
+                FeatureKey::Columns(c) => (gather_columns(self.data.das, self.cols, c), c.len()),
+                FeatureKey::Bins(b) => (bin_means(self.data.das, self.cols, b), b.len()),
+                FeatureKey::Fixed(r) => return Err(missing(*r)),
+            };
+            let prepared = PreparedFeatures::new_with(
+                &x,
+                d,
+                self.data.sequences,
+                &self.pipeline,
+                |z, d, o| self.outliers.get(key, || Ok(OutlierRemoval::fit(z, d, o)?)),
+            )?;
+            run(&prepared)
+        })
+    }
+
+    /// KSG MI of the DAS columns `columns` with `labels`.
+    fn mi(&self, columns: &[usize], labels: &[u32]) -> Result<Vec<f64>, SelectionError> {
+        let das = self.data.das;
+        match &self.sorted {
+            Some(s) => self
+                .ksg
+                .per_column_sorted(das, self.cols, s, columns, labels),
+            None => self.ksg.per_column(
+                &gather_columns(das, self.cols, columns),
+                columns.len(),
+                labels,
+            ),
+        }
     }
 }
 
 fn consensus_at(
-    data: &SpectralData<'_>,
+    ws: &Workspace<'_>,
     k: usize,
     params: &ConsensusParams,
-    fixed: &[(Representation, Result<PreparedFeatures, SelectionError>)],
 ) -> Result<ConsensusStep, KError> {
     let mut tp = params.transform;
     tp.pipeline.k = k;
-    let seqs = data.sequences;
-    let cluster =
-        |t: &Transformed| ClusteringPipeline::run(&t.x, t.d, seqs, &tp.pipeline).map(|r| r.labels);
-    let run_fixed = |r: Representation| {
-        prepared_of(fixed, r).and_then(|p| ClusteringPipeline::run_prepared(p, &tp.pipeline))
+    let reps = &params.representations;
+    let has = |r: Representation| reps.contains(&r);
+    // The clusterings that several representations start from, PCA (PCA,
+    // PCA-MI, PCA-MI-binning) and the DAS (MI-binning, MI backward's first
+    // step), and the MI ranking of the DAS columns against each.
+    let pca_key = FeatureKey::Fixed(Representation::Pca);
+    let das_key = ws.das_key();
+    let uses_pca = has(Representation::Pca) || has(Representation::PcaMi);
+    let uses_pca = uses_pca || has(Representation::PcaMiBinning);
+    let uses_das = has(Representation::MiBinning) || has(Representation::MiBackward);
+    let (pca_run, das_run) = rayon::join(
+        || uses_pca.then(|| ws.run(&pca_key, &tp.pipeline)),
+        || uses_das.then(|| ws.run(&das_key, &tp.pipeline)),
+    );
+    let all: Vec<usize> = (0..ws.cols).collect();
+    let rank = |run: &Option<Run>, wanted: bool| match run {
+        Some(Ok(c)) if wanted => Some(ws.mi(&all, &c.labels)),
+        _ => None,
     };
-    let has = |r: Representation| fixed.iter().any(|(f, _)| *f == r);
-    // Clusterings shared by several representations: PCA (PCA, PCA-MI,
-    // PCA-MI-binning) and the DAS (MI-binning, MI backward's first step).
-    let pca_run = has(Representation::Pca).then(|| run_fixed(Representation::Pca));
-    let das_run = has(Representation::MiBinning).then(|| run_fixed(Representation::MiBinning));
-    let shared =
-        |run: &Option<Result<ClusteringPipeline, SelectionError>>, r: Representation| match run {
-            Some(Ok(p)) => Ok(p.labels.clone()),
-            Some(Err(e)) => Err(e.clone()),
-            None => Err(missing(r)),
-        };
-    let results: Vec<(Representation, Result<Vec<u32>, SelectionError>)> = params
-        .representations
+    let (mi_pca, mi_das) = rayon::join(
+        || {
+            rank(
+                &pca_run,
+                has(Representation::PcaMi) || has(Representation::PcaMiBinning),
+            )
+        },
+        || rank(&das_run, uses_das),
+    );
+    let shared = |run: &Option<Run>, r: Representation| match run {
+        Some(Ok(c)) => Ok(Arc::clone(c)),
+        Some(Err(e)) => Err(e.clone()),
+        None => Err(missing(r)),
+    };
+    let ranking = |mi: &Option<Result<Vec<f64>, SelectionError>>, r: Representation| {
+        mi.clone().unwrap_or_else(|| Err(missing(r)))
+    };
+    let data = &ws.data;
+    let results: Vec<(Representation, Result<Vec<u32>, SelectionError>)> = reps
         .par_iter()
         .map(|&r| {
-            let labels = match r {
+            let run = match r {
                 Representation::Le | Representation::Lb | Representation::Ld => {
-                    run_fixed(r).map(|p| p.labels)
+                    ws.run(&FeatureKey::Fixed(r), &tp.pipeline)
                 }
                 Representation::Pca => shared(&pca_run, r),
-                Representation::PcaMi => shared(&pca_run, r)
-                    .and_then(|l| transforms::mi_top_columns(data, &l, tp.m, &tp.ksg))
-                    .and_then(|t| cluster(&t)),
-                Representation::PcaMiBinning => shared(&pca_run, r)
-                    .and_then(|l| {
-                        transforms::mi_binning(data, &l, tp.span, &tp.ksg, Transform::PcaMiBinning)
-                    })
-                    .and_then(|t| cluster(&t)),
-                Representation::MiBinning => shared(&das_run, r)
-                    .and_then(|l| {
-                        transforms::mi_binning(data, &l, tp.span, &tp.ksg, Transform::MiBinning)
-                    })
-                    .and_then(|t| cluster(&t)),
+                Representation::PcaMi => shared(&pca_run, r).and_then(|_| {
+                    let t =
+                        transforms::mi_top_columns_with(data, tp.m, |_, _| ranking(&mi_pca, r))?;
+                    let top = t.bins.iter().flatten().copied().collect();
+                    ws.run(&FeatureKey::Columns(top), &tp.pipeline)
+                }),
+                Representation::PcaMiBinning => shared(&pca_run, r).and_then(|_| {
+                    let t = transforms::mi_binning_with(
+                        data,
+                        tp.span,
+                        Transform::PcaMiBinning,
+                        |_, _| ranking(&mi_pca, r),
+                    )?;
+                    ws.run(&FeatureKey::Bins(t.bins), &tp.pipeline)
+                }),
+                Representation::MiBinning => shared(&das_run, r).and_then(|_| {
+                    let t = transforms::mi_binning_with(
+                        data,
+                        tp.span,
+                        Transform::MiBinning,
+                        |_, _| ranking(&mi_das, r),
+                    )?;
+                    ws.run(&FeatureKey::Bins(t.bins), &tp.pipeline)
+                }),
                 Representation::MiBackward => {
-                    let first = das_run.as_ref().and_then(|r| r.as_ref().ok());
-                    mi_backward_labels(data, &tp, params.mi_backward_r, first)
+                    mi_backward_labels(ws, &tp, params.mi_backward_r, &mi_das)
                 }
             };
-            (r, labels)
+            (r, run.map(|c| c.labels.clone()))
         })
         .collect();
     let mut labellings = Vec::new();
@@ -390,14 +571,16 @@ fn missing(r: Representation) -> SelectionError {
     }
 }
 
-/// Labels of the pipeline on the columns MI backward keeps; `first` is the
-/// pipeline run on all DAS columns at this k, if already done.
+/// The pipeline's run on the DAS columns MI backward keeps at `tp.pipeline.k`.
+/// Its first step is the DAS clustering and `mi_das` its MI ranking, as
+/// computed for MI-binning; its clusterings go through the workspace caches.
 fn mi_backward_labels(
-    data: &SpectralData<'_>,
+    ws: &Workspace<'_>,
     tp: &TransformParams,
     r: usize,
-    first: Option<&ClusteringPipeline>,
-) -> Result<Vec<u32>, SelectionError> {
+    mi_das: &Option<Result<Vec<f64>, SelectionError>>,
+) -> Run {
+    let data = &ws.data;
     let (_, channels) = data.check()?;
     let cols = channels * data.das_bins;
     let p = MiBackwardParams {
@@ -406,12 +589,17 @@ fn mi_backward_labels(
         pipeline: tp.pipeline,
         ksg: tp.ksg,
     };
-    let sel = MiBackward::run_with_first(data.das, cols, data.sequences, &p, first)?;
-    let mut x = Vec::with_capacity(data.das.len() / cols * sel.selected.len());
-    for row in data.das.chunks_exact(cols) {
-        x.extend(sel.selected.iter().map(|&c| row[c]));
-    }
-    Ok(ClusteringPipeline::run(&x, sel.selected.len(), data.sequences, &tp.pipeline)?.labels)
+    let sel = MiBackward::run_with(
+        data.das,
+        cols,
+        &p,
+        |active| ws.run(&FeatureKey::Columns(active.to_vec()), &tp.pipeline),
+        |active, labels| match mi_das {
+            Some(mi) if active.len() == cols => mi.clone(),
+            _ => ws.mi(active, labels),
+        },
+    )?;
+    ws.run(&FeatureKey::Columns(sel.selected), &tp.pipeline)
 }
 
 /// (CI_ARI, CI_AMI) = the mean ARI and AMI over all pairs of labellings (E46);
@@ -441,6 +629,141 @@ pub fn consensus_indices(labellings: &[&[u32]]) -> Result<(f64, f64), KError> {
 mod tests {
     use super::*;
     use terrain_eval::metrics::{adjusted_mutual_information, adjusted_rand_index};
+
+    /// The oracle of [`Consensus::estimate`]: §9.5 as printed, one candidate
+    /// and one representation after the other, each transform applied and
+    /// clustered from scratch ([`transforms::apply`], [`MiBackward::run`],
+    /// [`ClusteringPipeline::run`]), nothing shared or cached.
+    fn reference_steps(
+        data: &SpectralData<'_>,
+        k_max: usize,
+        params: &ConsensusParams,
+    ) -> Vec<ConsensusStep> {
+        (params.k_min..=k_max)
+            .map(|k| {
+                let mut tp = params.transform;
+                tp.pipeline.k = k;
+                let seqs = data.sequences;
+                let cluster = |t: Transformed| {
+                    ClusteringPipeline::run(&t.x, t.d, seqs, &tp.pipeline).map(|r| r.labels)
+                };
+                let (mut labellings, mut failures) = (Vec::new(), Vec::new());
+                for &r in &params.representations {
+                    let transform = match r {
+                        Representation::Le => Some(Transform::Le),
+                        Representation::Lb => Some(Transform::Lb),
+                        Representation::Ld => Some(Transform::Ld),
+                        Representation::Pca => Some(Transform::Pca),
+                        Representation::PcaMi => Some(Transform::PcaMi),
+                        Representation::MiBinning => Some(Transform::MiBinning),
+                        Representation::PcaMiBinning => Some(Transform::PcaMiBinning),
+                        Representation::MiBackward => None,
+                    };
+                    let labels = match transform {
+                        Some(t) => transforms::apply(t, data, &tp).and_then(cluster),
+                        None => {
+                            let cols = data.das.len() / seqs.iter().sum::<usize>();
+                            let p = MiBackwardParams {
+                                r: params.mi_backward_r,
+                                target: tp.m.min(cols),
+                                pipeline: tp.pipeline,
+                                ksg: tp.ksg,
+                            };
+                            MiBackward::run(data.das, cols, seqs, &p).and_then(|sel| {
+                                let x = gather_columns(data.das, cols, &sel.selected);
+                                ClusteringPipeline::run(&x, sel.selected.len(), seqs, &tp.pipeline)
+                                    .map(|r| r.labels)
+                            })
+                        }
+                    };
+                    match labels {
+                        Ok(l) => labellings.push((r, l)),
+                        Err(e) => failures.push((r, e)),
+                    }
+                }
+                let only: Vec<&[u32]> = labellings.iter().map(|(_, l)| l.as_slice()).collect();
+                let (ari_index, ami_index) = consensus_indices(&only).unwrap();
+                ConsensusStep {
+                    k,
+                    ari_index,
+                    ami_index,
+                    labellings,
+                    failures,
+                }
+            })
+            .collect()
+    }
+
+    /// Windows of 32 samples (16 DAS bins) of three synthetic terrains in
+    /// runs of 15: terrain j has a tone at bin 2 + 3j, a bin-1 tone of
+    /// amplitude j and noise. Returns (DAS, windows).
+    fn spectral(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
+        const M: usize = 32;
+        let mut s = seed;
+        let mut uniform = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let mut das_of = terrain_dsp::AmplitudeSpectrum::new(M).unwrap();
+        let (mut das, mut windows) = (Vec::new(), Vec::new());
+        let mut spectrum = vec![0.0; M / 2];
+        for i in 0..n {
+            let j = ((i / 15) % 3) as f64;
+            let (p1, p2) = (uniform(), uniform());
+            let w: Vec<f64> = (0..M)
+                .map(|t| {
+                    let t = t as f64 / M as f64 * std::f64::consts::TAU;
+                    3.0 * ((2.0 + 3.0 * j) * t + p1 * 6.3).cos()
+                        + j * (t + p2 * 6.3).cos()
+                        + (uniform() - 0.5)
+                })
+                .collect();
+            das_of.compute(&w, &mut spectrum).unwrap();
+            das.extend_from_slice(&spectrum);
+            windows.extend_from_slice(&w);
+        }
+        (das, windows)
+    }
+
+    fn small_params() -> ConsensusParams {
+        let mut p = ConsensusParams::default();
+        p.transform.m = 4;
+        p.transform.span = 8;
+        p
+    }
+
+    /// The shared, cached, parallel estimate equals the oracle exactly: every
+    /// candidate's labellings, failures (with their errors) and both indices,
+    /// over two sequences, up to a k at which some representations fail.
+    #[test]
+    fn estimate_equals_the_unshared_reference() {
+        let (das, windows) = spectral(150, 7);
+        let seqs = [90, 60];
+        let data = SpectralData::new(&das, 16, &seqs).with_windows(&windows);
+        for (params, k_max) in [(small_params(), 6), {
+            let mut p = small_params();
+            p.mi_backward_r = 3;
+            p.representations = vec![
+                Representation::MiBackward,
+                Representation::PcaMiBinning,
+                Representation::Le,
+            ];
+            (p, 4)
+        }] {
+            let fast = Consensus::estimate(&data, k_max, &params).unwrap();
+            let want = reference_steps(&data, k_max, &params);
+            assert_eq!(fast.steps, want);
+            assert!(fast.steps.iter().all(|s| s.labellings.len() >= 2));
+        }
+        let (das, windows) = spectral(48, 9);
+        let data = SpectralData::new(&das, 16, &[48]).with_windows(&windows);
+        let fast = Consensus::estimate(&data, 9, &small_params()).unwrap();
+        let want = reference_steps(&data, 9, &small_params());
+        assert!(want.iter().any(|s| !s.failures.is_empty()));
+        assert_eq!(fast.steps, want);
+    }
 
     #[test]
     fn params_rules() {
