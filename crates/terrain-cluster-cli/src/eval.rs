@@ -1,8 +1,14 @@
-//! `terrain-cluster eval`: the dissertation's clustering experiments (Tables
-//! 6.1–6.4 and 7.1–7.2) on BorealTC paths → a Markdown report with an SVG plot
-//! of TPR against patch length for GMM and MRF.
+//! `terrain-cluster eval`: the dissertation's experiments on BorealTC paths →
+//! Markdown reports with SVG plots. `--experiment` picks one:
 //!
-//! Every rerun builds an artificial path over all BorealTC windows (patches of
+//! - `clustering` (default): Tables 6.1–6.4 and 7.1–7.2, TPR against patch
+//!   length for GMM and MRF (this file);
+//! - `selection`: Table 8.1, feature selection to 6 features
+//!   (`eval_selection.rs`);
+//! - `k`: Tables 9.1–9.4, k estimation with ARI/AMI before and after purity
+//!   aggregation and Split per terrain (`eval_k.rs`).
+//!
+//! In the clustering experiment every rerun builds an artificial path over all BorealTC windows (patches of
 //! δ consecutive windows of one run, one patch per class per round, A7/A8),
 //! z-scores the path, and clusters it with k = 5 known: GMM-EM and MRF-EM from
 //! the same initial model, MRF-EM with the estimated S̄ and with fixed S, and
@@ -30,9 +36,28 @@ use terrain_eval::paths::{
 
 use crate::FeatureOpts;
 
+#[path = "eval_k.rs"]
+mod k_estimation;
+#[path = "eval_selection.rs"]
+mod selection;
+
+/// The experiments of `terrain-cluster eval`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Experiment {
+    /// GMM vs MRF and the initialisations (Tables 6.1–6.4, 7.1–7.2).
+    Clustering,
+    /// Feature selection to 6 features (Table 8.1).
+    Selection,
+    /// k estimation (Tables 9.1–9.4).
+    K,
+}
+
 /// Arguments of `terrain-cluster eval`.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
+    /// Which experiment to run.
+    #[arg(long, value_enum, default_value_t = Experiment::Clustering)]
+    experiment: Experiment,
     /// A BorealTC folder (the full set: ../shared/data/borealtc).
     #[arg(long, short)]
     input: PathBuf,
@@ -47,6 +72,34 @@ pub struct EvalArgs {
     /// The Markdown report (the SVG plot goes beside it).
     #[arg(long)]
     report: PathBuf,
+    /// Patch length δ of the selection and k experiments (windows).
+    #[arg(long, default_value_t = 16)]
+    patch_len: usize,
+    /// Keep only the first N windows of every path (whole patches), to bound
+    /// the cost of the selection and k experiments; the report says so.
+    #[arg(long)]
+    max_path_windows: Option<usize>,
+    /// Selection experiment: the methods, comma-separated (mi-backward-R for R
+    /// in 1, 2, 4, 8, 56; j-sse, j-ll, j-mrf, j-cost, j-nip, j-mi;
+    /// posterior-kl; le, ld, lb, pca, mi-binning, pca-mi, pca-mi-binning)
+    /// [default: all].
+    #[arg(long)]
+    selection_methods: Option<String>,
+    /// Selection experiment: reruns of the six forward wrappers (the first N
+    /// seeds) [default: --reruns].
+    #[arg(long)]
+    wrapper_reruns: Option<usize>,
+    /// k experiment: the methods, comma-separated (bic, xmeans, gmeans,
+    /// pgmeans, consensus-ari, consensus-ami) [default: all].
+    #[arg(long)]
+    k_methods: Option<String>,
+    /// k experiment: largest candidate k.
+    #[arg(long, default_value_t = 10)]
+    k_max: usize,
+    /// k experiment: reruns of the consensus methods (the first N seeds)
+    /// [default: --reruns].
+    #[arg(long)]
+    consensus_reruns: Option<usize>,
 }
 
 const PATCHES: [usize; 6] = [1, 2, 4, 8, 16, 32];
@@ -159,8 +212,17 @@ fn mean(v: &[Scores]) -> Scores {
     m
 }
 
-/// Runs the experiment and writes the report.
+/// Runs the chosen experiment and writes its report.
 pub fn run(a: EvalArgs) -> Result<()> {
+    match a.experiment {
+        Experiment::Clustering => run_clustering(a),
+        Experiment::Selection => selection::run(&a),
+        Experiment::K => k_estimation::run(&a),
+    }
+}
+
+/// The clustering experiment (Tables 6.1–6.4 and 7.1–7.2).
+fn run_clustering(a: EvalArgs) -> Result<()> {
     let config = a.feature.config()?;
     let data = open(std::slice::from_ref(&a.input))?;
     let set = extract_windows(&data, &config)?;
@@ -384,4 +446,72 @@ fn plot(path: &Path, rows: &[PatchRow]) -> Result<()> {
         .map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e))?;
     Ok(())
+}
+
+/// The windows (pool indices) and truth labels of the artificial path of
+/// `seed` with patches of `patch_len` (A7, A8, rounds), cut to the first
+/// `max_windows` windows in whole patches if given.
+fn path_of(
+    pool: &WindowPool<'_>,
+    patch_len: usize,
+    seed: u64,
+    max_windows: Option<usize>,
+) -> Result<(Vec<usize>, Vec<u32>)> {
+    let path = artificial_path(
+        pool,
+        &ArtificialPathParams {
+            patch_len,
+            construction: Construction::Rounds,
+            seed,
+        },
+    )?;
+    let (mut windows, mut labels, _) = path.into_parts();
+    if let Some(max) = max_windows {
+        let keep = (max / patch_len).max(1) * patch_len;
+        windows.truncate(keep);
+        labels.truncate(keep);
+    }
+    Ok((windows, labels))
+}
+
+/// Rows `rows` of the row-major matrix `x` of width `d`, in that order.
+fn gather_rows(x: &[f64], d: usize, rows: &[usize]) -> Vec<f64> {
+    rows.iter()
+        .flat_map(|&r| x[r * d..(r + 1) * d].iter().copied())
+        .collect()
+}
+
+/// Mean and (sample) standard deviation; sd 0 for fewer than 2 values.
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len();
+    if n == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let m = v.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return (m, 0.0);
+    }
+    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1) as f64;
+    (m, var.sqrt())
+}
+
+/// Writes the report, creating its folder.
+fn write_report(path: &Path, md: &str) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    std::fs::write(path, md).with_context(|| format!("writing {}", path.display()))?;
+    println!("report written to {}", path.display());
+    Ok(())
+}
+
+/// The command that regenerates a report: this run's arguments behind
+/// `cargo run --release`, so the line works from the workspace root whatever
+/// target folder the binary was built in.
+fn command_line() -> String {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    format!(
+        "cargo run --release -p terrain-cluster-cli -- {}",
+        args.join(" ")
+    )
 }
