@@ -136,10 +136,58 @@ impl Densities {
         }
     }
 
+    /// The kernel for d > 8: blocks of [`DYN_LANES`] rows transposed, as in
+    /// [`rows_fixed`](Self::rows_fixed), so that every multiply-add runs over
+    /// the rows of a block (independent lanes that vectorise) instead of one
+    /// row's dependent chain. Each lane sums in the same order as the
+    /// one-row loop of the tail, so a row's value does not depend on its block.
     fn rows_dyn(&self, xs: &[f64], offset: &[f64], out: &mut [f64]) {
+        const B: usize = DYN_LANES;
         let (d, k) = (self.d, self.k);
+        let n = xs.len() / d;
+        let full = n / B * B;
+        let mut xt = vec![[0.0; B]; d];
+        let mut diff = vec![[0.0; B]; d];
+        for (xb, ob) in xs[..full * d]
+            .chunks_exact(B * d)
+            .zip(out.chunks_exact_mut(B * k))
+        {
+            for r in 0..B {
+                for (col, &v) in xt.iter_mut().zip(&xb[r * d..(r + 1) * d]) {
+                    col[r] = v;
+                }
+            }
+            for j in 0..k {
+                let mu = &self.means[j * d..(j + 1) * d];
+                let u = &self.inv[j * d * d..(j + 1) * d * d];
+                for ((dc, xc), &m) in diff.iter_mut().zip(&xt).zip(mu) {
+                    for r in 0..B {
+                        dc[r] = xc[r] - m;
+                    }
+                }
+                let mut maha = [0.0; B];
+                for a in 0..d {
+                    let mut z = [0.0; B];
+                    for (&uab, db) in u[a * d..a * d + a + 1].iter().zip(&diff) {
+                        for r in 0..B {
+                            z[r] += uab * db[r];
+                        }
+                    }
+                    for r in 0..B {
+                        maha[r] += z[r] * z[r];
+                    }
+                }
+                let c = self.log_norm[j] + offset[j];
+                for r in 0..B {
+                    ob[r * k + j] = c - 0.5 * maha[r];
+                }
+            }
+        }
         let mut diff = vec![0.0; d];
-        for (row, o) in xs.chunks_exact(d).zip(out.chunks_exact_mut(k)) {
+        for (row, o) in xs[full * d..]
+            .chunks_exact(d)
+            .zip(out[full * k..].chunks_exact_mut(k))
+        {
             for j in 0..k {
                 let mu = &self.means[j * d..(j + 1) * d];
                 let u = &self.inv[j * d * d..(j + 1) * d * d];
@@ -148,11 +196,10 @@ impl Densities {
                 }
                 let mut maha = 0.0;
                 for a in 0..d {
-                    let z: f64 = u[a * d..a * d + a + 1]
-                        .iter()
-                        .zip(&diff)
-                        .map(|(p, q)| p * q)
-                        .sum();
+                    let mut z = 0.0;
+                    for (p, q) in u[a * d..a * d + a + 1].iter().zip(&diff) {
+                        z += p * q;
+                    }
                     maha += z * z;
                 }
                 o[j] = self.log_norm[j] + offset[j] - 0.5 * maha;
@@ -161,13 +208,21 @@ impl Densities {
     }
 }
 
+/// Rows per block of the d > 8 kernel: two AVX2 registers of f64, so that
+/// two independent multiply-add chains hide each other's latency.
+const DYN_LANES: usize = 8;
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// Every kernel (d ≤ 8 unrolled, d > 8 blocked) against `log_pdf`, on 19
+    /// rows (whole blocks and a tail); and a row's value is the same bits
+    /// whether it is evaluated in a block or alone.
     #[test]
     fn matches_the_dsp_log_pdf_for_every_dimension() {
-        for d in 1..=10 {
+        const N: usize = 19;
+        for d in (1..=12).chain([17, 64]) {
             let mut cov = vec![0.0; d * d];
             for a in 0..d {
                 for b in 0..d {
@@ -185,11 +240,15 @@ mod tests {
                 })
                 .collect();
             let dens = Densities::new(&comps);
-            let xs: Vec<f64> = (0..7 * d).map(|i| (i as f64 * 0.37).sin() * 3.0).collect();
-            let mut out = vec![0.0; 7 * 3];
+            let xs: Vec<f64> = (0..N * d).map(|i| (i as f64 * 0.37).sin() * 3.0).collect();
+            let mut out = vec![0.0; N * 3];
             dens.eval_rows(&xs, &[0.0, 1.0, -2.0], &mut out);
             let mut s = vec![0.0; d];
             for (i, row) in xs.chunks(d).enumerate() {
+                let mut alone = [0.0; 3];
+                dens.eval_rows(row, &[0.0, 1.0, -2.0], &mut alone);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&alone), bits(&out[i * 3..i * 3 + 3]), "d={d}, row {i}");
                 for (j, g) in comps.iter().enumerate() {
                     let want = g.log_pdf(row, &mut s) + [0.0, 1.0, -2.0][j];
                     let got = out[i * 3 + j];

@@ -483,26 +483,64 @@ fn scatter_fixed<const D: usize>(xs: &[f64], ws: &[f64], means: &[f64], scatter:
     }
 }
 
-/// [`scatter_fixed`] for any d.
+/// [`scatter_fixed`] for d > 8. Component-outer, so that the component's
+/// d × d scatter stays in L1 while the chunk streams past; rows with zero
+/// weight are skipped, the others are centred into blocks of 4 and each
+/// lower-triangle row of the scatter is loaded and stored once per block (its
+/// four multiply-adds run along b, which vectorises).
 fn scatter_dyn(xs: &[f64], d: usize, ws: &[f64], means: &[f64], scatter: &mut [f64]) {
+    const B: usize = 4;
     let k = means.len() / d;
-    let mut c = vec![0.0; d];
-    for (row, wr) in xs.chunks_exact(d).zip(ws.chunks_exact(k)) {
-        for (j, &wij) in wr.iter().enumerate() {
+    let mut c = vec![0.0; B * d];
+    let mut wv = [0.0; B];
+    for j in 0..k {
+        let mu = &means[j * d..(j + 1) * d];
+        let s = &mut scatter[j * d * d..(j + 1) * d * d];
+        let mut fill = 0;
+        for (row, wr) in xs.chunks_exact(d).zip(ws.chunks_exact(k)) {
+            let wij = wr[j];
             if wij == 0.0 {
                 continue;
             }
-            let mu = &means[j * d..(j + 1) * d];
-            for ((ci, v), m) in c.iter_mut().zip(row).zip(mu) {
+            for ((ci, v), m) in c[fill * d..(fill + 1) * d].iter_mut().zip(row).zip(mu) {
                 *ci = v - m;
             }
-            let s = &mut scatter[j * d * d..(j + 1) * d * d];
+            wv[fill] = wij;
+            fill += 1;
+            if fill == B {
+                scatter_block(s, d, &c, &wv);
+                fill = 0;
+            }
+        }
+        for r in 0..fill {
+            let cr = &c[r * d..(r + 1) * d];
             for a in 0..d {
-                let wa = wij * c[a];
-                for (sv, cb) in s[a * d..a * d + a + 1].iter_mut().zip(&c[..=a]) {
+                let wa = wv[r] * cr[a];
+                for (sv, cb) in s[a * d..a * d + a + 1].iter_mut().zip(&cr[..=a]) {
                     *sv += wa * cb;
                 }
             }
+        }
+    }
+}
+
+/// s[a][b] += Σ_r w_r c_r[a] c_r[b] (b ≤ a) for the 4 centred rows of `c`.
+#[inline]
+fn scatter_block(s: &mut [f64], d: usize, c: &[f64], w: &[f64; 4]) {
+    let (c0, rest) = c.split_at(d);
+    let (c1, rest) = rest.split_at(d);
+    let (c2, c3) = rest.split_at(d);
+    for a in 0..d {
+        let (w0, w1, w2, w3) = (w[0] * c0[a], w[1] * c1[a], w[2] * c2[a], w[3] * c3[a]);
+        let n = a + 1;
+        for ((((sv, x0), x1), x2), x3) in s[a * d..a * d + n]
+            .iter_mut()
+            .zip(&c0[..n])
+            .zip(&c1[..n])
+            .zip(&c2[..n])
+            .zip(&c3[..n])
+        {
+            *sv += w0 * x0 + w1 * x1 + w2 * x2 + w3 * x3;
         }
     }
 }
@@ -538,6 +576,37 @@ mod tests {
             }
             for (a, b) in comps[j].covariance().iter().zip(g.covariance()) {
                 assert!((a - b).abs() < 1e-13);
+            }
+        }
+    }
+
+    /// The blocked d > 8 scatter against the DSP fit: 3 components, 37 rows
+    /// (whole blocks and a remainder), some weights exactly zero.
+    #[test]
+    fn weighted_gaussians_above_eight_dimensions_match_the_dsp_fit() {
+        for d in [9, 11, 64] {
+            let n = 37 + 2 * d;
+            let x: Vec<f64> = (0..n * d)
+                .map(|i| ((i as f64) * 0.61).sin() + 0.01 * (i % d) as f64)
+                .collect();
+            let w: Vec<f64> = (0..n * 3)
+                .map(|p| {
+                    let (i, j) = (p / 3, p % 3);
+                    if (i + j) % 5 == 0 {
+                        0.0
+                    } else {
+                        1.0 / (1.0 + ((i * 7 + j) % 11) as f64)
+                    }
+                })
+                .collect();
+            let (tot, comps) = weighted_gaussians(&x, d, &w, 3, 1e-6, 0).unwrap();
+            for j in 0..3 {
+                let wj: Vec<f64> = (0..n).map(|i| w[i * 3 + j]).collect();
+                let g = Gaussian::fit_weighted(&x, d, &wj, 1e-6).unwrap();
+                assert!((tot[j] - wj.iter().sum::<f64>()).abs() < 1e-12);
+                for (a, b) in comps[j].covariance().iter().zip(g.covariance()) {
+                    assert!((a - b).abs() < 1e-12, "d = {d}: {a} vs {b}");
+                }
             }
         }
     }
