@@ -367,6 +367,12 @@ fn run_clustering(a: EvalArgs) -> Result<()> {
                 "missed"
             }
         );
+        let _ = writeln!(
+            md,
+            "What Gaussian clustering of these features can reach at all, and why the targets are \
+             missed: [clustering-ceiling.md](clustering-ceiling.md) (an in-sample class-Gaussian \
+             oracle on the same paths).\n"
+        );
     }
     if let Some(dir) = a.report.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
