@@ -807,3 +807,49 @@ fn errors_name_the_file_the_value_and_the_option() {
     assert!(e.contains("--clusters"), "{e}");
     assert!(!out.exists(), "no failing run wrote its output");
 }
+
+/// `--k auto --k-method consensus-ari|consensus-ami` end to end: four
+/// recordings (four sequences), the az DAS representations, every candidate
+/// from 2 to --k-max scored, and the clustering run with the chosen k.
+#[test]
+fn k_auto_by_consensus_scores_every_candidate_and_clusters_with_its_choice() {
+    let dir = scratch("consensus");
+    let files: Vec<PathBuf> = [
+        "ASPHALT/imu_00.csv",
+        "FLOORING/imu_01.csv",
+        "ICE/imu_03.csv",
+        "SANDY_LOAM/imu_05.csv",
+    ]
+    .iter()
+    .map(|f| mini().join(f))
+    .collect();
+    for method in ["consensus-ari", "consensus-ami"] {
+        let (csv, report) = (
+            dir.join(format!("{method}.csv")),
+            dir.join(format!("{method}.json")),
+        );
+        let mut args: Vec<&OsStr> = vec![OsStr::new("--input")];
+        args.extend(files.iter().map(|f| f.as_os_str()));
+        let flags = ["--k", "auto", "--k-method", method, "--k-max", "4", "--out"];
+        args.extend(flags.iter().map(OsStr::new));
+        args.push(csv.as_os_str());
+        args.push(OsStr::new("--report"));
+        args.push(report.as_os_str());
+        succeed(&args);
+        let r = read_json(&report);
+        assert_eq!(r["k_estimation"]["method"], method);
+        let candidates: Vec<u64> = r["k_estimation"]["scores"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s[0].as_u64().unwrap())
+            .collect();
+        assert_eq!(candidates, vec![2, 3, 4]);
+        let k = r["k_estimation"]["k"].as_u64().unwrap() as usize;
+        assert!((2..=4).contains(&k), "k = {k}");
+        let t = Table::parse(&std::fs::read_to_string(&csv).unwrap());
+        assert_eq!(t.header, expected_header(true, k));
+        check_posteriors(&t, k);
+        assert_eq!(r["clustering"]["sizes"].as_array().unwrap().len(), k);
+    }
+}
