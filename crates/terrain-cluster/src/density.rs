@@ -18,6 +18,10 @@ pub(crate) struct Densities {
     k: usize,
     /// k × d × d, row-major lower triangles of U_j = L_j⁻¹ (upper parts 0).
     inv: Vec<f64>,
+    /// For d > 8: the same U_j column-major, for the matrix-product kernel
+    /// (unit-stride views only: nalgebra 0.34's small-size fallback of
+    /// `gemm` indexes a row-major view out of bounds).
+    inv_col_major: Vec<f64>,
     /// k × d means.
     means: Vec<f64>,
     /// ln of the normalising constants, −½ d ln 2π − Σ ln L_ii.
@@ -43,10 +47,25 @@ impl Densities {
                 }
             }
         }
+        let mut inv_col_major = Vec::new();
+        if d > 8 {
+            inv_col_major = vec![0.0; k * d * d];
+            for (cm, u) in inv_col_major
+                .chunks_exact_mut(d * d)
+                .zip(inv.chunks_exact(d * d))
+            {
+                for a in 0..d {
+                    for b in 0..=a {
+                        cm[b * d + a] = u[a * d + b];
+                    }
+                }
+            }
+        }
         Self {
             d,
             k,
             inv,
+            inv_col_major,
             means: comps.iter().flat_map(|g| g.mean.iter().copied()).collect(),
             log_norm: comps.iter().map(|g| g.log_norm).collect(),
         }
@@ -150,16 +169,15 @@ impl Densities {
         let mut z = vec![0.0; n * d];
         for j in 0..k {
             let mu = &self.means[j * d..(j + 1) * d];
-            let u = &self.inv[j * d * d..(j + 1) * d * d];
+            let u = &self.inv_col_major[j * d * d..(j + 1) * d * d];
             for (dr, xr) in diff.chunks_exact_mut(d).zip(xs.chunks_exact(d)) {
                 for ((c, x), m) in dr.iter_mut().zip(xr).zip(mu) {
                     *c = x - m;
                 }
             }
-            // Column-major views: column i of `dt` and `zt` is row i; `uv`
-            // reads the row-major U with swapped strides.
+            // Column-major views: column i of `dt` and `zt` is row i.
             let dt = DMatrixView::from_slice(&diff, d, n);
-            let uv = DMatrixView::from_slice_with_strides(u, d, d, d, 1);
+            let uv = DMatrixView::from_slice(u, d, d);
             let mut zt = DMatrixViewMut::from_slice(&mut z, d, n);
             zt.gemm(1.0, &uv, &dt, 0.0);
             let c = self.log_norm[j] + offset[j];
@@ -190,40 +208,42 @@ mod tests {
     use super::*;
 
     /// Every kernel (d ≤ 8 unrolled, d > 8 by matrix product) against
-    /// `log_pdf`, on 19 rows (whole blocks and a tail).
+    /// `log_pdf`, on 1 to 19 rows (blocks and tails; below 6 rows nalgebra
+    /// multiplies without `matrixmultiply`).
     #[test]
     fn matches_the_dsp_log_pdf_for_every_dimension() {
-        const N: usize = 19;
         for d in (1..=12).chain([17, 64]) {
-            let mut cov = vec![0.0; d * d];
-            for a in 0..d {
-                for b in 0..d {
-                    cov[a * d + b] =
-                        0.3f64.powi((a as i32 - b as i32).abs()) * (1.0 + 0.1 * a as f64);
+            for nn in [1usize, 2, 3, 5, 6, 7, 19] {
+                let mut cov = vec![0.0; d * d];
+                for a in 0..d {
+                    for b in 0..d {
+                        cov[a * d + b] =
+                            0.3f64.powi((a as i32 - b as i32).abs()) * (1.0 + 0.1 * a as f64);
+                    }
                 }
-            }
-            let sym: Vec<f64> = (0..d * d)
-                .map(|i| 0.5 * (cov[i] + cov[(i % d) * d + i / d]))
-                .collect();
-            let comps: Vec<Gaussian> = (0..3)
-                .map(|j| {
-                    Gaussian::new((0..d).map(|a| (a + j) as f64 * 0.7).collect(), &sym, 1e-6)
-                        .unwrap()
-                })
-                .collect();
-            let dens = Densities::new(&comps);
-            let xs: Vec<f64> = (0..N * d).map(|i| (i as f64 * 0.37).sin() * 3.0).collect();
-            let mut out = vec![0.0; N * 3];
-            dens.eval_rows(&xs, &[0.0, 1.0, -2.0], &mut out);
-            let mut s = vec![0.0; d];
-            for (i, row) in xs.chunks(d).enumerate() {
-                for (j, g) in comps.iter().enumerate() {
-                    let want = g.log_pdf(row, &mut s) + [0.0, 1.0, -2.0][j];
-                    let got = out[i * 3 + j];
-                    assert!(
-                        (got - want).abs() <= 1e-12 * want.abs().max(1.0),
-                        "d={d}: {got} vs {want}"
-                    );
+                let sym: Vec<f64> = (0..d * d)
+                    .map(|i| 0.5 * (cov[i] + cov[(i % d) * d + i / d]))
+                    .collect();
+                let comps: Vec<Gaussian> = (0..3)
+                    .map(|j| {
+                        Gaussian::new((0..d).map(|a| (a + j) as f64 * 0.7).collect(), &sym, 1e-6)
+                            .unwrap()
+                    })
+                    .collect();
+                let dens = Densities::new(&comps);
+                let xs: Vec<f64> = (0..nn * d).map(|i| (i as f64 * 0.37).sin() * 3.0).collect();
+                let mut out = vec![0.0; nn * 3];
+                dens.eval_rows(&xs, &[0.0, 1.0, -2.0], &mut out);
+                let mut s = vec![0.0; d];
+                for (i, row) in xs.chunks(d).enumerate() {
+                    for (j, g) in comps.iter().enumerate() {
+                        let want = g.log_pdf(row, &mut s) + [0.0, 1.0, -2.0][j];
+                        let got = out[i * 3 + j];
+                        assert!(
+                            (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+                            "d={d}: {got} vs {want}"
+                        );
+                    }
                 }
             }
         }

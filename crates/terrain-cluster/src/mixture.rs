@@ -497,22 +497,23 @@ fn scatter_dyn(xs: &[f64], d: usize, ws: &[f64], means: &[f64], scatter: &mut [f
     let mut full = vec![0.0; d * d];
     for j in 0..k {
         let mu = &means[j * d..(j + 1) * d];
-        for (((cr, wcr), xr), wr) in c
+        for (i, ((cr, xr), wr)) in c
             .chunks_exact_mut(d)
-            .zip(wc.chunks_exact_mut(d))
             .zip(xs.chunks_exact(d))
             .zip(ws.chunks_exact(k))
+            .enumerate()
         {
             let w = wr[j];
-            for (((cv, wv), x), m) in cr.iter_mut().zip(wcr.iter_mut()).zip(xr).zip(mu) {
+            for (a, ((cv, x), m)) in cr.iter_mut().zip(xr).zip(mu).enumerate() {
                 *cv = x - m;
-                *wv = w * *cv;
+                wc[a * n + i] = w * *cv;
             }
         }
-        // Column-major views: column i of `ct` is centred row i; `wc_rows`
-        // is W C itself (n × d), read row-major through swapped strides.
+        // Column-major, unit-stride views (nalgebra 0.34's small-size
+        // fallback of `gemm` indexes strided views out of bounds): column i
+        // of `ct` is centred row i, and `wc` is W C (n × d) column by column.
         let ct = DMatrixView::from_slice(&c, d, n);
-        let wc_rows = DMatrixView::from_slice_with_strides(&wc, n, d, d, 1);
+        let wc_rows = DMatrixView::from_slice(&wc, n, d);
         let mut sm = DMatrixViewMut::from_slice(&mut full, d, d);
         sm.gemm(1.0, &ct, &wc_rows, 0.0);
         let s = &mut scatter[j * d * d..(j + 1) * d * d];
@@ -559,12 +560,12 @@ mod tests {
         }
     }
 
-    /// The blocked d > 8 scatter against the DSP fit: 3 components, 37 rows
-    /// (whole blocks and a remainder), some weights exactly zero.
+    /// The d > 8 scatter (a matrix product) against the DSP fit: 3
+    /// components, some weights exactly zero, and as few as 3 rows (where
+    /// nalgebra multiplies without `matrixmultiply`).
     #[test]
     fn weighted_gaussians_above_eight_dimensions_match_the_dsp_fit() {
-        for d in [9, 11, 64] {
-            let n = 37 + 2 * d;
+        for (d, n) in [(9, 3), (9, 55), (11, 59), (64, 5), (64, 165)] {
             let x: Vec<f64> = (0..n * d)
                 .map(|i| ((i as f64) * 0.61).sin() + 0.01 * (i % d) as f64)
                 .collect();
