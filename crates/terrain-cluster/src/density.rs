@@ -9,7 +9,6 @@
 //! row kernel is monomorphised for d ≤ 8 so that it unrolls. The tests check
 //! it against `Gaussian::log_pdf`.
 
-use nalgebra::{DMatrixView, DMatrixViewMut};
 use terrain_dsp::Gaussian;
 
 /// The k components of a mixture, prepared for batched evaluation.
@@ -18,10 +17,6 @@ pub(crate) struct Densities {
     k: usize,
     /// k × d × d, row-major lower triangles of U_j = L_j⁻¹ (upper parts 0).
     inv: Vec<f64>,
-    /// For d > 8: the same U_j column-major, for the matrix-product kernel
-    /// (unit-stride views only: nalgebra 0.34's small-size fallback of
-    /// `gemm` indexes a row-major view out of bounds).
-    inv_col_major: Vec<f64>,
     /// k × d means.
     means: Vec<f64>,
     /// ln of the normalising constants, −½ d ln 2π − Σ ln L_ii.
@@ -47,25 +42,10 @@ impl Densities {
                 }
             }
         }
-        let mut inv_col_major = Vec::new();
-        if d > 8 {
-            inv_col_major = vec![0.0; k * d * d];
-            for (cm, u) in inv_col_major
-                .chunks_exact_mut(d * d)
-                .zip(inv.chunks_exact(d * d))
-            {
-                for a in 0..d {
-                    for b in 0..=a {
-                        cm[b * d + a] = u[a * d + b];
-                    }
-                }
-            }
-        }
         Self {
             d,
             k,
             inv,
-            inv_col_major,
             means: comps.iter().flat_map(|g| g.mean.iter().copied()).collect(),
             log_norm: comps.iter().map(|g| g.log_norm).collect(),
         }
@@ -156,94 +136,126 @@ impl Densities {
         }
     }
 
-    /// The kernel for d > 8, where the per-row triangular products are
-    /// O(d²) and dominate EM: per component, Z = U (X − μ)ᵀ for the whole
-    /// block of rows as one matrix product (nalgebra hands it to
-    /// `matrixmultiply`'s packed, SIMD GEMM), then ‖z_i‖² summed in four
-    /// lanes. Batch code: the two n × d scratch matrices are allocated per
-    /// call (per chunk of [`CHUNK_ROWS`](crate::par::CHUNK_ROWS) rows).
+    /// The kernel for d > 8: blocks of [`DYN_LANES`] rows transposed, as in
+    /// [`rows_fixed`](Self::rows_fixed), so that every multiply-add runs over
+    /// the rows of a block (independent lanes that vectorise) instead of one
+    /// row's dependent chain. Each lane sums in the same order as the
+    /// one-row loop of the tail, so a row's value does not depend on its block.
     fn rows_dyn(&self, xs: &[f64], offset: &[f64], out: &mut [f64]) {
+        const B: usize = DYN_LANES;
         let (d, k) = (self.d, self.k);
         let n = xs.len() / d;
-        let mut diff = vec![0.0; n * d];
-        let mut z = vec![0.0; n * d];
-        for j in 0..k {
-            let mu = &self.means[j * d..(j + 1) * d];
-            let u = &self.inv_col_major[j * d * d..(j + 1) * d * d];
-            for (dr, xr) in diff.chunks_exact_mut(d).zip(xs.chunks_exact(d)) {
-                for ((c, x), m) in dr.iter_mut().zip(xr).zip(mu) {
-                    *c = x - m;
+        let full = n / B * B;
+        let mut xt = vec![[0.0; B]; d];
+        let mut diff = vec![[0.0; B]; d];
+        for (xb, ob) in xs[..full * d]
+            .chunks_exact(B * d)
+            .zip(out.chunks_exact_mut(B * k))
+        {
+            for r in 0..B {
+                for (col, &v) in xt.iter_mut().zip(&xb[r * d..(r + 1) * d]) {
+                    col[r] = v;
                 }
             }
-            // Column-major views: column i of `dt` and `zt` is row i.
-            let dt = DMatrixView::from_slice(&diff, d, n);
-            let uv = DMatrixView::from_slice(u, d, d);
-            let mut zt = DMatrixViewMut::from_slice(&mut z, d, n);
-            zt.gemm(1.0, &uv, &dt, 0.0);
-            let c = self.log_norm[j] + offset[j];
-            for (o, zr) in out.chunks_exact_mut(k).zip(z.chunks_exact(d)) {
-                o[j] = c - 0.5 * sum_of_squares(zr);
+            for j in 0..k {
+                let mu = &self.means[j * d..(j + 1) * d];
+                let u = &self.inv[j * d * d..(j + 1) * d * d];
+                for ((dc, xc), &m) in diff.iter_mut().zip(&xt).zip(mu) {
+                    for r in 0..B {
+                        dc[r] = xc[r] - m;
+                    }
+                }
+                let mut maha = [0.0; B];
+                for a in 0..d {
+                    let mut z = [0.0; B];
+                    for (&uab, db) in u[a * d..a * d + a + 1].iter().zip(&diff) {
+                        for r in 0..B {
+                            z[r] += uab * db[r];
+                        }
+                    }
+                    for r in 0..B {
+                        maha[r] += z[r] * z[r];
+                    }
+                }
+                let c = self.log_norm[j] + offset[j];
+                for r in 0..B {
+                    ob[r * k + j] = c - 0.5 * maha[r];
+                }
+            }
+        }
+        let mut diff = vec![0.0; d];
+        for (row, o) in xs[full * d..]
+            .chunks_exact(d)
+            .zip(out[full * k..].chunks_exact_mut(k))
+        {
+            for j in 0..k {
+                let mu = &self.means[j * d..(j + 1) * d];
+                let u = &self.inv[j * d * d..(j + 1) * d * d];
+                for ((c, x), m) in diff.iter_mut().zip(row).zip(mu) {
+                    *c = x - m;
+                }
+                let mut maha = 0.0;
+                for a in 0..d {
+                    let mut z = 0.0;
+                    for (p, q) in u[a * d..a * d + a + 1].iter().zip(&diff) {
+                        z += p * q;
+                    }
+                    maha += z * z;
+                }
+                o[j] = self.log_norm[j] + offset[j] - 0.5 * maha;
             }
         }
     }
 }
 
-/// Σ v², in four independent lanes (a single chain of d dependent adds would
-/// cost more than the matrix product that made `v`).
-#[inline]
-fn sum_of_squares(v: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let mut quads = v.chunks_exact(4);
-    for q in &mut quads {
-        for (a, x) in acc.iter_mut().zip(q) {
-            *a += x * x;
-        }
-    }
-    let tail: f64 = quads.remainder().iter().map(|x| x * x).sum();
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
+/// Rows per block of the d > 8 kernel: two AVX2 registers of f64, so that
+/// two independent multiply-add chains hide each other's latency.
+const DYN_LANES: usize = 8;
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// Every kernel (d ≤ 8 unrolled, d > 8 by matrix product) against
-    /// `log_pdf`, on 1 to 19 rows (blocks and tails; below 6 rows nalgebra
-    /// multiplies without `matrixmultiply`).
+    /// Every kernel (d ≤ 8 unrolled, d > 8 blocked) against `log_pdf`, on 19
+    /// rows (whole blocks and a tail); and a row's value is the same bits
+    /// whether it is evaluated in a block or alone.
     #[test]
     fn matches_the_dsp_log_pdf_for_every_dimension() {
+        const N: usize = 19;
         for d in (1..=12).chain([17, 64]) {
-            for nn in [1usize, 2, 3, 5, 6, 7, 19] {
-                let mut cov = vec![0.0; d * d];
-                for a in 0..d {
-                    for b in 0..d {
-                        cov[a * d + b] =
-                            0.3f64.powi((a as i32 - b as i32).abs()) * (1.0 + 0.1 * a as f64);
-                    }
+            let mut cov = vec![0.0; d * d];
+            for a in 0..d {
+                for b in 0..d {
+                    cov[a * d + b] =
+                        0.3f64.powi((a as i32 - b as i32).abs()) * (1.0 + 0.1 * a as f64);
                 }
-                let sym: Vec<f64> = (0..d * d)
-                    .map(|i| 0.5 * (cov[i] + cov[(i % d) * d + i / d]))
-                    .collect();
-                let comps: Vec<Gaussian> = (0..3)
-                    .map(|j| {
-                        Gaussian::new((0..d).map(|a| (a + j) as f64 * 0.7).collect(), &sym, 1e-6)
-                            .unwrap()
-                    })
-                    .collect();
-                let dens = Densities::new(&comps);
-                let xs: Vec<f64> = (0..nn * d).map(|i| (i as f64 * 0.37).sin() * 3.0).collect();
-                let mut out = vec![0.0; nn * 3];
-                dens.eval_rows(&xs, &[0.0, 1.0, -2.0], &mut out);
-                let mut s = vec![0.0; d];
-                for (i, row) in xs.chunks(d).enumerate() {
-                    for (j, g) in comps.iter().enumerate() {
-                        let want = g.log_pdf(row, &mut s) + [0.0, 1.0, -2.0][j];
-                        let got = out[i * 3 + j];
-                        assert!(
-                            (got - want).abs() <= 1e-12 * want.abs().max(1.0),
-                            "d={d}: {got} vs {want}"
-                        );
-                    }
+            }
+            let sym: Vec<f64> = (0..d * d)
+                .map(|i| 0.5 * (cov[i] + cov[(i % d) * d + i / d]))
+                .collect();
+            let comps: Vec<Gaussian> = (0..3)
+                .map(|j| {
+                    Gaussian::new((0..d).map(|a| (a + j) as f64 * 0.7).collect(), &sym, 1e-6)
+                        .unwrap()
+                })
+                .collect();
+            let dens = Densities::new(&comps);
+            let xs: Vec<f64> = (0..N * d).map(|i| (i as f64 * 0.37).sin() * 3.0).collect();
+            let mut out = vec![0.0; N * 3];
+            dens.eval_rows(&xs, &[0.0, 1.0, -2.0], &mut out);
+            let mut s = vec![0.0; d];
+            for (i, row) in xs.chunks(d).enumerate() {
+                let mut alone = [0.0; 3];
+                dens.eval_rows(row, &[0.0, 1.0, -2.0], &mut alone);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&alone), bits(&out[i * 3..i * 3 + 3]), "d={d}, row {i}");
+                for (j, g) in comps.iter().enumerate() {
+                    let want = g.log_pdf(row, &mut s) + [0.0, 1.0, -2.0][j];
+                    let got = out[i * 3 + j];
+                    assert!(
+                        (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+                        "d={d}: {got} vs {want}"
+                    );
                 }
             }
         }

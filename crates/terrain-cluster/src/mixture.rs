@@ -15,7 +15,6 @@
 //! order (`par`), so that their results do not depend on the number of
 //! threads.
 
-use nalgebra::{DMatrixView, DMatrixViewMut};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use terrain_dsp::{Gaussian, log_space};
@@ -484,43 +483,64 @@ fn scatter_fixed<const D: usize>(xs: &[f64], ws: &[f64], means: &[f64], scatter:
     }
 }
 
-/// [`scatter_fixed`] for d > 8, where the O(d²) outer products dominate the
-/// M-step: per component, S = Cᵀ (W C) over the chunk's centred rows C as one
-/// matrix product (nalgebra hands it to `matrixmultiply`'s packed, SIMD
-/// GEMM), whose lower triangle is added to `scatter`. Batch code: the n × d
-/// and d × d scratch matrices are allocated per call (per chunk).
+/// [`scatter_fixed`] for d > 8. Component-outer, so that the component's
+/// d × d scatter stays in L1 while the chunk streams past; rows with zero
+/// weight are skipped, the others are centred into blocks of 4 and each
+/// lower-triangle row of the scatter is loaded and stored once per block (its
+/// four multiply-adds run along b, which vectorises).
 fn scatter_dyn(xs: &[f64], d: usize, ws: &[f64], means: &[f64], scatter: &mut [f64]) {
+    const B: usize = 4;
     let k = means.len() / d;
-    let n = xs.len() / d;
-    let mut c = vec![0.0; n * d];
-    let mut wc = vec![0.0; n * d];
-    let mut full = vec![0.0; d * d];
+    let mut c = vec![0.0; B * d];
+    let mut wv = [0.0; B];
     for j in 0..k {
         let mu = &means[j * d..(j + 1) * d];
-        for (i, ((cr, xr), wr)) in c
-            .chunks_exact_mut(d)
-            .zip(xs.chunks_exact(d))
-            .zip(ws.chunks_exact(k))
-            .enumerate()
-        {
-            let w = wr[j];
-            for (a, ((cv, x), m)) in cr.iter_mut().zip(xr).zip(mu).enumerate() {
-                *cv = x - m;
-                wc[a * n + i] = w * *cv;
+        let s = &mut scatter[j * d * d..(j + 1) * d * d];
+        let mut fill = 0;
+        for (row, wr) in xs.chunks_exact(d).zip(ws.chunks_exact(k)) {
+            let wij = wr[j];
+            if wij == 0.0 {
+                continue;
+            }
+            for ((ci, v), m) in c[fill * d..(fill + 1) * d].iter_mut().zip(row).zip(mu) {
+                *ci = v - m;
+            }
+            wv[fill] = wij;
+            fill += 1;
+            if fill == B {
+                scatter_block(s, d, &c, &wv);
+                fill = 0;
             }
         }
-        // Column-major, unit-stride views (nalgebra 0.34's small-size
-        // fallback of `gemm` indexes strided views out of bounds): column i
-        // of `ct` is centred row i, and `wc` is W C (n × d) column by column.
-        let ct = DMatrixView::from_slice(&c, d, n);
-        let wc_rows = DMatrixView::from_slice(&wc, n, d);
-        let mut sm = DMatrixViewMut::from_slice(&mut full, d, d);
-        sm.gemm(1.0, &ct, &wc_rows, 0.0);
-        let s = &mut scatter[j * d * d..(j + 1) * d * d];
-        for a in 0..d {
-            for b in 0..=a {
-                s[a * d + b] += full[b * d + a];
+        for r in 0..fill {
+            let cr = &c[r * d..(r + 1) * d];
+            for a in 0..d {
+                let wa = wv[r] * cr[a];
+                for (sv, cb) in s[a * d..a * d + a + 1].iter_mut().zip(&cr[..=a]) {
+                    *sv += wa * cb;
+                }
             }
+        }
+    }
+}
+
+/// s[a][b] += Σ_r w_r c_r[a] c_r[b] (b ≤ a) for the 4 centred rows of `c`.
+#[inline]
+fn scatter_block(s: &mut [f64], d: usize, c: &[f64], w: &[f64; 4]) {
+    let (c0, rest) = c.split_at(d);
+    let (c1, rest) = rest.split_at(d);
+    let (c2, c3) = rest.split_at(d);
+    for a in 0..d {
+        let (w0, w1, w2, w3) = (w[0] * c0[a], w[1] * c1[a], w[2] * c2[a], w[3] * c3[a]);
+        let n = a + 1;
+        for ((((sv, x0), x1), x2), x3) in s[a * d..a * d + n]
+            .iter_mut()
+            .zip(&c0[..n])
+            .zip(&c1[..n])
+            .zip(&c2[..n])
+            .zip(&c3[..n])
+        {
+            *sv += w0 * x0 + w1 * x1 + w2 * x2 + w3 * x3;
         }
     }
 }
@@ -560,9 +580,8 @@ mod tests {
         }
     }
 
-    /// The d > 8 scatter (a matrix product) against the DSP fit: 3
-    /// components, some weights exactly zero, and as few as 3 rows (where
-    /// nalgebra multiplies without `matrixmultiply`).
+    /// The blocked d > 8 scatter against the DSP fit: 3 components, some
+    /// weights exactly zero, from 3 rows (no whole block) to 165.
     #[test]
     fn weighted_gaussians_above_eight_dimensions_match_the_dsp_fit() {
         for (d, n) in [(9, 3), (9, 55), (11, 59), (64, 5), (64, 165)] {
