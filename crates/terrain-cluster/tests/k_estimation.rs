@@ -295,7 +295,7 @@ fn small_consensus() -> ConsensusParams {
 
 #[test]
 fn consensus_finds_the_true_k() {
-    for k in 2..=5 {
+    for k in 2..=6 {
         let (das, windows, n) = spectral_terrains(k, 3, 200 + k as u64);
         let seq = [n];
         let data = SpectralData::new(&das, 16, &seq).with_windows(&windows);

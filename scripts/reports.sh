@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Regenerates every report under docs/results/ from the full BorealTC set
+# (not run by CI: together they take about an hour on the 2-core machine).
+# Each report also names the one command that made it; this runs them all.
+#   scripts/reports.sh [BOREALTC_DIR] [REPORT ...]
+# REPORT is any of: classifiers filter clustering ceiling selection k (default: all).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+data="${1:-../shared/data/borealtc}"
+shift || true
+reports=("$@")
+[ ${#reports[@]} -eq 0 ] && reports=(classifiers filter clustering ceiling selection k)
+[ -d "$data" ] || { echo "reports.sh: $data: no BorealTC folder there" >&2; exit 2; }
+
+terraind=(cargo run --release -p terraind --)
+cluster=(cargo run --release -p terrain-cluster-cli --)
+for r in "${reports[@]}"; do
+    echo "== $r"
+    case "$r" in
+    classifiers) "${terraind[@]}" eval --input "$data" --experiment classifiers --classifier all \
+        --report docs/results/classifiers.md ;;
+    filter) "${terraind[@]}" eval --input "$data" --experiment filter --classifier gmm,mlp,forest,svm \
+        --channels all --features lb --reruns 50 --report docs/results/filter.md ;;
+    clustering) "${cluster[@]}" eval --input "$data" --reruns 50 --report docs/results/clustering.md ;;
+    ceiling)
+        # The example prints Markdown tables; clustering-ceiling.md holds them
+        # with their discussion, so its numbers are checked, not overwritten.
+        for ch in az all; do
+            cargo run --release -p terrain-cluster-cli --example clustering_ceiling -- "$data" "$ch" 50 16
+        done ;;
+    selection) "${cluster[@]}" eval --experiment selection --input "$data" --reruns 12 --wrapper-reruns 3 \
+        --report docs/results/selection.md ;;
+    k) "${cluster[@]}" eval --experiment k --input "$data" --reruns 50 --report docs/results/k.md ;;
+    *) echo "reports.sh: unknown report $r (classifiers filter clustering ceiling selection k)" >&2; exit 2 ;;
+    esac
+done
