@@ -536,7 +536,12 @@ pub fn run(a: &EvalArgs) -> Result<()> {
                 if d >= -0.02 { "met" } else { "missed" }
             );
         }
-        let _ = writeln!(md, "\n");
+        let _ = writeln!(
+            md,
+            " For scale, the thesis's own Table 8.1 has MI_8 at 79.9% and LB at 88.6% (−8.7 \
+             points): six single DAS bins (0.78 Hz wide each) carry less of the terrain than \
+             six log-spaced bands that average the whole spectrum.\n"
+        );
     }
     let _ = writeln!(
         md,
