@@ -237,20 +237,9 @@ fn run_clustering(a: EvalArgs) -> Result<()> {
         let results: Vec<Result<Scores>> = seeds
             .par_iter()
             .map(|&seed| {
-                let path = artificial_path(
-                    &pool,
-                    &ArtificialPathParams {
-                        patch_len: delta,
-                        construction: Construction::Rounds,
-                        seed,
-                    },
-                )?;
-                let x: Vec<f64> = path
-                    .windows()
-                    .iter()
-                    .flat_map(|&w| set.row(w).iter().copied())
-                    .collect();
-                one_path(&x, d, path.labels(), k, seed, delta == 16)
+                let (windows, labels) = path_of(&pool, delta, seed, None)?;
+                let x = gather_rows(&set.features, d, &windows);
+                one_path(&x, d, &labels, k, seed, delta == 16)
             })
             .collect();
         // A path whose EM degenerates (a component collapsing onto identical
@@ -272,11 +261,9 @@ fn run_clustering(a: EvalArgs) -> Result<()> {
     }
 
     let mut md = String::new();
-    let command = std::env::args().collect::<Vec<_>>().join(" ");
-    let _ = writeln!(
-        md,
-        "# Temporally coherent clustering on BorealTC paths\n\nRegenerate with:\n\n```\n{command}\n```\n"
-    );
+    md.push_str(&report_head(
+        "Temporally coherent clustering on BorealTC paths",
+    ));
     let _ = writeln!(
         md,
         "Features: {} of channels {} ({d} columns), z-scored on each path. Paths: artificial, patches of δ \
@@ -509,6 +496,26 @@ fn write_report(path: &Path, md: &str) -> Result<()> {
     std::fs::write(path, md).with_context(|| format!("writing {}", path.display()))?;
     println!("report written to {}", path.display());
     Ok(())
+}
+
+/// The title line and the command that regenerates the report, as every
+/// report of `terrain-cluster eval` starts.
+fn report_head(title: &str) -> String {
+    format!(
+        "# {title}\n\nRegenerate with:\n\n```\n{}\n```\n\n",
+        command_line()
+    )
+}
+
+/// The sentence that says a report's paths were cut (`--max-path-windows`),
+/// or nothing.
+fn subsample_note(path_len: usize, max_path_windows: Option<usize>) -> String {
+    match max_path_windows {
+        Some(m) => format!(
+            " **Subsampled:** every path is cut to its first {path_len} windows (--max-path-windows {m})."
+        ),
+        None => String::new(),
+    }
 }
 
 /// The command that regenerates a report: this run's arguments behind

@@ -36,7 +36,7 @@ use terrain_eval::metrics::{
 use terrain_eval::paths::{WindowPool, rerun_seeds};
 
 use super::selection::load_average;
-use super::{EvalArgs, command_line, gather_rows, mean_sd, path_of, write_report};
+use super::{EvalArgs, gather_rows, mean_sd, path_of, report_head, subsample_note, write_report};
 
 /// The outcome of one method on one path.
 #[derive(Debug, Clone)]
@@ -427,17 +427,10 @@ fn report(
 ) -> Result<String> {
     let config = a.feature.config()?;
     let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "# Estimating the number of terrains on BorealTC paths (Tables 9.1–9.4)\n\nRegenerate with:\n\n```\n{}\n```\n",
-        command_line()
-    );
-    let subsample = match a.max_path_windows {
-        Some(m) => format!(
-            " **Subsampled:** every path is cut to its first {path_len} windows (--max-path-windows {m})."
-        ),
-        None => String::new(),
-    };
+    md.push_str(&report_head(
+        "Estimating the number of terrains on BorealTC paths (Tables 9.1–9.4)",
+    ));
+    let subsample = subsample_note(path_len, a.max_path_windows);
     let _ = writeln!(
         md,
         "Features: {} of channels {} ({} columns), z-scored on each path. Paths: artificial, patches of \

@@ -31,7 +31,7 @@ use terrain_eval::dataset::{extract_windows, open};
 use terrain_eval::metrics::{adjusted_mutual_information, hungarian_tpr};
 use terrain_eval::paths::{WindowPool, rerun_seeds};
 
-use super::{EvalArgs, command_line, gather_rows, mean_sd, path_of, write_report};
+use super::{EvalArgs, gather_rows, mean_sd, path_of, report_head, subsample_note, write_report};
 
 /// Output dimension of every method (Table 8.1).
 const TARGET: usize = 6;
@@ -336,17 +336,10 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         .collect();
 
     let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "# Feature selection to 6 features on BorealTC paths (Table 8.1)\n\nRegenerate with:\n\n```\n{}\n```\n",
-        command_line()
-    );
-    let subsample = match a.max_path_windows {
-        Some(m) => format!(
-            " **Subsampled:** every path is cut to its first {path_len} windows (--max-path-windows {m})."
-        ),
-        None => String::new(),
-    };
+    md.push_str(&report_head(
+        "Feature selection to 6 features on BorealTC paths (Table 8.1)",
+    ));
+    let subsample = subsample_note(path_len, a.max_path_windows);
     let _ = writeln!(
         md,
         "Candidates: the {das_cols} DAS bins of channel {} (window {}, hop {}, {} Hz; bin n ↔ n·fs/M). \
