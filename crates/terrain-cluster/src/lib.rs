@@ -69,6 +69,8 @@ mod neighbour_size;
 mod par;
 mod posteriors;
 mod stats;
+#[cfg(test)]
+mod test_data;
 
 pub use error::ClusterError;
 pub use gmm_em::{GmmEm, GmmEmParams, GmmInit, RandomCovariance, StopRule};

@@ -558,18 +558,7 @@ fn partition_point_near(keys: &[f64], hint: usize, pred: impl Fn(f64) -> bool) -
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn lcg(seed: u64, n: usize) -> Vec<f64> {
-        let mut s = seed;
-        (0..n)
-            .map(|_| {
-                s = s
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                (s >> 11) as f64 / (1u64 << 53) as f64
-            })
-            .collect()
-    }
+    use crate::test_data::lcg;
 
     /// Brute-force KSG-1, the oracle of the sorted searches.
     fn brute_cc(x: &[f64], dx: usize, y: &[f64], dy: usize, k: usize) -> f64 {

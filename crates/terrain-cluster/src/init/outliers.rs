@@ -157,33 +157,31 @@ impl OutlierRemoval {
 /// Errors: a bad matrix; k = 0; n ≤ k.
 pub fn knn_weights(x: &[f64], d: usize, k: usize) -> Result<Vec<f64>, ClusterError> {
     let n = check_knn_input(x, d, k)?;
-    if d <= KD_TREE_MAX_DIM {
+    Ok(if d <= KD_TREE_MAX_DIM {
         let tree = KdTree::new(x, d);
-        Ok((0..n)
-            .into_par_iter()
-            .map_init(
-                || Vec::with_capacity(k + 1),
-                |best: &mut Vec<f64>, i| {
-                    best.clear();
-                    tree.search(i, k, best);
-                    best.iter().map(|v| v.sqrt()).sum()
-                },
-            )
-            .collect())
+        weights_by(n, k, |i, best| tree.search(i, k, best))
     } else {
         let blocks = Blocks::new(x, d);
-        Ok((0..n)
-            .into_par_iter()
-            .map_init(
-                || Vec::with_capacity(k + 1),
-                |best: &mut Vec<f64>, i| {
-                    best.clear();
-                    blocks.search(&x[i * d..(i + 1) * d], i, k, best);
-                    best.iter().map(|v| v.sqrt()).sum()
-                },
-            )
-            .collect())
-    }
+        weights_by(n, k, |i, best| {
+            blocks.search(&x[i * d..(i + 1) * d], i, k, best)
+        })
+    })
+}
+
+/// Per row i, in parallel: `search(i, best)` fills `best` with the k smallest
+/// squared distances (ascending), whose square roots are summed in that order.
+fn weights_by(n: usize, k: usize, search: impl Fn(usize, &mut Vec<f64>) + Sync) -> Vec<f64> {
+    (0..n)
+        .into_par_iter()
+        .map_init(
+            || Vec::with_capacity(k + 1),
+            |best: &mut Vec<f64>, i| {
+                best.clear();
+                search(i, best);
+                best.iter().map(|v| v.sqrt()).sum()
+            },
+        )
+        .collect()
 }
 
 /// The largest dimension searched with the k-d tree; above it the boxes
@@ -437,6 +435,7 @@ impl<'a> KdTree<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_data::lcg;
 
     /// The brute-force oracle of [`knn_weights`]: every other row, in index
     /// order, into a sorted list of the k smallest squared distances.
@@ -461,18 +460,6 @@ mod tests {
                     }
                 }
                 best.iter().map(|v| v.sqrt()).sum()
-            })
-            .collect()
-    }
-
-    fn lcg(seed: u64, len: usize) -> Vec<f64> {
-        let mut s = seed;
-        (0..len)
-            .map(|_| {
-                s = s
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                (s >> 11) as f64 / (1u64 << 53) as f64
             })
             .collect()
     }
