@@ -3,13 +3,13 @@
 # (not run by CI: together they take about an hour on the 2-core machine).
 # Each report also names the one command that made it; this runs them all.
 #   scripts/reports.sh [BOREALTC_DIR] [REPORT ...]
-# REPORT is any of: classifiers filter clustering ceiling selection k (default: all).
+# REPORT is any of: classifiers filter clustering ceiling selection k k-six (default: all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 data="${1:-../shared/data/borealtc}"
 shift || true
 reports=("$@")
-[ ${#reports[@]} -eq 0 ] && reports=(classifiers filter clustering ceiling selection k)
+[ ${#reports[@]} -eq 0 ] && reports=(classifiers filter clustering ceiling selection k k-six)
 [ -d "$data" ] || { echo "reports.sh: $data: no BorealTC folder there" >&2; exit 2; }
 
 terraind=(cargo run --release -p terraind --)
@@ -31,6 +31,8 @@ for r in "${reports[@]}"; do
     selection) "${cluster[@]}" eval --experiment selection --input "$data" --reruns 12 --wrapper-reruns 3 \
         --report docs/results/selection.md ;;
     k) "${cluster[@]}" eval --experiment k --input "$data" --reruns 50 --report docs/results/k.md ;;
-    *) echo "reports.sh: unknown report $r (classifiers filter clustering ceiling selection k)" >&2; exit 2 ;;
+    k-six) "${cluster[@]}" eval --experiment k --input "$data" --channels all \
+        --k-methods bic,xmeans,gmeans,pgmeans --reruns 50 --report docs/results/k-six-channels.md ;;
+    *) echo "reports.sh: unknown report $r (classifiers filter clustering ceiling selection k k-six)" >&2; exit 2 ;;
     esac
 done
