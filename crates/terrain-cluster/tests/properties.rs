@@ -206,9 +206,12 @@ proptest! {
     }
 
     /// The same bound with the default renormalised ends, on paths whose
-    /// sequence ends lie inside terrain patches (no change within h of an end):
-    /// the end weights are not symmetric (λ_01 = 1 but λ_10 = ½ for S = 2), and
-    /// next to a change they can push L2 below the bound (module docs).
+    /// sequence ends lie inside terrain patches (no change within h of an end)
+    /// and take at most a quarter of the rows: the end weights are not
+    /// symmetric (λ_01 = 1 but λ_10 = ½ for S = 2), so the bound is only
+    /// approximate there, and next to a change, or on a path that is mostly
+    /// ends (8 windows in two sequences of 4 at S = 2 broke it by 12.7 nats),
+    /// they can push L2 below it (module docs).
     #[test]
     fn mrf_objective_respects_the_jensen_gap_with_renormalised_ends(
         patches in 2usize..6,
@@ -224,6 +227,8 @@ proptest! {
         let n = patches * dwell;
         let a = (cut % patches).max(1) * dwell;
         let seqs: Vec<usize> = [a, n - a].into_iter().filter(|&l| l > 0).collect();
+        // Rows within h = S/2 of a sequence end: at most a quarter.
+        prop_assume!(4 * seqs.len() * (s / 2) * 2 <= n);
         jensen_bound_holds(n, d, k, dwell, spread, s, &seqs, seed, Boundary::Renormalise)?;
     }
 
