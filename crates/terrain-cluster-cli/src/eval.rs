@@ -274,12 +274,7 @@ fn run_clustering(a: EvalArgs) -> Result<()> {
          means over reruns. Caveat: BorealTC runs are single-terrain, so every patch boundary is an artificial \
          join.\n",
         config.features,
-        config
-            .channels
-            .iter()
-            .map(ToString::to_string)
-            .collect::<Vec<_>>()
-            .join(","),
+        config.channel_list(),
         set.len(),
         a.reruns,
         a.seed

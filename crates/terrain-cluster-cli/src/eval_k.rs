@@ -447,12 +447,7 @@ fn report(
          the shared estimate), with reruns in parallel on 2 shared cores. Caveat: BorealTC runs are \
          single-terrain, so every patch boundary is an artificial join.\n",
         config.features,
-        config
-            .channels
-            .iter()
-            .map(ToString::to_string)
-            .collect::<Vec<_>>()
-            .join(","),
+        config.channel_list(),
         config.dim(),
         a.patch_len,
         class_names.join(", "),

@@ -26,7 +26,7 @@ use terrain_cluster::feature_selection::{
     PipelineParams, PosteriorKl, PosteriorKlParams, SpectralData, SpectralWindows, Transform,
     TransformParams, column_frequencies_hz, transforms,
 };
-use terrain_dsp::{FeatureConfig, FeatureKind};
+use terrain_dsp::FeatureKind;
 use terrain_eval::dataset::{extract_windows, open};
 use terrain_eval::metrics::{adjusted_mutual_information, hungarian_tpr};
 use terrain_eval::paths::{WindowPool, rerun_seeds};
@@ -353,7 +353,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
          candidate at each of its 6 steps). Time: mean seconds per rerun of selection + clustering, \
          with the reruns running in parallel on 2 shared cores. The thesis column is its 5-class TPR \
          (%, mean over speeds) on its own robot data, for orientation only.\n",
-        channel_names(&base),
+        base.channel_list(),
         base.window,
         base.hop,
         base.sample_rate_hz,
@@ -543,14 +543,6 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         load
     );
     write_report(&a.report, &md)
-}
-
-fn channel_names(c: &FeatureConfig) -> String {
-    c.channels
-        .iter()
-        .map(ToString::to_string)
-        .collect::<Vec<_>>()
-        .join(",")
 }
 
 fn hz(freqs: &[f64], c: usize) -> String {

@@ -231,7 +231,7 @@ pub fn check_windows(set: &WindowSet, data: &Dataset, k: usize) -> Result<Checke
             "degenerate features: every feature column is constant over the {n} windows ({}); \
              the signal of --channels {} does not vary, so there is nothing to cluster",
             described(&constant),
-            channel_list(set)
+            set.config.channel_list()
         );
     }
     if !constant.is_empty() {
@@ -251,15 +251,6 @@ pub fn check_windows(set: &WindowSet, data: &Dataset, k: usize) -> Result<Checke
         sequences: sequences(set),
         warnings,
     })
-}
-
-fn channel_list(set: &WindowSet) -> String {
-    set.config
-        .channels
-        .iter()
-        .map(ToString::to_string)
-        .collect::<Vec<_>>()
-        .join(",")
 }
 
 /// Number of distinct rows of the `n × d` matrix `x` of finite values (on

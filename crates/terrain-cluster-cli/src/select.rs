@@ -142,7 +142,7 @@ pub fn run(a: SelectArgs) -> Result<()> {
         "terrain-cluster select: {} windows of {d} columns ({} {}) from {} recordings, {} to {}",
         set.len(),
         base.features,
-        channel_list(&base),
+        base.channel_list(),
         sequences.len(),
         a.method,
         a.target
@@ -226,14 +226,6 @@ pub fn run(a: SelectArgs) -> Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
-}
-
-fn channel_list(c: &FeatureConfig) -> String {
-    c.channels
-        .iter()
-        .map(ToString::to_string)
-        .collect::<Vec<_>>()
-        .join(",")
 }
 
 /// `az.das3  2.34 Hz` per selected column.

@@ -29,6 +29,10 @@ use std::time::Duration;
 use criterion::{Criterion, criterion_group, criterion_main};
 use terrain_cluster::{GaussianMixture, MrfEm, MrfEmParams};
 
+#[path = "common/cpu.rs"]
+mod cpu;
+use cpu::cpu_seconds;
+
 const N: usize = 100_000;
 const D: usize = 6;
 const K: usize = 5;
@@ -62,16 +66,6 @@ fn drive() -> (Vec<f64>, Vec<u32>) {
         }
     }
     (x, labels)
-}
-
-/// Process CPU time (user + system, all threads) from /proc/self/stat, in
-/// seconds, assuming the usual 100 ticks per second; `None` off Linux.
-fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    let rest = stat.rsplit_once(')')?.1;
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0)
 }
 
 /// Wall and CPU seconds of `f`, printed: on a loaded machine the CPU time

@@ -32,15 +32,9 @@ use terrain_dsp::{FeatureConfig, FeatureKind};
 use terrain_eval::dataset::{extract_windows, open};
 use terrain_eval::paths::{ArtificialPathParams, Construction, WindowPool, artificial_path};
 
-/// Process CPU time (user + system, all threads) from /proc/self/stat, in
-/// seconds at the usual 100 ticks per second; `None` off Linux.
-fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    let rest = stat.rsplit_once(')')?.1;
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0)
-}
+#[path = "common/cpu.rs"]
+mod cpu;
+use cpu::cpu_seconds;
 
 fn load_average() -> String {
     std::fs::read_to_string("/proc/loadavg")

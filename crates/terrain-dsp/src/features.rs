@@ -237,6 +237,15 @@ impl FeatureConfig {
         }
     }
 
+    /// The channels comma-separated, as `--channels` takes them (`az,ax`).
+    pub fn channel_list(&self) -> String {
+        self.channels
+            .iter()
+            .map(|c| c.name())
+            .collect::<Vec<_>>()
+            .join(",")
+    }
+
     /// Names of the full stack, channel-major (`az.lb0 … az.lb5, ax.lb0 …`).
     pub fn stack_column_names(&self) -> Vec<String> {
         let mut names = Vec::with_capacity(self.stack_dim());

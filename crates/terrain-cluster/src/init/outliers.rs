@@ -437,29 +437,22 @@ mod tests {
     use super::*;
     use crate::test_data::lcg;
 
-    /// The brute-force oracle of [`knn_weights`]: every other row, in index
-    /// order, into a sorted list of the k smallest squared distances.
+    /// The brute-force oracle of [`knn_weights`]: the squared distances to
+    /// every other row, sorted, the square roots of the k smallest summed in
+    /// ascending order (no pruning and no insertion rule to share a bug with).
     fn knn_weights_brute_force(x: &[f64], d: usize, k: usize) -> Vec<f64> {
         let n = x.len() / d;
         (0..n)
             .map(|i| {
-                let mut best: Vec<f64> = Vec::with_capacity(k + 1);
                 let xi = &x[i * d..(i + 1) * d];
-                for (l, row) in x.chunks_exact(d).enumerate() {
-                    if l == i {
-                        continue;
-                    }
-                    let dist = sq_dist(xi, row);
-                    if best.len() < k {
-                        let at = best.partition_point(|&b| b <= dist);
-                        best.insert(at, dist);
-                    } else if dist < best[k - 1] {
-                        best.pop();
-                        let at = best.partition_point(|&b| b <= dist);
-                        best.insert(at, dist);
-                    }
-                }
-                best.iter().map(|v| v.sqrt()).sum()
+                let mut all: Vec<f64> = x
+                    .chunks_exact(d)
+                    .enumerate()
+                    .filter(|&(l, _)| l != i)
+                    .map(|(_, row)| sq_dist(xi, row))
+                    .collect();
+                all.sort_by(f64::total_cmp);
+                all[..k].iter().map(|v| v.sqrt()).sum()
             })
             .collect()
     }

@@ -259,12 +259,7 @@ pub fn run(
          hyper-parameters. Caveat (data README): BorealTC runs are single-terrain, so every \
          transition in these paths is an artificial join of two runs.\n",
         config.features,
-        config
-            .channels
-            .iter()
-            .map(ToString::to_string)
-            .collect::<Vec<_>>()
-            .join(",")
+        config.channel_list()
     );
     let bar = Progress::new((kinds.len() * settings.len()) as u64, "filter experiment");
     let mut done = 0;
