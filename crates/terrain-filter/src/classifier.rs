@@ -8,6 +8,7 @@
 //! ([`PosteriorClassifier::predict_batch`]).
 
 use rayon::prelude::*;
+use terrain_dsp::log_space::{log_normalize, normalize};
 
 use crate::error::{ClassifierError, check_len};
 
@@ -31,16 +32,7 @@ impl<'a> TrainingSet<'a> {
         groups: &'a [u32],
         n_classes: usize,
     ) -> Result<Self, ClassifierError> {
-        if dim == 0 {
-            return Err(crate::error::invalid("dim", 0, "at least one feature"));
-        }
-        if n_classes < 2 {
-            return Err(crate::error::invalid(
-                "n_classes",
-                n_classes,
-                "at least 2 classes",
-            ));
-        }
+        check_shape(dim, n_classes)?;
         check_len("feature matrix", x.len(), y.len() * dim)?;
         check_len("groups", groups.len(), y.len())?;
         if let Some((i, v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
@@ -195,15 +187,43 @@ pub trait Fit: Sized {
     ) -> Result<Self, ClassifierError>;
 }
 
-/// Checks a row handed to [`PosteriorClassifier::posterior`].
+/// Checks the shape every training set and fitted model has: at least one
+/// feature and at least two classes.
+pub fn check_shape(dim: usize, n_classes: usize) -> Result<(), ClassifierError> {
+    if dim == 0 {
+        return Err(crate::error::invalid("dim", 0, "at least one feature"));
+    }
+    if n_classes < 2 {
+        return Err(crate::error::invalid(
+            "n_classes",
+            n_classes,
+            "at least 2 classes",
+        ));
+    }
+    Ok(())
+}
+
+/// Checks a row handed to [`PosteriorClassifier::posterior`]: the row as in
+/// [`check_row`], and `out` of length k.
 pub fn check_input(
     c: &dyn PosteriorClassifier,
     x: &[f64],
     scratch: &[f64],
     out: &[f64],
 ) -> Result<(), ClassifierError> {
-    check_len("feature row", x.len(), c.dim())?;
     check_len("posterior output", out.len(), c.n_classes())?;
+    check_row(c, x, scratch)
+}
+
+/// Checks a row handed to any per-row method of `c` (the posterior, or a
+/// classifier's own read-outs such as the SVM's decision values): length d,
+/// finite values, and scratch of at least [`PosteriorClassifier::scratch_len`].
+pub fn check_row(
+    c: &dyn PosteriorClassifier,
+    x: &[f64],
+    scratch: &[f64],
+) -> Result<(), ClassifierError> {
+    check_len("feature row", x.len(), c.dim())?;
     if scratch.len() < c.scratch_len() {
         return Err(ClassifierError::Length {
             what: "scratch",
@@ -218,6 +238,32 @@ pub fn check_input(
             value: *v,
         });
     }
+    Ok(())
+}
+
+/// Turns the log-scores in `out` into the posterior in place: a softmax
+/// through [`log_normalize`], then one division by the sum. `what` names the
+/// classifier in the error.
+///
+/// `exp(v − z)` carries the rounding of z, about |z|·ε (−1e5 and more for a
+/// PNN at σ = 1e-3): a common factor, which the division removes, so the
+/// posterior sums to 1 within k ulps.
+///
+/// # Errors
+/// [`ClassifierError::Numerical`] if the log-normaliser is not finite (every
+/// score `-inf`, or a NaN); `out` is then uniform.
+pub fn posterior_from_log_scores(
+    out: &mut [f64],
+    what: &'static str,
+) -> Result<(), ClassifierError> {
+    let z = log_normalize(out);
+    if !z.is_finite() {
+        return Err(ClassifierError::Numerical {
+            what,
+            detail: format!("log-normaliser is {z}"),
+        });
+    }
+    normalize(out);
     Ok(())
 }
 

@@ -4,15 +4,16 @@
 //! posterior by Bayes' rule in the log domain:
 //!
 //! `p(c = j | x) ∝ exp(ln π_j + ln N(x; μ_j, Σ_j))`, normalised by
-//! [`log_normalize`].
+//! [`log_normalize`](terrain_dsp::log_space::log_normalize).
 //!
 //! No randomness: the seed of [`Fit::fit`] is ignored.
 
 use serde::{Deserialize, Serialize};
-use terrain_dsp::log_space::{log_normalize, normalize};
 use terrain_dsp::{DEFAULT_RIDGE, Gaussian};
 
-use crate::classifier::{Fit, PosteriorClassifier, TrainingSet, check_input};
+use crate::classifier::{
+    Fit, PosteriorClassifier, TrainingSet, check_input, posterior_from_log_scores,
+};
 use crate::error::{ClassifierError, check_len, invalid};
 
 /// Hyper-parameters of the GMM classifier. The method has none of its own
@@ -158,19 +159,8 @@ impl PosteriorClassifier for GmmClassifier {
         for ((o, lp), g) in out.iter_mut().zip(&self.log_priors).zip(&self.classes) {
             *o = lp + g.log_pdf(x, scratch);
         }
-        let z = log_normalize(out);
-        if !z.is_finite() {
-            // Only a row so far out that every Mahalanobis term overflows.
-            return Err(ClassifierError::Numerical {
-                what: "GMM posterior",
-                detail: format!("log-normaliser is {z}: every class density underflows"),
-            });
-        }
-        // `exp(v − z)` carries the rounding of z, about |z|·ε (−1e5 and more for
-        // a PNN at σ = 1e-3): a common factor, which one division removes, so the
-        // posterior sums to 1 within k ulps.
-        normalize(out);
-        Ok(())
+        // Fails only for a row so far out that every Mahalanobis term overflows.
+        posterior_from_log_scores(out, "GMM posterior")
     }
 }
 

@@ -42,9 +42,11 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use terrain_cluster::{KMeans, KMeansInit, KMeansParams};
-use terrain_dsp::log_space::{log_normalize, log_sum_exp, normalize};
+use terrain_dsp::log_space::log_sum_exp;
 
-use crate::classifier::{Fit, PosteriorClassifier, TrainingSet, check_input};
+use crate::classifier::{
+    Fit, PosteriorClassifier, TrainingSet, check_input, check_shape, posterior_from_log_scores,
+};
 use crate::error::{ClassifierError, check_len, invalid};
 
 /// Rows per parallel chunk of the loss and gradient (fixed, for determinism).
@@ -454,14 +456,9 @@ impl MlpClassifier {
     /// Checks a deserialised model: d, n_hidden ≥ 1, k ≥ 2, the weight count,
     /// finite weights.
     pub fn validate(&self) -> Result<(), ClassifierError> {
-        if self.dim == 0 {
-            return Err(invalid("dim", 0, "at least one feature"));
-        }
+        check_shape(self.dim, self.n_classes)?;
         if self.n_hidden == 0 {
             return Err(invalid("n_hidden", 0, "at least 1 hidden unit"));
-        }
-        if self.n_classes < 2 {
-            return Err(invalid("n_classes", self.n_classes, "at least 2 classes"));
         }
         check_len("MLP weights", self.weights.len(), self.shape().n_weights())?;
         if let Some((i, v)) = self
@@ -657,18 +654,7 @@ impl PosteriorClassifier for MlpClassifier {
         check_input(self, x, scratch, out)?;
         self.shape()
             .forward(&self.weights, x, &mut scratch[..self.n_hidden], out);
-        let z = log_normalize(out);
-        if !z.is_finite() {
-            return Err(ClassifierError::Numerical {
-                what: "MLP posterior",
-                detail: format!("log-normaliser is {z}"),
-            });
-        }
-        // `exp(v − z)` carries the rounding of z, about |z|·ε (−1e5 and more for
-        // a PNN at σ = 1e-3): a common factor, which one division removes, so the
-        // posterior sums to 1 within k ulps.
-        normalize(out);
-        Ok(())
+        posterior_from_log_scores(out, "MLP posterior")
     }
 }
 

@@ -8,3 +8,4 @@ pub mod knn;
 pub mod mlp;
 pub mod pnn;
 pub mod svm;
+mod vote;

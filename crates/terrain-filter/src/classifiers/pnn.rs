@@ -9,7 +9,7 @@
 //! row at σ = 1e-3:
 //! `ln(s_c/n_c) = m_c + ln Σ_{l∈c} exp(g_l − m_c) − ln n_c` with
 //! `g_l = (net_l − 1)/σ²` and `m_c = max_{l∈c} g_l`, then normalised by
-//! [`log_normalize`].
+//! [`log_normalize`](terrain_dsp::log_space::log_normalize).
 //!
 //! For unit vectors `net − 1 = −‖ŵ − x̂‖²/2`, and `g_l` is computed from the
 //! squared distance: `1 − net` cancels catastrophically for the nearest rows,
@@ -21,9 +21,10 @@
 //! No randomness: the seed of [`Fit::fit`] is ignored.
 
 use serde::{Deserialize, Serialize};
-use terrain_dsp::log_space::{log_normalize, normalize};
 
-use crate::classifier::{Fit, PosteriorClassifier, TrainingSet, check_input};
+use crate::classifier::{
+    Fit, PosteriorClassifier, TrainingSet, check_input, posterior_from_log_scores,
+};
 use crate::error::{ClassifierError, invalid};
 
 /// Hyper-parameters of the PNN.
@@ -223,18 +224,7 @@ impl PosteriorClassifier for PnnClassifier {
             let sum: f64 = g.iter().map(|gl| (gl - m).exp()).sum();
             *o = m + sum.ln() - ((end - start) as f64).ln();
         }
-        let z = log_normalize(out);
-        if !z.is_finite() {
-            return Err(ClassifierError::Numerical {
-                what: "PNN posterior",
-                detail: format!("log-normaliser is {z}"),
-            });
-        }
-        // `exp(v − z)` carries the rounding of z, about |z|·ε (−1e5 and more for
-        // a PNN at σ = 1e-3): a common factor, which one division removes, so the
-        // posterior sums to 1 within k ulps.
-        normalize(out);
-        Ok(())
+        posterior_from_log_scores(out, "PNN posterior")
     }
 }
 

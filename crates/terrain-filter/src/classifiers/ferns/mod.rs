@@ -58,7 +58,8 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::classifier::{Fit, PosteriorClassifier, TrainingSet, check_input};
+use crate::classifier::{Fit, PosteriorClassifier, TrainingSet, check_input, check_shape};
+use crate::classifiers::vote::argmax_count;
 use crate::error::ClassifierError;
 use leaf_tables::{FernTable, build_lookup};
 use test_bank::{LinearTest, Subsample, TestBank, draw_features, draw_rows, item_seeds};
@@ -193,16 +194,7 @@ impl RandomFerns {
 
     fn validate_parts(&self) -> Result<(), ClassifierError> {
         self.params.validate()?;
-        if self.dim == 0 {
-            return Err(crate::error::invalid("dim", 0, "at least one feature"));
-        }
-        if self.n_classes < 2 {
-            return Err(crate::error::invalid(
-                "n_classes",
-                self.n_classes,
-                "at least 2 classes",
-            ));
-        }
+        check_shape(self.dim, self.n_classes)?;
         self.params.check_dim(self.dim)?;
         self.tests.validate(self.params.n_tests, self.dim)?;
         if self.tables.len() != self.params.n_ferns() {
@@ -268,7 +260,9 @@ impl RandomFerns {
                 }
                 // The uniform prior's argmax is class 0 (A2).
                 (FernPosterior::Vote, 0) => out[0] += 1.0,
-                (FernPosterior::Vote, _) => out[argmax(table.counts(pos - 1, k))] += 1.0,
+                // With a common prior count the argmax of `p_l(· | s)` is the argmax of
+                // the counts.
+                (FernPosterior::Vote, _) => out[argmax_count(table.counts(pos - 1, k))] += 1.0,
             }
         }
         let n_ferns = self.tables.len() as f64;
@@ -277,19 +271,6 @@ impl RandomFerns {
         }
         Ok(())
     }
-}
-
-/// Index of the largest count, ties to the lowest index (A2). With a common
-/// prior count the argmax of `p_l(· | s)` is the argmax of the counts.
-#[inline]
-fn argmax(counts: &[u32]) -> usize {
-    let mut best = 0;
-    for (j, &c) in counts.iter().enumerate().skip(1) {
-        if c > counts[best] {
-            best = j;
-        }
-    }
-    best
 }
 
 /// Fits test `i` with its own generator.

@@ -9,8 +9,8 @@
 //! select until none moves, so the walks' loads overlap and the only branch is
 //! the loop's. [`Tree::leaf`] is the oracle it is tested against.
 
-use super::argmax;
 use super::tree::Tree;
+use crate::classifiers::vote::argmax_count;
 
 /// Trees walked in lockstep.
 pub(super) const GROUP: usize = 8;
@@ -92,7 +92,7 @@ impl Flat {
         flat.votes = flat
             .counts
             .chunks_exact(k)
-            .map(|c| argmax(c) as u32)
+            .map(|c| argmax_count(c) as u32)
             .collect();
         let pad = pad.unwrap_or(0);
         while !flat.roots.len().is_multiple_of(GROUP) {

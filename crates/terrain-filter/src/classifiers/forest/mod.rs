@@ -47,7 +47,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::classifier::{Fit, PosteriorClassifier, TrainingSet, check_input};
+use crate::classifier::{Fit, PosteriorClassifier, TrainingSet, check_input, check_shape};
 use crate::error::ClassifierError;
 use flat::Flat;
 use tree::Tree;
@@ -161,16 +161,7 @@ impl RandomForest {
 
     fn validate_parts(&self) -> Result<(), ClassifierError> {
         self.params.validate()?;
-        if self.dim == 0 {
-            return Err(crate::error::invalid("dim", 0, "at least one feature"));
-        }
-        if self.n_classes < 2 {
-            return Err(crate::error::invalid(
-                "n_classes",
-                self.n_classes,
-                "at least 2 classes",
-            ));
-        }
+        check_shape(self.dim, self.n_classes)?;
         if self.trees.len() != self.params.n_trees {
             return Err(ClassifierError::Length {
                 what: "random forest trees",
@@ -231,18 +222,6 @@ impl RandomForest {
     }
 }
 
-/// Index of the largest count, ties to the lowest index (A2).
-#[inline]
-fn argmax(counts: &[u32]) -> usize {
-    let mut best = 0;
-    for (j, &c) in counts.iter().enumerate().skip(1) {
-        if c > counts[best] {
-            best = j;
-        }
-    }
-    best
-}
-
 impl Fit for RandomForest {
     type Params = ForestParams;
 
@@ -293,6 +272,7 @@ impl PosteriorClassifier for RandomForest {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::classifiers::vote::argmax_count;
 
     /// Three overlapping 2-D classes, deterministic.
     fn data() -> (Vec<f64>, Vec<u32>, Vec<u32>) {
@@ -357,15 +337,13 @@ mod tests {
         let q = [0.7, 0.1];
         let mut votes = [0usize; 3];
         for t in &forest.trees {
-            votes[argmax(t.leaf_counts(t.leaf(&q), 3))] += 1;
+            votes[argmax_count(t.leaf_counts(t.leaf(&q), 3))] += 1;
         }
         let mut p = [0.0; 3];
         forest.posterior(&q, &mut [], &mut p).unwrap();
         for j in 0..3 {
             assert_eq!(p[j], votes[j] as f64 / 7.0);
         }
-        assert_eq!(argmax(&[1, 3, 3]), 1);
-        assert_eq!(argmax(&[2, 2, 0]), 0);
     }
 
     #[test]

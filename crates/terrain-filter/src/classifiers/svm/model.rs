@@ -9,7 +9,7 @@ use super::folds::CvSplit;
 use super::kernel::{SupportBlocks, dot};
 use super::params::Coupling;
 use super::platt::{PlattReport, PlattSigmoid};
-use crate::classifier::{PosteriorClassifier, check_input};
+use crate::classifier::{PosteriorClassifier, check_input, check_row, check_shape};
 use crate::error::{ClassifierError, check_len, invalid};
 
 /// LIBSVM's `min_prob`: pairwise probabilities are clamped to [1e-7, 1 − 1e-7].
@@ -94,23 +94,6 @@ struct StateRef<'a> {
     report: &'a SvmFitReport,
 }
 
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct State {
-    n_classes: usize,
-    dim: usize,
-    gamma: f64,
-    coupling: Coupling,
-    sv_start: Vec<usize>,
-    support_vectors: Vec<f64>,
-    support_indices: Vec<u32>,
-    dual_coef: Vec<f64>,
-    rho: Vec<f64>,
-    sigmoids: Vec<PlattSigmoid>,
-    #[serde(default)]
-    report: SvmFitReport,
-}
-
 impl Serialize for Svm {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         StateRef {
@@ -134,25 +117,14 @@ impl<'de> Deserialize<'de> for Svm {
     /// Deserialises and [validates](Svm::validate): shapes, finiteness, class
     /// grouping.
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let s = State::deserialize(d)?;
-        Svm::from_parts(SvmParts {
-            n_classes: s.n_classes,
-            dim: s.dim,
-            gamma: s.gamma,
-            coupling: s.coupling,
-            sv_start: s.sv_start,
-            support_vectors: s.support_vectors,
-            support_indices: s.support_indices,
-            dual_coef: s.dual_coef,
-            rho: s.rho,
-            sigmoids: s.sigmoids,
-            report: s.report,
-        })
-        .map_err(serde::de::Error::custom)
+        Svm::from_parts(SvmParts::deserialize(d)?).map_err(serde::de::Error::custom)
     }
 }
 
-/// Everything a model is made of (crate-internal constructor input).
+/// Everything a model is made of: the input of the crate-internal constructor,
+/// and the serialised form read back (the fields of [`StateRef`], in its order).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 pub(crate) struct SvmParts {
     pub n_classes: usize,
     pub dim: usize,
@@ -164,6 +136,8 @@ pub(crate) struct SvmParts {
     pub dual_coef: Vec<f64>,
     pub rho: Vec<f64>,
     pub sigmoids: Vec<PlattSigmoid>,
+    /// Absent in files written before the report existed.
+    #[serde(default)]
     pub report: SvmFitReport,
 }
 
@@ -205,12 +179,7 @@ impl Svm {
     /// vectors, every array of the right length, every number finite.
     pub fn validate(&self) -> Result<(), ClassifierError> {
         let k = self.n_classes;
-        if k < 2 {
-            return Err(invalid("n_classes", k, "at least 2 classes"));
-        }
-        if self.dim == 0 {
-            return Err(invalid("dim", 0, "at least one feature"));
-        }
+        check_shape(self.dim, k)?;
         if !(self.gamma.is_finite() && self.gamma > 0.0) {
             return Err(invalid("gamma", self.gamma, "must be finite and > 0"));
         }
@@ -322,21 +291,7 @@ impl Svm {
         dec: &mut [f64],
     ) -> Result<(), ClassifierError> {
         check_len("decision values", dec.len(), self.n_pairs())?;
-        check_len("feature row", x.len(), self.dim)?;
-        if scratch.len() < self.scratch_len() {
-            return Err(ClassifierError::Length {
-                what: "scratch",
-                got: scratch.len(),
-                expected: self.scratch_len(),
-            });
-        }
-        if let Some((i, v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(ClassifierError::NonFinite {
-                what: "feature row",
-                index: i,
-                value: *v,
-            });
-        }
+        check_row(self, x, scratch)?;
         let (_, dec_scratch, _) = self.kernels_and_decisions(x, scratch);
         dec.copy_from_slice(dec_scratch);
         Ok(())
