@@ -262,24 +262,8 @@ impl Solver<'_, '_> {
             let sum = a_i + a_j;
             a_i -= delta;
             a_j += delta;
-            if sum > c {
-                if a_i > c {
-                    a_i = c;
-                    a_j = sum - c;
-                }
-            } else if a_j < 0.0 {
-                a_j = 0.0;
-                a_i = sum;
-            }
-            if sum > c {
-                if a_j > c {
-                    a_j = c;
-                    a_i = sum - c;
-                }
-            } else if a_i < 0.0 {
-                a_i = 0.0;
-                a_j = sum;
-            }
+            clip_keeping_sum(sum, c, &mut a_i, &mut a_j);
+            clip_keeping_sum(sum, c, &mut a_j, &mut a_i);
         }
         alpha[i] = a_i;
         alpha[j] = a_j;
@@ -425,6 +409,23 @@ impl Solver<'_, '_> {
         } else {
             (ub + lb) / 2.0
         }
+    }
+}
+
+/// One of LIBSVM's two box clips after a same-label update (`Solver::Solve` in
+/// `svm.cpp`), which keep α_i + α_j = `sum`: above the box (`sum > C`) an `a`
+/// past C is set to C; below it a negative `b` is set to 0. The update applies
+/// it to (α_i, α_j), then to (α_j, α_i).
+#[inline]
+fn clip_keeping_sum(sum: f64, c: f64, a: &mut f64, b: &mut f64) {
+    if sum > c {
+        if *a > c {
+            *a = c;
+            *b = sum - c;
+        }
+    } else if *b < 0.0 {
+        *b = 0.0;
+        *a = sum;
     }
 }
 
