@@ -20,63 +20,19 @@
 // Bench code: a failed unwrap is a failed run with a location.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
+mod held_out;
+
 use std::hint::black_box;
-use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use terrain_dsp::{Channel, FeatureConfig, FeatureKind, ZScore};
-use terrain_eval::dataset::{Dataset, extract_windows, open};
+use terrain_dsp::Channel;
 use terrain_filter::classifiers::gmm::{GmmClassifier, GmmParams};
 use terrain_filter::classifiers::knn::{KnnClassifier, KnnParams, KnnSearch};
 use terrain_filter::classifiers::mlp::{MlpClassifier, MlpParams};
 use terrain_filter::classifiers::pnn::{PnnClassifier, PnnParams};
-use terrain_filter::{Fit, PosteriorClassifier, TrainingSet};
+use terrain_filter::{Fit, PosteriorClassifier};
 
-struct Split {
-    d: usize,
-    k: usize,
-    train_x: Vec<f64>,
-    train_y: Vec<u32>,
-    train_g: Vec<u32>,
-    test_x: Vec<f64>,
-}
-
-fn held_out(run: u32) -> bool {
-    run % 5 == 2
-}
-
-fn split(data: &Dataset, channels: Vec<Channel>, hop: usize) -> Split {
-    let config = FeatureConfig {
-        channels,
-        features: FeatureKind::Lb,
-        hop,
-        ..FeatureConfig::default()
-    };
-    let set = extract_windows(data, &config).unwrap();
-    let d = set.dim();
-    let y = set.labels().unwrap();
-    let mut s = Split {
-        d,
-        k: set.class_names.len(),
-        train_x: Vec::new(),
-        train_y: Vec::new(),
-        train_g: Vec::new(),
-        test_x: Vec::new(),
-    };
-    for (i, (&label, &run)) in y.iter().zip(&set.run).enumerate() {
-        if held_out(run) {
-            s.test_x.extend_from_slice(set.row(i));
-        } else {
-            s.train_x.extend_from_slice(set.row(i));
-            s.train_y.push(label);
-            s.train_g.push(run);
-        }
-    }
-    let z = ZScore::fit(&s.train_x, d).unwrap();
-    z.transform(&mut s.train_x).unwrap();
-    z.transform(&mut s.test_x).unwrap();
-    s
-}
+use held_out::{bundled_subset, split};
 
 fn time_posterior(c: &mut Criterion, name: &str, m: &dyn PosteriorClassifier, queries: &[f64]) {
     let d = m.dim();
@@ -93,24 +49,15 @@ fn time_posterior(c: &mut Criterion, name: &str, m: &dyn PosteriorClassifier, qu
 }
 
 fn bench(c: &mut Criterion) {
-    let mini = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/borealtc-mini");
-    let data = open(&[mini]).unwrap();
-    let six = vec![
-        Channel::Ax,
-        Channel::Ay,
-        Channel::Az,
-        Channel::Gx,
-        Channel::Gy,
-        Channel::Gz,
-    ];
+    let data = bundled_subset();
     for hop in [100, 9] {
-        let s = split(&data, six.clone(), hop);
-        let t = TrainingSet::new(&s.train_x, s.d, &s.train_y, &s.train_g, s.k).unwrap();
-        let tag = format!("hop{hop}/n{}/d{}", s.train_y.len(), s.d);
+        let s = split(&data, Channel::SIX_AXES.to_vec(), hop);
+        let t = s.training_set();
+        let tag = s.tag();
         eprintln!(
             "{tag}: {} training rows, {} query rows",
             s.train_y.len(),
-            s.test_x.len() / s.d
+            s.test_y.len()
         );
         let knn = KnnClassifier::fit(&t, &KnnParams::default(), 0).unwrap();
         time_posterior(c, &format!("knn_k5/{tag}"), &knn, &s.test_x);
@@ -145,8 +92,8 @@ fn bench(c: &mut Criterion) {
         time_posterior(c, &format!("knn_k5_kdtree/{tag}"), &knn_tree, &s.test_x);
     }
     let s = split(&data, vec![Channel::Az], 9);
-    let t = TrainingSet::new(&s.train_x, s.d, &s.train_y, &s.train_g, s.k).unwrap();
-    let tag = format!("hop9/n{}/d{}", s.train_y.len(), s.d);
+    let t = s.training_set();
+    let tag = s.tag();
     for search in [KnnSearch::PrincipalAxes, KnnSearch::Scan, KnnSearch::KdTree] {
         let knn = KnnClassifier::fit(&t, &KnnParams { k: 5, search }, 0).unwrap();
         time_posterior(c, &format!("knn_az_k5_{search:?}/{tag}"), &knn, &s.test_x);

@@ -29,17 +29,19 @@
 // Bench code: a failed unwrap is a failed run with a location.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
+mod held_out;
+
 use std::hint::black_box;
-use std::path::Path;
 use std::time::{Duration, Instant};
 
 use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{Criterion, criterion_group, criterion_main};
-use terrain_dsp::{Channel, FeatureConfig, FeatureKind, ZScore};
-use terrain_eval::dataset::{Dataset, extract_windows, open};
+use terrain_dsp::Channel;
 use terrain_filter::classifiers::ferns::{FernParams, FernPosterior, FernTest, RandomFerns};
 use terrain_filter::classifiers::forest::{ForestParams, ForestPosterior, RandomForest};
-use terrain_filter::{Fit, PosteriorClassifier, TrainingSet};
+use terrain_filter::{Fit, PosteriorClassifier};
+
+use held_out::{Split, bundled_subset, split};
 
 /// Per-call wall time of `f` over `iters` calls, as criterion's `iter_custom`
 /// wants it: the **median** over sub-batches of 16 calls (a few tens of µs each)
@@ -116,61 +118,6 @@ impl Measurement for ProcessCpuTime {
     }
 }
 
-struct Split {
-    d: usize,
-    k: usize,
-    train_x: Vec<f64>,
-    train_y: Vec<u32>,
-    train_g: Vec<u32>,
-    test_x: Vec<f64>,
-    test_y: Vec<u32>,
-}
-
-impl Split {
-    fn training_set(&self) -> TrainingSet<'_> {
-        TrainingSet::new(&self.train_x, self.d, &self.train_y, &self.train_g, self.k).unwrap()
-    }
-}
-
-fn held_out(run: u32) -> bool {
-    run % 5 == 2
-}
-
-fn split(data: &Dataset, channels: Vec<Channel>, hop: usize) -> Split {
-    let config = FeatureConfig {
-        channels,
-        features: FeatureKind::Lb,
-        hop,
-        ..FeatureConfig::default()
-    };
-    let set = extract_windows(data, &config).unwrap();
-    let d = set.dim();
-    let y = set.labels().unwrap();
-    let mut s = Split {
-        d,
-        k: set.class_names.len(),
-        train_x: Vec::new(),
-        train_y: Vec::new(),
-        train_g: Vec::new(),
-        test_x: Vec::new(),
-        test_y: Vec::new(),
-    };
-    for (i, (&label, &run)) in y.iter().zip(&set.run).enumerate() {
-        if held_out(run) {
-            s.test_x.extend_from_slice(set.row(i));
-            s.test_y.push(label);
-        } else {
-            s.train_x.extend_from_slice(set.row(i));
-            s.train_y.push(label);
-            s.train_g.push(run);
-        }
-    }
-    let z = ZScore::fit(&s.train_x, d).unwrap();
-    z.transform(&mut s.train_x).unwrap();
-    z.transform(&mut s.test_x).unwrap();
-    s
-}
-
 /// Held-out accuracy (argmax, ties to the lowest index).
 fn accuracy(m: &dyn PosteriorClassifier, s: &Split) -> f64 {
     let p = m.predict_batch(&s.test_x).unwrap();
@@ -208,9 +155,16 @@ fn time_posterior(c: &mut Criterion, name: &str, m: &dyn PosteriorClassifier, s:
 
 const SIX: [Channel; 6] = Channel::SIX_AXES;
 
+/// Every fern test type and its name in the benchmark ids.
+const FERN_TESTS: [(FernTest, &str); 4] = [
+    (FernTest::FisherLda, "fisher"),
+    (FernTest::Compare, "compare"),
+    (FernTest::RandomLinear, "random_linear"),
+    (FernTest::LinearSvm, "linear_svm"),
+];
+
 fn posteriors(c: &mut Criterion) {
-    let mini = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/borealtc-mini");
-    let data = open(&[mini]).unwrap();
+    let data = bundled_subset();
     for (channels, hop) in [
         (SIX.to_vec(), 100),
         (SIX.to_vec(), 9),
@@ -218,7 +172,7 @@ fn posteriors(c: &mut Criterion) {
     ] {
         let s = split(&data, channels, hop);
         let t = s.training_set();
-        let tag = format!("hop{hop}/n{}/d{}", s.train_y.len(), s.d);
+        let tag = s.tag();
         let forest = RandomForest::fit(&t, &ForestParams::default(), 0).unwrap();
         eprintln!(
             "{tag}: {} training rows, {} queries; forest of {} nodes",
@@ -238,12 +192,7 @@ fn posteriors(c: &mut Criterion) {
             // The az-only rows are there for the forest budget's lower end.
             continue;
         }
-        for (test, name) in [
-            (FernTest::FisherLda, "fisher"),
-            (FernTest::Compare, "compare"),
-            (FernTest::RandomLinear, "random_linear"),
-            (FernTest::LinearSvm, "linear_svm"),
-        ] {
+        for (test, name) in FERN_TESTS {
             let params = FernParams {
                 test,
                 ..FernParams::default()
@@ -266,23 +215,17 @@ fn posteriors(c: &mut Criterion) {
 }
 
 fn fits(c: &mut Criterion<ProcessCpuTime>) {
-    let mini = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/borealtc-mini");
-    let data = open(&[mini]).unwrap();
+    let data = bundled_subset();
     let mut g = c.benchmark_group("fit");
     g.sample_size(10).measurement_time(Duration::from_secs(10));
     for hop in [100, 9] {
         let s = split(&data, SIX.to_vec(), hop);
         let t = s.training_set();
-        let tag = format!("hop{hop}/n{}/d{}", s.train_y.len(), s.d);
+        let tag = s.tag();
         g.bench_function(format!("forest100/{tag}"), |b| {
             b.iter(|| RandomForest::fit(&t, &ForestParams::default(), black_box(0)).unwrap())
         });
-        for (test, name) in [
-            (FernTest::FisherLda, "fisher"),
-            (FernTest::Compare, "compare"),
-            (FernTest::RandomLinear, "random_linear"),
-            (FernTest::LinearSvm, "linear_svm"),
-        ] {
+        for (test, name) in FERN_TESTS {
             let params = FernParams {
                 test,
                 ..FernParams::default()
