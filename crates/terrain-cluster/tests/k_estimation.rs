@@ -8,6 +8,7 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
 use serde_json::Value;
 use terrain_cluster::GaussianMixture;
 use terrain_cluster::feature_selection::{SpectralData, transforms};
@@ -19,45 +20,20 @@ use terrain_cluster::k_estimation::{
 use terrain_dsp::AmplitudeSpectrum;
 
 fn fixtures() -> Value {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/selection_fixtures.json"
-    ))
-    .unwrap();
-    serde_json::from_str(&text).unwrap()
+    serde_json::from_str(include_str!("fixtures/selection_fixtures.json")).unwrap()
 }
 
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
+    Vec::deserialize(v).unwrap()
 }
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
 }
 
-/// The test vectors of ALGORITHMS.md §9.4 (printed to 6 decimals).
-#[test]
-fn lilliefors_critical_value_vectors() {
-    let table = [
-        (0.05, [0.192678, 0.088815, 0.040364, 0.020464]),
-        (0.01, [0.223518, 0.103668, 0.047114, 0.023886]),
-        (0.001, [0.260092, 0.121155, 0.055061, 0.027915]),
-        (0.001 / 18.0, [0.298652, 0.139507, 0.063402, 0.032143]),
-    ];
-    for (alpha, row) in table {
-        for (n, want) in [20, 100, 500, 2000].into_iter().zip(row) {
-            let got = lilliefors_critical_value(alpha, n).unwrap();
-            assert!(
-                (got - want).abs() <= 5e-7,
-                "α = {alpha}, n = {n}: {got} vs {want}"
-            );
-        }
-    }
-}
+// The printed test vectors of ALGORITHMS.md §9.4 are checked where the
+// critical value is computed (`pgmeans.rs`, `critical_value_vectors`, to the
+// same 5e-7, with the inversion p(D_cv) = α); here against statsmodels.
 
 /// D_cv against the numpy transcription, and statsmodels `pval_lf(D_cv, n) = α`.
 #[test]

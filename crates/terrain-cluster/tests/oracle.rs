@@ -72,14 +72,34 @@ struct GmmCase {
     k: usize,
     iterations: usize,
     x: Vec<f64>,
-    init_weights: Vec<f64>,
-    init_means: Vec<f64>,
-    init_covariances: Vec<f64>,
+    #[serde(flatten)]
+    init: InitialMixture,
     log_likelihood: Vec<f64>,
     weights: Vec<f64>,
     means: Vec<f64>,
     covariances: Vec<f64>,
     labels: Vec<u32>,
+}
+
+/// The starting mixture of a GMM-EM or MRF-EM case.
+#[derive(Deserialize)]
+struct InitialMixture {
+    init_weights: Vec<f64>,
+    init_means: Vec<f64>,
+    init_covariances: Vec<f64>,
+}
+
+impl InitialMixture {
+    /// As the numpy reference starts: the given covariances, no ridge.
+    fn mixture(&self) -> GaussianMixture {
+        GaussianMixture::from_parameters(
+            self.init_weights.clone(),
+            &self.init_means,
+            &self.init_covariances,
+            0.0,
+        )
+        .unwrap()
+    }
 }
 
 #[derive(Deserialize)]
@@ -154,9 +174,8 @@ struct MrfCase {
     neighbours: usize,
     beta: f64,
     iterations: usize,
-    init_weights: Vec<f64>,
-    init_means: Vec<f64>,
-    init_covariances: Vec<f64>,
+    #[serde(flatten)]
+    init: InitialMixture,
     objective: Vec<f64>,
     means: Vec<f64>,
     covariances: Vec<f64>,
@@ -213,13 +232,7 @@ fn kmeans_matches_sklearn_lloyd() {
 fn gmm_em_matches_sklearn_per_iteration() {
     for c in fixture().gmm {
         // sklearn starts from precisions_init = inv(Σ0) without reg_covar.
-        let init = GaussianMixture::from_parameters(
-            c.init_weights.clone(),
-            &c.init_means,
-            &c.init_covariances,
-            0.0,
-        )
-        .unwrap();
+        let init = c.init.mixture();
         let p = GmmEmParams {
             max_iter: c.iterations,
             tol: 0.0,
@@ -381,13 +394,7 @@ fn univariate_mcd_and_outliers_match_the_numpy_brute_force() {
 #[test]
 fn mrf_em_matches_the_numpy_transcription() {
     for c in fixture().mrf {
-        let init = GaussianMixture::from_parameters(
-            c.init_weights.clone(),
-            &c.init_means,
-            &c.init_covariances,
-            0.0,
-        )
-        .unwrap();
+        let init = c.init.mixture();
         let p = MrfEmParams {
             beta: c.beta,
             max_iter: c.iterations,

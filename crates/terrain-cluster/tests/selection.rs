@@ -7,6 +7,7 @@
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
 use serde_json::Value;
 use statrs::function::gamma::digamma;
 use terrain_cluster::feature_selection::{
@@ -16,28 +17,15 @@ use terrain_cluster::feature_selection::{
 use terrain_dsp::{FeatureConfig, FeatureKind};
 
 fn fixtures() -> Value {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/selection_fixtures.json"
-    ))
-    .unwrap();
-    serde_json::from_str(&text).unwrap()
+    serde_json::from_str(include_str!("fixtures/selection_fixtures.json")).unwrap()
 }
 
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
+    Vec::deserialize(v).unwrap()
 }
 
 fn labels(v: &Value) -> Vec<u32> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_u64().unwrap() as u32)
-        .collect()
+    Vec::deserialize(v).unwrap()
 }
 
 #[test]

@@ -6,26 +6,22 @@
 // Test and bench code: a failed unwrap is a failed run with a location.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use serde::Deserialize;
 use serde_json::Value;
 use terrain_dsp::{
     AmplitudeSpectrum, LD_LEN, LogBinning, LowDimensionalDescriptor, LowEnergy, Pca, ZScore, oracle,
 };
 
 fn fixture() -> Value {
-    let text = include_str!("fixtures/golden.json");
-    serde_json::from_str(text).unwrap()
+    serde_json::from_str(include_str!("fixtures/golden.json")).unwrap()
 }
 
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
+    Vec::deserialize(v).unwrap()
 }
 
 fn matrix(v: &Value) -> Vec<Vec<f64>> {
-    v.as_array().unwrap().iter().map(floats).collect()
+    Vec::deserialize(v).unwrap()
 }
 
 /// `|got − want| ≤ max(1e-9·|want|, abs_floor)`.

@@ -10,6 +10,7 @@ use std::path::Path;
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
 use serde_json::Value;
 use terrain_dsp::{Channel, FeatureConfig, FeatureKind, ZScore};
 use terrain_filter::classifiers::gmm::{GmmClassifier, GmmParams};
@@ -25,23 +26,42 @@ fn fixture() -> Value {
 }
 
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
+    Vec::deserialize(v).unwrap()
 }
 
 fn labels(v: &Value) -> Vec<u32> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_u64().unwrap() as u32)
-        .collect()
+    Vec::deserialize(v).unwrap()
 }
 
 fn usize_of(v: &Value) -> usize {
-    v.as_u64().unwrap() as usize
+    usize::deserialize(v).unwrap()
+}
+
+/// The training rows of a fixture section: `dim`, `n_classes`, and the rows
+/// and labels under `x_key` and `y_key`, all in one group.
+struct FixtureTraining {
+    d: usize,
+    k: usize,
+    x: Vec<f64>,
+    y: Vec<u32>,
+    g: Vec<u32>,
+}
+
+impl FixtureTraining {
+    fn new(f: &Value, x_key: &str, y_key: &str) -> Self {
+        let y = labels(&f[y_key]);
+        FixtureTraining {
+            d: usize_of(&f["dim"]),
+            k: usize_of(&f["n_classes"]),
+            x: floats(&f[x_key]),
+            g: vec![0; y.len()],
+            y,
+        }
+    }
+
+    fn set(&self) -> TrainingSet<'_> {
+        TrainingSet::new(&self.x, self.d, &self.y, &self.g, self.k).unwrap()
+    }
 }
 
 /// Gaussian blobs: `n` rows in `d` dimensions, `k` classes round-robin, centres
@@ -201,10 +221,8 @@ fn gmm_matches_the_naive_closed_form() {
 fn gmm_matches_the_scipy_fixture() {
     let fx = fixture();
     let f = &fx["gmm"];
-    let (d, k) = (usize_of(&f["dim"]), usize_of(&f["n_classes"]));
-    let (x, y) = (floats(&f["x"]), labels(&f["y"]));
-    let g = vec![0; y.len()];
-    let t = TrainingSet::new(&x, d, &y, &g, k).unwrap();
+    let data = FixtureTraining::new(f, "x", "y");
+    let t = data.set();
     let params = GmmParams {
         ridge: f["ridge"].as_f64().unwrap(),
     };
@@ -273,10 +291,8 @@ fn knn_is_exact_with_ties_by_training_index() {
 fn knn_matches_sklearn_predict_proba() {
     let fx = fixture();
     let f = &fx["knn"];
-    let (d, kc) = (usize_of(&f["dim"]), usize_of(&f["n_classes"]));
-    let (x, y) = (floats(&f["x"]), labels(&f["y"]));
-    let g = vec![0; y.len()];
-    let t = TrainingSet::new(&x, d, &y, &g, kc).unwrap();
+    let data = FixtureTraining::new(f, "x", "y");
+    let t = data.set();
     let q = floats(&f["queries"]);
     for case in f["cases"].as_array().unwrap() {
         let k = usize_of(&case["k"]);
@@ -375,10 +391,8 @@ fn pnn_survives_underflow_at_sigma_1e_3() {
 fn pnn_matches_the_numpy_fixture() {
     let fx = fixture();
     let f = &fx["pnn"];
-    let (d, kc) = (usize_of(&f["dim"]), usize_of(&f["n_classes"]));
-    let (x, y) = (floats(&f["x"]), labels(&f["y"]));
-    let g = vec![0; y.len()];
-    let t = TrainingSet::new(&x, d, &y, &g, kc).unwrap();
+    let data = FixtureTraining::new(f, "x", "y");
+    let (t, kc) = (data.set(), data.k);
     let q = floats(&f["queries"]);
     for case in f["cases"].as_array().unwrap() {
         let sigma = case["sigma"].as_f64().unwrap();
@@ -458,11 +472,9 @@ fn mlp_separates_a_separable_problem_and_is_deterministic() {
 fn mlp_reaches_sklearn_accuracy_on_the_fixture_problem() {
     let fx = fixture();
     let f = &fx["mlp"];
-    let (d, kc) = (usize_of(&f["dim"]), usize_of(&f["n_classes"]));
-    let (x, y) = (floats(&f["x_train"]), labels(&f["y_train"]));
+    let data = FixtureTraining::new(f, "x_train", "y_train");
+    let (t, kc) = (data.set(), data.k);
     let (xt, yt) = (floats(&f["x_test"]), labels(&f["y_test"]));
-    let g = vec![0; y.len()];
-    let t = TrainingSet::new(&x, d, &y, &g, kc).unwrap();
     let mut accs = Vec::new();
     for seed in 0..5 {
         let m = MlpClassifier::fit(&t, &MlpParams::default(), seed).unwrap();
@@ -568,14 +580,7 @@ fn bundled_borealtc_lb_features_give_normalised_posteriors() {
     let mini = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/borealtc-mini");
     let data = terrain_eval::dataset::open(&[mini]).unwrap();
     let config = FeatureConfig {
-        channels: vec![
-            Channel::Ax,
-            Channel::Ay,
-            Channel::Az,
-            Channel::Gx,
-            Channel::Gy,
-            Channel::Gz,
-        ],
+        channels: Channel::SIX_AXES.to_vec(),
         features: FeatureKind::Lb,
         ..FeatureConfig::default()
     };
