@@ -47,17 +47,6 @@ pub enum Channel {
 }
 
 impl Channel {
-    /// Every channel, in the canonical order.
-    pub const ALL: [Channel; 7] = [
-        Channel::Ax,
-        Channel::Ay,
-        Channel::Az,
-        Channel::Gx,
-        Channel::Gy,
-        Channel::Gz,
-        Channel::Amag,
-    ];
-
     /// The six raw IMU axes (accelerations, then angular rates).
     pub const SIX_AXES: [Channel; 6] = [
         Channel::Ax,
@@ -67,6 +56,18 @@ impl Channel {
         Channel::Gy,
         Channel::Gz,
     ];
+
+    /// Every channel, in the canonical order: the six axes, then the derived
+    /// magnitude.
+    pub const ALL: [Channel; 7] = {
+        let mut all = [Channel::Amag; 7];
+        let mut i = 0;
+        while i < Channel::SIX_AXES.len() {
+            all[i] = Channel::SIX_AXES[i];
+            i += 1;
+        }
+        all
+    };
 
     /// The channel's value in one reading.
     #[inline]
