@@ -43,8 +43,22 @@ ATTRIBUTE_CLASS_NAMES = "terrain.class_names"
 MAX_CLASSES = 16
 
 
-class ImuSample(ctypes.Structure):
+class _Payload(ctypes.Structure):
+    """A shared-memory payload: a ctypes layout with the versioned type name
+    ``TYPE_NAME`` of its Rust type, which iceoryx2 matches services by."""
+
+    TYPE_NAME = ""
+
+    @classmethod
+    def type_name(cls) -> str:
+        """The iceoryx2 type name, identical to the Rust type's."""
+        return cls.TYPE_NAME
+
+
+class ImuSample(_Payload):
     """One IMU reading, published on ``terrain/imu`` (72 bytes)."""
+
+    TYPE_NAME = "terrain.ImuSample.v1"
 
     _fields_ = [
         ("timestamp_ns", ctypes.c_uint64),
@@ -58,10 +72,6 @@ class ImuSample(ctypes.Structure):
     ACCEL_VALID = 1 << 0
     GYRO_VALID = 1 << 1
 
-    @classmethod
-    def type_name(cls) -> str:
-        """The iceoryx2 type name, identical to the Rust type's."""
-        return "terrain.ImuSample.v1"
 
     @classmethod
     def new(cls, timestamp_ns, seq, accel, gyro):
@@ -82,8 +92,10 @@ class ImuSample(ctypes.Structure):
         )
 
 
-class TerrainEstimate(ctypes.Structure):
+class TerrainEstimate(_Payload):
     """The estimate for one window, published on ``terrain/estimate`` (328 bytes)."""
+
+    TYPE_NAME = "terrain.TerrainEstimate.v1"
 
     _fields_ = [
         ("window_start_ns", ctypes.c_uint64),
@@ -105,10 +117,6 @@ class TerrainEstimate(ctypes.Structure):
     MSPRT_SWITCHED = 1 << 0
     DEGRADED = 1 << 1
 
-    @classmethod
-    def type_name(cls) -> str:
-        """The iceoryx2 type name, identical to the Rust type's."""
-        return "terrain.TerrainEstimate.v1"
 
     def used_classes(self) -> int:
         """``n_classes`` capped at ``MAX_CLASSES``."""
@@ -130,12 +138,14 @@ class TerrainEstimate(ctypes.Structure):
         )
 
 
-class Status(ctypes.Structure):
+class Status(_Payload):
     """Daemon health, published on ``terrain/status`` at 1 Hz (248 bytes).
 
     Counters count from daemon start; ``*_p50_ns``/``*_p99_ns``/``*_max_ns``
     cover the ``interval_windows`` windows since the previous status.
     """
+
+    TYPE_NAME = "terrain.Status.v1"
 
     _fields_ = [
         ("timestamp_ns", ctypes.c_uint64),
@@ -175,10 +185,6 @@ class Status(ctypes.Structure):
     RECORDING = 1 << 0
     DEGRADED = 1 << 1
 
-    @classmethod
-    def type_name(cls) -> str:
-        """The iceoryx2 type name, identical to the Rust type's."""
-        return "terrain.Status.v1"
 
     def to_dict(self):
         """All fields as a plain dict."""
