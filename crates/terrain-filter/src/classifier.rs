@@ -124,6 +124,10 @@ impl<'a> TrainingSet<'a> {
     }
 }
 
+/// What the classifier methods return: the value, or the error that names
+/// what was wrong.
+pub type ClassifierResult<T> = Result<T, ClassifierError>;
+
 /// A fitted classifier that outputs class posteriors.
 pub trait PosteriorClassifier: Send + Sync {
     /// Number of classes k.
@@ -140,12 +144,7 @@ pub trait PosteriorClassifier: Send + Sync {
     /// Writes `p(c = j | x)` for `j = 0..k` into `out` (non-negative, summing to 1),
     /// using `scratch` (length [`PosteriorClassifier::scratch_len`]) for
     /// intermediate values. Must not allocate.
-    fn posterior(
-        &self,
-        x: &[f64],
-        scratch: &mut [f64],
-        out: &mut [f64],
-    ) -> Result<(), ClassifierError>;
+    fn posterior(&self, x: &[f64], scratch: &mut [f64], out: &mut [f64]) -> ClassifierResult<()>;
 
     /// Posteriors of every row of a row-major `n × d` matrix, `n × k` row-major,
     /// computed in parallel.
@@ -180,11 +179,7 @@ pub trait Fit: Sized {
 
     /// Fits on `data`. Randomised methods draw only from `seed`, so the same
     /// inputs give the same model bit for bit.
-    fn fit(
-        data: &TrainingSet<'_>,
-        params: &Self::Params,
-        seed: u64,
-    ) -> Result<Self, ClassifierError>;
+    fn fit(data: &TrainingSet<'_>, params: &Self::Params, seed: u64) -> ClassifierResult<Self>;
 }
 
 /// Checks the shape every training set and fitted model has: at least one

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use terrain_dsp::{DEFAULT_RIDGE, Gaussian};
 
 use crate::classifier::{
-    Fit, PosteriorClassifier, TrainingSet, check_input, posterior_from_log_scores,
+    ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, posterior_from_log_scores,
 };
 use crate::error::{ClassifierError, check_len, invalid};
 
@@ -101,11 +101,7 @@ impl GmmClassifier {
 impl Fit for GmmClassifier {
     type Params = GmmParams;
 
-    fn fit(
-        data: &TrainingSet<'_>,
-        params: &GmmParams,
-        _seed: u64,
-    ) -> Result<Self, ClassifierError> {
+    fn fit(data: &TrainingSet<'_>, params: &GmmParams, _seed: u64) -> ClassifierResult<Self> {
         params.validate()?;
         let (n, d, k) = (data.len(), data.dim(), data.n_classes());
         let counts = data.class_counts();
@@ -149,12 +145,7 @@ impl PosteriorClassifier for GmmClassifier {
         self.dim()
     }
 
-    fn posterior(
-        &self,
-        x: &[f64],
-        scratch: &mut [f64],
-        out: &mut [f64],
-    ) -> Result<(), ClassifierError> {
+    fn posterior(&self, x: &[f64], scratch: &mut [f64], out: &mut [f64]) -> ClassifierResult<()> {
         check_input(self, x, scratch, out)?;
         for ((o, lp), g) in out.iter_mut().zip(&self.log_priors).zip(&self.classes) {
             *o = lp + g.log_pdf(x, scratch);

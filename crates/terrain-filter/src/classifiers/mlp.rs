@@ -45,7 +45,8 @@ use terrain_cluster::{KMeans, KMeansInit, KMeansParams};
 use terrain_dsp::log_space::log_sum_exp;
 
 use crate::classifier::{
-    Fit, PosteriorClassifier, TrainingSet, check_input, check_shape, posterior_from_log_scores,
+    ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, check_shape,
+    posterior_from_log_scores,
 };
 use crate::error::{ClassifierError, check_len, invalid};
 
@@ -535,7 +536,7 @@ impl MlpClassifier {
 impl Fit for MlpClassifier {
     type Params = MlpParams;
 
-    fn fit(data: &TrainingSet<'_>, params: &MlpParams, seed: u64) -> Result<Self, ClassifierError> {
+    fn fit(data: &TrainingSet<'_>, params: &MlpParams, seed: u64) -> ClassifierResult<Self> {
         params.validate()?;
         let (d, k) = (data.dim(), data.n_classes());
         let mut model = MlpClassifier::initial(d, k, params, seed)?;
@@ -645,12 +646,7 @@ impl PosteriorClassifier for MlpClassifier {
         self.n_hidden
     }
 
-    fn posterior(
-        &self,
-        x: &[f64],
-        scratch: &mut [f64],
-        out: &mut [f64],
-    ) -> Result<(), ClassifierError> {
+    fn posterior(&self, x: &[f64], scratch: &mut [f64], out: &mut [f64]) -> ClassifierResult<()> {
         check_input(self, x, scratch, out)?;
         self.shape()
             .forward(&self.weights, x, &mut scratch[..self.n_hidden], out);

@@ -23,7 +23,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::classifier::{
-    Fit, PosteriorClassifier, TrainingSet, check_input, posterior_from_log_scores,
+    ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, posterior_from_log_scores,
 };
 use crate::error::{ClassifierError, invalid};
 
@@ -145,11 +145,7 @@ impl PnnClassifier {
 impl Fit for PnnClassifier {
     type Params = PnnParams;
 
-    fn fit(
-        data: &TrainingSet<'_>,
-        params: &PnnParams,
-        _seed: u64,
-    ) -> Result<Self, ClassifierError> {
+    fn fit(data: &TrainingSet<'_>, params: &PnnParams, _seed: u64) -> ClassifierResult<Self> {
         params.validate()?;
         let (d, k) = (data.dim(), data.n_classes());
         let mut rows = Vec::with_capacity(data.x().len());
@@ -193,12 +189,7 @@ impl PosteriorClassifier for PnnClassifier {
         self.dim + self.max_class_size()
     }
 
-    fn posterior(
-        &self,
-        x: &[f64],
-        scratch: &mut [f64],
-        out: &mut [f64],
-    ) -> Result<(), ClassifierError> {
+    fn posterior(&self, x: &[f64], scratch: &mut [f64], out: &mut [f64]) -> ClassifierResult<()> {
         check_input(self, x, scratch, out)?;
         let d = self.dim;
         let (q, g) = scratch.split_at_mut(d);

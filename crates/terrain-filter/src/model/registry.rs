@@ -7,7 +7,7 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use crate::classifier::{Fit, PosteriorClassifier, TrainingSet};
+use crate::classifier::{ClassifierResult, Fit, PosteriorClassifier, TrainingSet};
 use crate::classifiers::ferns::{FernParams, RandomFerns};
 use crate::classifiers::forest::{ForestParams, RandomForest};
 use crate::classifiers::gmm::{GmmClassifier, GmmParams};
@@ -424,12 +424,7 @@ impl PosteriorClassifier for ClassifierModel {
         each_model!(self, m => m.scratch_len())
     }
 
-    fn posterior(
-        &self,
-        x: &[f64],
-        scratch: &mut [f64],
-        out: &mut [f64],
-    ) -> Result<(), ClassifierError> {
+    fn posterior(&self, x: &[f64], scratch: &mut [f64], out: &mut [f64]) -> ClassifierResult<()> {
         each_model!(self, m => m.posterior(x, scratch, out))
     }
 }

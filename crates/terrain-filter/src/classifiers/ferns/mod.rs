@@ -58,7 +58,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::classifier::{Fit, PosteriorClassifier, TrainingSet, check_input, check_shape};
+use crate::classifier::{
+    ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, check_shape,
+};
 use crate::classifiers::vote::argmax_count;
 use crate::error::ClassifierError;
 use leaf_tables::{FernTable, build_lookup};
@@ -234,7 +236,7 @@ impl RandomFerns {
         x: &[f64],
         scratch: &mut [f64],
         out: &mut [f64],
-    ) -> Result<(), ClassifierError> {
+    ) -> ClassifierResult<()> {
         check_input(self, x, scratch, out)?;
         let k = self.n_classes;
         let prior = self.params.prior_count;
@@ -316,11 +318,7 @@ fn fit_test(
 impl Fit for RandomFerns {
     type Params = FernParams;
 
-    fn fit(
-        data: &TrainingSet<'_>,
-        params: &FernParams,
-        seed: u64,
-    ) -> Result<Self, ClassifierError> {
+    fn fit(data: &TrainingSet<'_>, params: &FernParams, seed: u64) -> ClassifierResult<Self> {
         params.validate()?;
         params.check_dim(data.dim())?;
         if data.len() > u32::MAX as usize {
@@ -356,12 +354,7 @@ impl PosteriorClassifier for RandomFerns {
         self.dim
     }
 
-    fn posterior(
-        &self,
-        x: &[f64],
-        scratch: &mut [f64],
-        out: &mut [f64],
-    ) -> Result<(), ClassifierError> {
+    fn posterior(&self, x: &[f64], scratch: &mut [f64], out: &mut [f64]) -> ClassifierResult<()> {
         self.posterior_as(self.params.posterior, x, scratch, out)
     }
 }

@@ -47,7 +47,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::classifier::{Fit, PosteriorClassifier, TrainingSet, check_input, check_shape};
+use crate::classifier::{
+    ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, check_shape,
+};
 use crate::error::ClassifierError;
 use flat::Flat;
 use tree::Tree;
@@ -193,7 +195,7 @@ impl RandomForest {
         x: &[f64],
         scratch: &mut [f64],
         out: &mut [f64],
-    ) -> Result<(), ClassifierError> {
+    ) -> ClassifierResult<()> {
         check_input(self, x, scratch, out)?;
         let k = self.n_classes;
         out.fill(0.0);
@@ -225,11 +227,7 @@ impl RandomForest {
 impl Fit for RandomForest {
     type Params = ForestParams;
 
-    fn fit(
-        data: &TrainingSet<'_>,
-        params: &ForestParams,
-        seed: u64,
-    ) -> Result<Self, ClassifierError> {
+    fn fit(data: &TrainingSet<'_>, params: &ForestParams, seed: u64) -> ClassifierResult<Self> {
         params.validate()?;
         // Row and node indices are u32 (a tree has at most 2n − 1 nodes).
         if data.len() >= 1 << 31 {
@@ -259,12 +257,7 @@ impl PosteriorClassifier for RandomForest {
         self.dim
     }
 
-    fn posterior(
-        &self,
-        x: &[f64],
-        scratch: &mut [f64],
-        out: &mut [f64],
-    ) -> Result<(), ClassifierError> {
+    fn posterior(&self, x: &[f64], scratch: &mut [f64], out: &mut [f64]) -> ClassifierResult<()> {
         self.posterior_as(self.params.posterior, x, scratch, out)
     }
 }

@@ -9,7 +9,9 @@ use super::folds::CvSplit;
 use super::kernel::{SupportBlocks, dot};
 use super::params::Coupling;
 use super::platt::{PlattReport, PlattSigmoid};
-use crate::classifier::{PosteriorClassifier, check_input, check_row, check_shape};
+use crate::classifier::{
+    ClassifierResult, PosteriorClassifier, check_input, check_row, check_shape,
+};
 use crate::error::{ClassifierError, check_len, invalid};
 
 /// LIBSVM's `min_prob`: pairwise probabilities are clamped to [1e-7, 1 − 1e-7].
@@ -289,7 +291,7 @@ impl Svm {
         x: &[f64],
         scratch: &mut [f64],
         dec: &mut [f64],
-    ) -> Result<(), ClassifierError> {
+    ) -> ClassifierResult<()> {
         check_len("decision values", dec.len(), self.n_pairs())?;
         check_row(self, x, scratch)?;
         let (_, dec_scratch, _) = self.kernels_and_decisions(x, scratch);
@@ -346,12 +348,7 @@ impl PosteriorClassifier for Svm {
         self.blocks.padded_len() + self.n_pairs() + k * k + coupling_scratch_len(k)
     }
 
-    fn posterior(
-        &self,
-        x: &[f64],
-        scratch: &mut [f64],
-        out: &mut [f64],
-    ) -> Result<(), ClassifierError> {
+    fn posterior(&self, x: &[f64], scratch: &mut [f64], out: &mut [f64]) -> ClassifierResult<()> {
         check_input(self, x, scratch, out)?;
         let k = self.n_classes;
         let (_, dec, rest) = self.kernels_and_decisions(x, scratch);

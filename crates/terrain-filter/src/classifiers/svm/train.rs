@@ -12,7 +12,7 @@ use super::model::{PairReport, Svm, SvmFitReport, SvmParts};
 use super::params::SvmParams;
 use super::platt::PlattSigmoid;
 use super::smo::{self, SmoSettings};
-use crate::classifier::{Fit, TrainingSet};
+use crate::classifier::{ClassifierResult, Fit, TrainingSet};
 use crate::error::{ClassifierError, invalid};
 
 /// One trained pair: y·α per pair row (class i rows first, then class j, each
@@ -30,7 +30,7 @@ impl Fit for Svm {
     /// Trains the k(k−1)/2 machines (in parallel; each pair draws from its own
     /// ChaCha8 stream of `seed`, so the model does not depend on the thread
     /// count). Errors: invalid parameters; nothing else on a valid training set.
-    fn fit(data: &TrainingSet<'_>, params: &SvmParams, seed: u64) -> Result<Self, ClassifierError> {
+    fn fit(data: &TrainingSet<'_>, params: &SvmParams, seed: u64) -> ClassifierResult<Self> {
         params.validate()?;
         let (k, d) = (data.n_classes(), data.dim());
         let gamma = params.gamma.resolve(d);
