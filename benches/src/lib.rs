@@ -107,6 +107,30 @@ impl DaemonProcess {
         Ok(DaemonProcess { child })
     }
 
+    /// Starts `terraind` serving `model` under the service base `base`, with
+    /// `--wait strategy`, recording into `record_dir` (or `--no-record`), and
+    /// logging warnings only.
+    pub fn serve(
+        model: &Path,
+        base: &str,
+        strategy: &str,
+        record_dir: Option<&Path>,
+    ) -> Result<Self, String> {
+        let recording = match record_dir {
+            Some(dir) => vec!["--record-dir".to_string(), dir.display().to_string()],
+            None => vec!["--no-record".to_string()],
+        };
+        let mut args = vec![
+            "--model".to_string(),
+            model.display().to_string(),
+            "--service-base".to_string(),
+            base.to_string(),
+        ];
+        args.extend(recording);
+        args.extend(["--wait", strategy, "--log", "warn"].map(String::from));
+        DaemonProcess::start(&args)
+    }
+
     /// Resident set size and its peak (VmRSS, VmHWM), KiB.
     pub fn rss_kib(&self) -> (u64, u64) {
         let text = std::fs::read_to_string(format!("/proc/{}/status", self.child.id()))

@@ -26,13 +26,7 @@ pub fn bundled_borealtc() -> PathBuf {
 /// # Panics
 /// If it has not been built.
 pub fn terraind_bin() -> PathBuf {
-    let exe = std::env::current_exe().unwrap_or_default();
-    let profile_dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .map(Path::to_path_buf)
-        .unwrap_or_default();
-    let bin = profile_dir.join("terraind");
+    let bin = profile_dir().join("terraind");
     assert!(
         bin.exists(),
         "{} is missing: run the tests with `cargo test -p terraind -p terrain-tests` (or --workspace) so that it is built",
@@ -43,13 +37,16 @@ pub fn terraind_bin() -> PathBuf {
 
 /// The `imu-publisher` helper binary of this package.
 pub fn imu_publisher_bin() -> PathBuf {
+    profile_dir().join("imu-publisher")
+}
+
+/// `target/<profile>`: the test binary runs from its `deps` folder.
+fn profile_dir() -> PathBuf {
     let exe = std::env::current_exe().unwrap_or_default();
-    let profile_dir = exe
-        .parent()
+    exe.parent()
         .and_then(Path::parent)
         .map(Path::to_path_buf)
-        .unwrap_or_default();
-    profile_dir.join("imu-publisher")
+        .unwrap_or_default()
 }
 
 /// A fresh, empty scratch directory for `name` (under the target's tmp dir).

@@ -35,17 +35,7 @@ fn run_strategy(
     let base = format!("terrain-bench/e2e/{}/{strategy}", std::process::id());
     let names = ServiceNames::with_base(&base);
     let limits = ServiceLimits::default();
-    let daemon = DaemonProcess::start(&[
-        "--model".into(),
-        model.display().to_string(),
-        "--service-base".into(),
-        base.clone(),
-        "--no-record".into(),
-        "--wait".into(),
-        strategy.into(),
-        "--log".into(),
-        "warn".into(),
-    ])?;
+    let daemon = DaemonProcess::serve(model, &base, strategy, None)?;
     let node =
         services::node(&format!("bench-e2e-{}", std::process::id())).map_err(|e| e.to_string())?;
     let imu = services::imu_service(&node, &names.imu, &limits).map_err(|e| e.to_string())?;

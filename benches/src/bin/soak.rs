@@ -39,18 +39,7 @@ fn main() -> ExitCode {
         let base = format!("terrain-bench/soak/{}", std::process::id());
         let names = ServiceNames::with_base(&base);
         let limits = ServiceLimits::default();
-        let daemon = DaemonProcess::start(&[
-            "--model".into(),
-            model.display().to_string(),
-            "--service-base".into(),
-            base.clone(),
-            "--record-dir".into(),
-            rec.display().to_string(),
-            "--wait".into(),
-            "event".into(),
-            "--log".into(),
-            "warn".into(),
-        ])?;
+        let daemon = DaemonProcess::serve(&model, &base, "event", Some(rec.as_path()))?;
         let node = services::node(&format!("bench-soak-{}", std::process::id()))
             .map_err(|e| e.to_string())?;
         let imu = services::imu_service(&node, &names.imu, &limits).map_err(|e| e.to_string())?;
