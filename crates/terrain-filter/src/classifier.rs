@@ -184,7 +184,7 @@ pub trait Fit: Sized {
 
 /// Checks the shape every training set and fitted model has: at least one
 /// feature and at least two classes.
-pub fn check_shape(dim: usize, n_classes: usize) -> Result<(), ClassifierError> {
+pub fn check_shape(dim: usize, n_classes: usize) -> ClassifierResult<()> {
     if dim == 0 {
         return Err(crate::error::invalid("dim", 0, "at least one feature"));
     }
@@ -213,11 +213,7 @@ pub fn check_input(
 /// Checks a row handed to any per-row method of `c` (the posterior, or a
 /// classifier's own read-outs such as the SVM's decision values): length d,
 /// finite values, and scratch of at least [`PosteriorClassifier::scratch_len`].
-pub fn check_row(
-    c: &dyn PosteriorClassifier,
-    x: &[f64],
-    scratch: &[f64],
-) -> Result<(), ClassifierError> {
+pub fn check_row(c: &dyn PosteriorClassifier, x: &[f64], scratch: &[f64]) -> ClassifierResult<()> {
     check_len("feature row", x.len(), c.dim())?;
     if scratch.len() < c.scratch_len() {
         return Err(ClassifierError::Length {
@@ -247,10 +243,7 @@ pub fn check_row(
 /// # Errors
 /// [`ClassifierError::Numerical`] if the log-normaliser is not finite (every
 /// score `-inf`, or a NaN); `out` is then uniform.
-pub fn posterior_from_log_scores(
-    out: &mut [f64],
-    what: &'static str,
-) -> Result<(), ClassifierError> {
+pub fn posterior_from_log_scores(out: &mut [f64], what: &'static str) -> ClassifierResult<()> {
     let z = log_normalize(out);
     if !z.is_finite() {
         return Err(ClassifierError::Numerical {
@@ -287,5 +280,85 @@ mod tests {
         assert!(TrainingSet::new(&x, 2, &[0, 1], &[0, 1], 1).is_err());
         assert!(TrainingSet::new(&[0.0, f64::NAN], 1, &[0, 1], &[0, 1], 2).is_err());
         assert!(TrainingSet::new(&x, 0, &[0, 1], &[0, 1], 2).is_err());
+    }
+
+    /// A stand-in model of shape d = 2, k = 3 with 1 scratch value.
+    struct Shape;
+
+    impl PosteriorClassifier for Shape {
+        fn n_classes(&self) -> usize {
+            3
+        }
+
+        fn dim(&self) -> usize {
+            2
+        }
+
+        fn scratch_len(&self) -> usize {
+            1
+        }
+
+        fn posterior(
+            &self,
+            x: &[f64],
+            scratch: &mut [f64],
+            out: &mut [f64],
+        ) -> ClassifierResult<()> {
+            check_input(self, x, scratch, out)?;
+            out.fill(1.0 / 3.0);
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn rows_and_outputs_are_checked() {
+        let (mut scratch, mut out) = ([0.0], [0.0; 3]);
+        assert!(Shape.posterior(&[0.0, 1.0], &mut scratch, &mut out).is_ok());
+        assert!(matches!(
+            check_row(&Shape, &[0.0], &scratch),
+            Err(ClassifierError::Length {
+                got: 1,
+                expected: 2,
+                ..
+            })
+        ));
+        assert!(matches!(
+            check_row(&Shape, &[0.0, 1.0], &[]),
+            Err(ClassifierError::Length {
+                what: "scratch",
+                got: 0,
+                expected: 1
+            })
+        ));
+        assert!(matches!(
+            check_row(&Shape, &[0.0, f64::NAN], &scratch),
+            Err(ClassifierError::NonFinite { index: 1, .. })
+        ));
+        assert!(matches!(
+            check_input(&Shape, &[0.0, 1.0], &scratch, &out[..2]),
+            Err(ClassifierError::Length {
+                got: 2,
+                expected: 3,
+                ..
+            })
+        ));
+        assert!(check_shape(1, 2).is_ok());
+        assert!(check_shape(0, 2).is_err() && check_shape(1, 1).is_err());
+    }
+
+    #[test]
+    fn log_scores_become_a_softmax_or_an_error() {
+        let mut out = [0.0, 2f64.ln(), f64::NEG_INFINITY];
+        posterior_from_log_scores(&mut out, "test").unwrap();
+        assert_eq!(out[2], 0.0);
+        assert!((out[0] - 1.0 / 3.0).abs() <= 2.0 * f64::EPSILON);
+        assert!((out[1] - 2.0 / 3.0).abs() <= 2.0 * f64::EPSILON);
+        assert!((out.iter().sum::<f64>() - 1.0).abs() <= 3.0 * f64::EPSILON);
+        let mut out = [f64::NEG_INFINITY; 3];
+        assert!(matches!(
+            posterior_from_log_scores(&mut out, "test"),
+            Err(ClassifierError::Numerical { what: "test", .. })
+        ));
+        assert_eq!(out, [1.0 / 3.0; 3]);
     }
 }
