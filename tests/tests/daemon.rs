@@ -13,11 +13,11 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
+use terrain_daemon::config::{ServiceLimits, ServiceNames};
+use terrain_daemon::services::{self, ListeningSubscriber, ModelAttributes};
 use terrain_log::{EstimateRecord, LogReader, ReadOptions};
 use terrain_msgs::{Status, TerrainEstimate};
 use terrain_tests::*;
-use terraind::config::{ServiceLimits, ServiceNames};
-use terraind::services::{self, ListeningSubscriber, ModelAttributes};
 
 const LIMIT: Duration = Duration::from_secs(25);
 

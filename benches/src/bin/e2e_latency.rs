@@ -23,8 +23,8 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::service::port_factory::PortFactory as _;
 use terrain_benches::*;
-use terraind::config::{ServiceLimits, ServiceNames};
-use terraind::services::{self, NotifyingPublisher};
+use terrain_daemon::config::{ServiceLimits, ServiceNames};
+use terrain_daemon::services::{self, NotifyingPublisher};
 
 fn run_strategy(
     strategy: &str,

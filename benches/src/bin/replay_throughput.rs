@@ -15,8 +15,8 @@ use std::process::{Command, ExitCode};
 use std::time::Instant;
 
 use terrain_benches::*;
-use terraind::config::Compression;
-use terraind::replay::{ReplayJob, ReplayOutput, run};
+use terrain_daemon::config::Compression;
+use terrain_daemon::replay::{ReplayJob, ReplayOutput, run};
 
 fn main() -> ExitCode {
     let n: usize = arg("--samples", 2_000_000);

@@ -19,9 +19,9 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::service::port_factory::PortFactory as _;
 use terrain_benches::*;
+use terrain_daemon::config::{ServiceLimits, ServiceNames};
+use terrain_daemon::services::{self, NotifyingPublisher};
 use terrain_log::{LogReader, ReadOptions, StatusRecord};
-use terraind::config::{ServiceLimits, ServiceNames};
-use terraind::services::{self, NotifyingPublisher};
 
 fn mib(kib: u64) -> f64 {
     kib as f64 / 1024.0

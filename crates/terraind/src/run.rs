@@ -4,8 +4,8 @@
 use std::io::Write;
 
 use anyhow::{Context, Result, bail};
-use terraind::config::{Compression, Config, ServiceNames};
-use terraind::replay::{PublishTarget, ReplayJob, ReplayOutput, ReplayReport};
+use terrain_daemon::config::{Compression, Config, ServiceNames};
+use terrain_daemon::replay::{PublishTarget, ReplayJob, ReplayOutput, ReplayReport};
 
 use crate::cli::RunArgs;
 
@@ -107,7 +107,7 @@ fn init_logging(filter: &str) {
 pub fn run(a: RunArgs) -> Result<()> {
     let cfg = config_from_args(&a)?;
     init_logging(&cfg.log);
-    let stop = terraind::daemon::stop_flag_on_signals()?;
+    let stop = terrain_daemon::daemon::stop_flag_on_signals()?;
     match &a.replay {
         Some(input) => replay(&a, &cfg, input, &stop),
         None => {
@@ -116,7 +116,7 @@ pub fn run(a: RunArgs) -> Result<()> {
                     "no model: pass --model FILE or set `model` in the configuration (see `terraind --help`; train one with `terraind train`)"
                 );
             }
-            let report = terraind::daemon::run(&cfg, &stop)?;
+            let report = terrain_daemon::daemon::run(&cfg, &stop)?;
             if let Some(r) = &report.recording {
                 for f in &r.files {
                     eprintln!("terraind: recorded {}", f.display());
@@ -151,7 +151,7 @@ fn replay(
             limits: cfg.limits.clone(),
         });
     }
-    let report = terraind::replay::run(&job, Some(stop))
+    let report = terrain_daemon::replay::run(&job, Some(stop))
         .with_context(|| format!("replaying {}", input.display()))?;
     print_report(&report, a.out.is_none())
 }

@@ -6,7 +6,7 @@
 mod common;
 
 use common::*;
-use terraind::config::{Config, WaitStrategy};
+use terrain_daemon::config::{Config, WaitStrategy};
 
 #[test]
 fn the_committed_example_parses_and_lists_the_defaults() {

@@ -22,9 +22,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use common::*;
+use terrain_daemon::config::{Config, ServiceNames};
+use terrain_daemon::services;
 use terrain_msgs::ImuSample;
-use terraind::config::{Config, ServiceNames};
-use terraind::services;
 
 struct Counting;
 
@@ -99,7 +99,7 @@ fn steady_state_allocates_nothing_per_sample_or_window() {
     cfg.record.dir = Some(dir.join("rec"));
     cfg.record.queue_capacity = 1 << 16;
     cfg.status_period_ms = 60_000;
-    let mut daemon = terraind::Daemon::new(&cfg).unwrap();
+    let mut daemon = terrain_daemon::Daemon::new(&cfg).unwrap();
 
     let node = services::node("no-alloc-client").unwrap();
     let publisher = services::imu_publisher(&node, &cfg.services, &cfg.limits).unwrap();

@@ -18,8 +18,8 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use iceoryx2::service::port_factory::PortFactory as _;
+use terrain_daemon::config::{ServiceLimits, ServiceNames};
 use terrain_msgs::ImuSample;
-use terraind::config::{ServiceLimits, ServiceNames};
 
 #[derive(Default)]
 struct Faults {
@@ -83,13 +83,13 @@ fn run() -> Result<u64, String> {
         .map_err(|e| e.to_string())?;
     let names = ServiceNames::with_base(&base);
     let limits = ServiceLimits::default();
-    let node = terraind::services::node(&format!("imu-publisher-{}", std::process::id()))
+    let node = terrain_daemon::services::node(&format!("imu-publisher-{}", std::process::id()))
         .map_err(|e| e.to_string())?;
-    let service =
-        terraind::services::imu_service(&node, &names.imu, &limits).map_err(|e| e.to_string())?;
-    let event = terraind::services::event_service(&node, &names.imu_event, &limits)
+    let service = terrain_daemon::services::imu_service(&node, &names.imu, &limits)
         .map_err(|e| e.to_string())?;
-    let publisher = terraind::services::NotifyingPublisher::new(&service, &event, &names.imu)
+    let event = terrain_daemon::services::event_service(&node, &names.imu_event, &limits)
+        .map_err(|e| e.to_string())?;
+    let publisher = terrain_daemon::services::NotifyingPublisher::new(&service, &event, &names.imu)
         .map_err(|e| e.to_string())?;
     let start = Instant::now();
     while service.dynamic_config().number_of_subscribers() == 0 {
