@@ -4,12 +4,12 @@
 //! has a command-line flag, which overrides the file.
 //!
 //! ```
-//! let cfg = terraind::Config::from_toml_str(r#"
+//! let cfg = terrain_daemon::Config::from_toml_str(r#"
 //! model = "models/default.json"
 //! [wait]
 //! strategy = "busy-poll"
 //! "#).unwrap();
-//! assert_eq!(cfg.wait.strategy, terraind::WaitStrategy::BusyPoll);
+//! assert_eq!(cfg.wait.strategy, terrain_daemon::WaitStrategy::BusyPoll);
 //! assert_eq!(cfg.services.imu, "terrain/imu");
 //! cfg.validate().unwrap();
 //! ```
