@@ -7,14 +7,12 @@
 //!     [--features lb --channels az,...] [--seed N] --out clusters.csv|clusters.mcap
 //!     [--report report.json]
 //! terrain-cluster select --input FILES --method mi-backward --r 8 --target 6 --out features.toml
-//! terrain-cluster eval --input BOREALTC_DIR --report docs/results/clustering.md
 //! ```
 //!
 //! Raw clap arguments → validated job → `run(job)`; only `main` turns errors
 //! into an exit code.
 
 mod cluster;
-mod eval;
 mod input;
 mod output;
 mod progress;
@@ -45,8 +43,6 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Reproduce the dissertation's clustering tables on BorealTC paths.
-    Eval(eval::EvalArgs),
     /// Unsupervised feature selection (chapter 8): writes a feature file
     /// that `terraind` and `terrain-cluster` take with `--feature-config`.
     Select(select::SelectArgs),
@@ -255,7 +251,6 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Some(Command::Eval(a)) => eval::run(a),
         Some(Command::Select(a)) => select::run(a),
         None => run_cluster(cli.cluster),
     };

@@ -184,43 +184,6 @@ pub enum Command {
     /// Train a terrain model from labelled data (grouped CV grid search, filter
     /// selection, final fit) and write the model file.
     Train(TrainArgs),
-    /// Reproduce the dissertation's experiments on real data, held out by runs,
-    /// and write a Markdown report with SVG plots.
-    Eval(EvalArgs),
-}
-
-/// Arguments of `terraind eval`.
-#[derive(Debug, Args)]
-pub struct EvalArgs {
-    /// A BorealTC folder (the full set for reports: ../shared/data/borealtc).
-    #[arg(long, short, required = true)]
-    pub input: PathBuf,
-    /// Experiment: `filter` (Tables 4.3, 4.4, 5.5: filtered vs single-observation
-    /// TPR per travel distance and scheme) or `classifiers` (Tables 5.4–5.7:
-    /// every classifier × {DAS, LB} × {az, six channels}).
-    #[arg(long, default_value = "filter")]
-    pub experiment: String,
-    /// Classifiers, comma-separated (filter experiment); `all` for every kind.
-    #[arg(long, default_value = "svm")]
-    pub classifier: String,
-    /// Paths of the filter experiment: artificial, var or natural.
-    #[arg(long, default_value = "artificial")]
-    pub paths: String,
-    /// Random reruns per path setting.
-    #[arg(long, default_value_t = 50)]
-    pub reruns: usize,
-    /// Folds of the leave-runs-out evaluation.
-    #[arg(long, default_value_t = 5)]
-    pub folds: usize,
-    /// Base seed.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Feature options (filter experiment).
-    #[command(flatten)]
-    pub feature: FeatureOpts,
-    /// The Markdown report to write (SVG plots go beside it).
-    #[arg(long)]
-    pub report: PathBuf,
 }
 
 /// The feature options shared by every command that computes features.

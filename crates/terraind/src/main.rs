@@ -4,11 +4,10 @@
 //! `run(config)`; only this function turns errors into an exit code
 //! (0 success, 1 runtime failure, 2 usage error from clap). Without a
 //! subcommand it runs the daemon, or with `--replay` a replay (the library
-//! `terraind` holds both).
+//! `terrain_daemon` holds both). The experiments and reports are `terrain-lab`.
 
 mod cli;
 mod commands;
-mod plots;
 mod progress;
 mod run;
 
@@ -26,7 +25,6 @@ fn main() -> ExitCode {
             commands::train::print_summary(&model, &outcome, &job.out);
             Ok(())
         }),
-        Some(cli::Command::Eval(a)) => commands::eval::run(a),
         None => run::run(args.run),
     };
     match result {
