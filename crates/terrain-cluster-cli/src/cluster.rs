@@ -17,7 +17,7 @@ use terrain_cluster::{
 };
 use terrain_dsp::ZScore;
 
-use crate::progress::Progress;
+use terrain_cli::Progress;
 
 /// Which model clusters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

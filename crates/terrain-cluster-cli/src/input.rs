@@ -15,7 +15,7 @@ use terrain_dsp::ImuReading;
 use terrain_eval::dataset::{Dataset, Labels, Recording, WindowSet, is_borealtc_dir, open};
 use terrain_log::{LogReader, ReadOptions, log_files};
 
-use crate::progress::Progress;
+use terrain_cli::Progress;
 
 fn is_mcap(p: &Path) -> bool {
     p.extension()

@@ -15,7 +15,6 @@
 mod cluster;
 mod input;
 mod output;
-mod progress;
 mod select;
 
 use std::path::PathBuf;
@@ -23,7 +22,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
-use terrain_dsp::{FeatureConfig, FeatureKind};
+use terrain_cli::FeatureOpts;
 
 /// Temporally coherent clustering of logged drives: windows of the same
 /// terrain land in the same cluster.
@@ -46,55 +45,6 @@ enum Command {
     /// Unsupervised feature selection (chapter 8): writes a feature file
     /// that `terraind` and `terrain-cluster` take with `--feature-config`.
     Select(select::SelectArgs),
-}
-
-/// Feature options, as in `terraind`: the flags, or a feature file written
-/// by `terrain-cluster select`.
-#[derive(Debug, Clone, Args)]
-pub struct FeatureOpts {
-    /// Feature configuration file (TOML, as `terrain-cluster select --out`
-    /// writes it); replaces the other feature flags.
-    #[arg(long, conflicts_with_all = ["channels", "features", "window", "hop", "sample_rate"])]
-    pub feature_config: Option<PathBuf>,
-    /// Channels, comma-separated (ax, ay, az, gx, gy, gz, amag) or `all`.
-    #[arg(long, default_value = "az")]
-    pub channels: String,
-    /// Descriptor per channel: das, lb, ld or le:M [default: lb; das for `select`].
-    #[arg(long)]
-    pub features: Option<String>,
-    /// Samples per window.
-    #[arg(long, default_value_t = 128)]
-    pub window: usize,
-    /// Samples between window starts.
-    #[arg(long, default_value_t = 100)]
-    pub hop: usize,
-    /// Nominal IMU sample rate, Hz.
-    #[arg(long, default_value_t = 100.0)]
-    pub sample_rate: f64,
-}
-
-impl FeatureOpts {
-    /// The validated feature configuration (LB when `--features` is not given).
-    pub fn config(&self) -> Result<FeatureConfig> {
-        self.config_or(FeatureKind::Lb)
-    }
-
-    /// The validated feature configuration, with `kind` when `--features`
-    /// is not given.
-    pub fn config_or(&self, kind: FeatureKind) -> Result<FeatureConfig> {
-        if let Some(path) = &self.feature_config {
-            return Ok(FeatureConfig::read_toml(path)?);
-        }
-        let features = self.features.clone().unwrap_or_else(|| kind.to_string());
-        FeatureConfig::from_names(
-            &self.channels,
-            &features,
-            self.window,
-            self.hop,
-            self.sample_rate,
-        )
-        .context("feature options (--channels, --features, --window, --hop, --sample-rate)")
-    }
 }
 
 #[derive(Debug, Args)]
@@ -183,7 +133,7 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
         }
         Some(k)
     };
-    let progress = progress::Progress::stderr();
+    let progress = terrain_cli::Progress::stderr();
     let data = input::load_with_progress(&a.input, a.topic.as_deref(), &progress)?;
     progress.phase("features");
     let set = terrain_eval::dataset::extract_windows(&data, &config)?;

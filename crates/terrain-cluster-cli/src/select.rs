@@ -24,7 +24,9 @@ use terrain_cluster::feature_selection::{
 };
 use terrain_dsp::{FeatureConfig, FeatureKind};
 
-use crate::{FeatureOpts, input};
+use terrain_cli::FeatureOpts;
+
+use crate::input;
 
 /// Arguments of `terrain-cluster select`.
 #[derive(Debug, Args)]

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
+pub use terrain_cli::FeatureOpts;
 
 /// Tells a ground vehicle which terrain it drives on from the vibration its IMU
 /// feels.
@@ -184,31 +185,6 @@ pub enum Command {
     /// Train a terrain model from labelled data (grouped CV grid search, filter
     /// selection, final fit) and write the model file.
     Train(TrainArgs),
-}
-
-/// The feature options shared by every command that computes features.
-#[derive(Debug, Clone, Args)]
-pub struct FeatureOpts {
-    /// Feature configuration file (TOML, as `terrain-cluster select --out`
-    /// writes it); replaces the other feature flags.
-    #[arg(long, conflicts_with_all = ["channels", "features", "window", "hop", "sample_rate"])]
-    pub feature_config: Option<PathBuf>,
-    /// Channels, comma-separated: ax, ay, az, gx, gy, gz, amag, or `all` (six axes).
-    #[arg(long, default_value = "az")]
-    pub channels: String,
-    /// Descriptor per channel: das (64-bin amplitude spectrum), lb (6-bin log
-    /// binning), ld (low-dimensional descriptor) or le:M (first M DAS bins).
-    #[arg(long, default_value = "lb")]
-    pub features: String,
-    /// Samples per window.
-    #[arg(long, default_value_t = 128)]
-    pub window: usize,
-    /// Samples between window starts.
-    #[arg(long, default_value_t = 100)]
-    pub hop: usize,
-    /// Nominal IMU sample rate, Hz.
-    #[arg(long, default_value_t = 100.0)]
-    pub sample_rate: f64,
 }
 
 /// Arguments of `terraind features`.

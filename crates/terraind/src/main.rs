@@ -8,7 +8,6 @@
 
 mod cli;
 mod commands;
-mod progress;
 mod run;
 
 use std::process::ExitCode;

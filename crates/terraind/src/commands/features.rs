@@ -17,7 +17,7 @@ use anyhow::{Context, Result};
 use terrain_dsp::FeatureConfig;
 use terrain_eval::dataset::{WindowSet, extract_windows, open};
 
-use crate::cli::{FeatureOpts, FeaturesArgs};
+use crate::cli::FeaturesArgs;
 
 /// A validated `features` invocation.
 #[derive(Debug, Clone)]
@@ -33,7 +33,7 @@ pub struct FeaturesJob {
 impl FeaturesJob {
     /// Validates the arguments.
     pub fn from_args(a: FeaturesArgs) -> Result<Self> {
-        let config = feature_config(&a.feature)?;
+        let config = a.feature.config()?;
         let out = (a.out.as_os_str() != "-").then_some(a.out);
         Ok(FeaturesJob {
             inputs: a.input,
@@ -41,16 +41,6 @@ impl FeaturesJob {
             out,
         })
     }
-}
-
-/// The validated feature configuration of the shared feature options: the
-/// feature file, or the flags.
-pub fn feature_config(a: &FeatureOpts) -> Result<FeatureConfig> {
-    if let Some(path) = &a.feature_config {
-        return Ok(FeatureConfig::read_toml(path)?);
-    }
-    FeatureConfig::from_names(&a.channels, &a.features, a.window, a.hop, a.sample_rate)
-        .context("feature options (--channels, --features, --window, --hop, --sample-rate)")
 }
 
 /// Reads the input, computes the features and writes the CSV.

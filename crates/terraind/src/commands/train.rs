@@ -13,9 +13,8 @@ use terrain_filter::model::{
 };
 use terrain_filter::training::{TrainOptions, TrainOutcome, train};
 
-use super::features::feature_config;
 use crate::cli::TrainArgs;
-use crate::progress::Progress;
+use terrain_cli::Progress;
 
 /// A validated `train` invocation.
 #[derive(Debug, Clone)]
@@ -44,7 +43,7 @@ impl TrainJob {
         }
         Ok(TrainJob {
             inputs: a.input,
-            config: feature_config(&a.feature)?,
+            config: a.feature.config()?,
             options,
             out: a.out,
         })
@@ -80,7 +79,7 @@ pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
         job.options.kind
     );
     let points = job.options.kind.grid(job.options.grid).len();
-    let bar = Progress::new((points * job.options.folds) as u64, "grid search");
+    let bar = Progress::bar((points * job.options.folds) as u64, "grid search");
     let outcome = train(&set, &job.options, &|done, _| bar.set(done as u64))?;
     bar.finish();
 

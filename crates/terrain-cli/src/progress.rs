@@ -1,14 +1,15 @@
-//! Progress of a clustering run on a terminal: one line per finished phase
-//! (reading, features, initialisation, GMM-EM, S̄, MRF-EM …) and a live line
-//! for the current one, drawn on stderr. Hidden unless stderr is a terminal,
-//! so pipes, logs and tests see only the summary and the errors.
+//! Progress on a terminal: one line per finished phase (reading, features,
+//! initialisation, GMM-EM, S̄, MRF-EM …) and a live line for the current one,
+//! or a bar of steps for a batch job (grid search, experiments), drawn on
+//! stderr. Hidden unless stderr is a terminal, so pipes, logs and tests see
+//! only the summary and the errors.
 
 use std::io::IsTerminal;
 use std::time::Duration;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-/// The progress display of one run (the style of terraind's batch bars).
+/// The progress display of one run.
 pub struct Progress(ProgressBar);
 
 impl Progress {
@@ -54,6 +55,23 @@ impl Progress {
         self.begin(what, "{prefix} {spinner} {msg} ({elapsed})", None);
     }
 
+    /// A bar of `len` steps labelled `what` on stderr (hidden unless stderr is
+    /// a terminal), for batch jobs that report a position with [`Progress::set`].
+    pub fn bar(len: u64, what: &str) -> Self {
+        let p = Progress::stderr();
+        p.begin(
+            what,
+            "{prefix} [{bar:40}] {pos}/{len} ({elapsed}, eta {eta})",
+            Some(len),
+        );
+        p
+    }
+
+    /// Sets the position of a bar.
+    pub fn set(&self, pos: u64) {
+        self.0.set_position(pos);
+    }
+
     /// Starts a phase of `len` items (files, recordings).
     pub fn items(&self, what: &str, len: u64) {
         self.begin(
@@ -77,8 +95,8 @@ impl Progress {
         );
     }
 
-    /// Observer of [`terrain_cluster::GmmEm::fit_observed`] and
-    /// [`terrain_cluster::MrfEm::fit_observed`]: iteration `t` recorded `objective`.
+    /// Observer of `terrain_cluster::GmmEm::fit_observed` and
+    /// `terrain_cluster::MrfEm::fit_observed`: iteration `t` recorded `objective`.
     pub fn iteration(&self, t: usize, objective: f64) {
         self.0.set_position(t as u64);
         self.0.set_message(format!("{objective:.6e}"));
@@ -150,6 +168,18 @@ mod tests {
         assert_eq!(p.0.position(), 1);
         p.phase("initialisation");
         assert_eq!(p.0.length(), None);
+        p.finish();
+    }
+
+    #[test]
+    fn a_bar_has_its_length_label_and_position() {
+        let p = Progress::bar(12, "grid search");
+        assert_eq!(
+            (p.0.prefix(), p.0.length()),
+            ("grid search".into(), Some(12))
+        );
+        p.set(5);
+        assert_eq!(p.0.position(), 5);
         p.finish();
     }
 }

@@ -1,0 +1,169 @@
+//! The feature flags every command that computes features takes, and their
+//! validated [`FeatureConfig`].
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use terrain_dsp::{Channel, DspError, FeatureConfig, FeatureKind};
+
+/// A `--channels` item: a channel, or `all` (the six raw axes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ChannelArg {
+    /// Longitudinal acceleration.
+    Ax,
+    /// Lateral acceleration.
+    Ay,
+    /// Vertical acceleration.
+    Az,
+    /// Roll rate (BorealTC's wx).
+    #[value(alias = "wx")]
+    Gx,
+    /// Pitch rate (BorealTC's wy).
+    #[value(alias = "wy")]
+    Gy,
+    /// Yaw rate (BorealTC's wz).
+    #[value(alias = "wz")]
+    Gz,
+    /// Acceleration magnitude.
+    Amag,
+    /// The six raw axes ax, ay, az, gx, gy, gz.
+    All,
+}
+
+/// The channels a `--channels` list names: `all` alone is the six axes, every
+/// other item is one channel, in the order given.
+pub fn channels_of(list: &[ChannelArg]) -> Result<Vec<Channel>> {
+    if list == [ChannelArg::All] {
+        return Ok(Channel::SIX_AXES.to_vec());
+    }
+    list.iter()
+        .map(|c| {
+            Ok(match c {
+                ChannelArg::Ax => Channel::Ax,
+                ChannelArg::Ay => Channel::Ay,
+                ChannelArg::Az => Channel::Az,
+                ChannelArg::Gx => Channel::Gx,
+                ChannelArg::Gy => Channel::Gy,
+                ChannelArg::Gz => Channel::Gz,
+                ChannelArg::Amag => Channel::Amag,
+                ChannelArg::All => bail!(
+                    "--channels: `all` stands for the six axes on its own; list {} channels instead",
+                    list.len()
+                ),
+            })
+        })
+        .collect()
+}
+
+/// `--features`: the per-channel descriptor. Not a closed set (`le:M` takes
+/// a count), so it is parsed by the library's `FromStr`.
+fn parse_features(s: &str) -> Result<FeatureKind, DspError> {
+    s.parse()
+}
+
+/// The feature options shared by every command that computes features: the
+/// flags, or a feature file written by `terrain-cluster select`.
+#[derive(Debug, Clone, Args)]
+pub struct FeatureOpts {
+    /// Feature configuration file (TOML, as `terrain-cluster select --out`
+    /// writes it); replaces the other feature flags.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["channels", "features", "window", "hop", "sample_rate"])]
+    pub feature_config: Option<PathBuf>,
+    /// Channels, comma-separated: ax, ay, az, gx, gy, gz (or wx, wy, wz), amag,
+    /// or `all` (the six axes).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "az")]
+    pub channels: Vec<ChannelArg>,
+    /// Descriptor per channel: das (64-bin amplitude spectrum), lb (6-bin log
+    /// binning), ld (low-dimensional descriptor) or le:M (first M DAS bins)
+    /// [default: lb; das for `terrain-cluster select` and `terrain-lab selection`].
+    #[arg(long, value_name = "KIND", value_parser = parse_features)]
+    pub features: Option<FeatureKind>,
+    /// Samples per window.
+    #[arg(long, default_value_t = 128)]
+    pub window: usize,
+    /// Samples between window starts.
+    #[arg(long, default_value_t = 100)]
+    pub hop: usize,
+    /// Nominal IMU sample rate, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    pub sample_rate: f64,
+}
+
+impl FeatureOpts {
+    /// The validated feature configuration (LB when `--features` is not given).
+    pub fn config(&self) -> Result<FeatureConfig> {
+        self.config_or(FeatureKind::Lb)
+    }
+
+    /// The validated feature configuration: the feature file, or the flags
+    /// with `kind` when `--features` is not given.
+    pub fn config_or(&self, kind: FeatureKind) -> Result<FeatureConfig> {
+        if let Some(path) = &self.feature_config {
+            return Ok(FeatureConfig::read_toml(path)?);
+        }
+        let c = FeatureConfig {
+            window: self.window,
+            hop: self.hop,
+            sample_rate_hz: self.sample_rate,
+            channels: channels_of(&self.channels)?,
+            features: self.features.unwrap_or(kind),
+            ..FeatureConfig::default()
+        };
+        c.validate()
+            .context("feature options (--channels, --features, --window, --hop, --sample-rate)")?;
+        Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        feature: FeatureOpts,
+    }
+
+    fn config(args: &[&str]) -> Result<FeatureConfig> {
+        let cli = Cli::try_parse_from(std::iter::once("t").chain(args.iter().copied()))?;
+        cli.feature.config()
+    }
+
+    #[test]
+    fn the_flags_give_what_the_library_parses_from_the_same_names() {
+        for (channels, features) in [
+            ("az", "lb"),
+            ("all", "lb"),
+            ("az,gz", "le:8"),
+            ("wx,amag", "das"),
+            ("ay", "ld"),
+        ] {
+            let got = config(&["--channels", channels, "--features", features]).unwrap();
+            let want = FeatureConfig::from_names(channels, features, 128, 100, 100.0).unwrap();
+            assert_eq!(got, want, "--channels {channels} --features {features}");
+        }
+        assert_eq!(
+            config(&[]).unwrap(),
+            FeatureConfig::from_names("az", "lb", 128, 100, 100.0).unwrap()
+        );
+    }
+
+    #[test]
+    fn bad_values_name_the_flag_and_the_value() {
+        let e = config(&["--channels", "az,bz"]).unwrap_err().to_string();
+        assert!(e.contains("--channels") && e.contains("bz"), "{e}");
+        let e = config(&["--channels", "az,all"]).unwrap_err().to_string();
+        assert!(e.contains("`all`") && e.contains("2 channels"), "{e}");
+        let e = config(&["--features", "le:x"]).unwrap_err().to_string();
+        assert!(e.contains("--features") && e.contains("le:x"), "{e}");
+        let e = config(&["--window", "127"]).unwrap_err();
+        assert!(format!("{e:#}").contains("window"), "{e:#}");
+        let e = config(&["--feature-config", "f.toml", "--channels", "az"])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cannot be used with"), "{e}");
+    }
+}

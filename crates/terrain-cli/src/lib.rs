@@ -1,0 +1,18 @@
+//! What the command lines `terraind`, `terrain-cluster` and `terrain-lab`
+//! share: the feature flags ([`FeatureOpts`] → `terrain_dsp::FeatureConfig`),
+//! the progress display on stderr ([`Progress`]) and the choice flags of the
+//! libraries as `clap::ValueEnum`s ([`choices`]), so that every binary spells
+//! and checks them the same way.
+//!
+//! Only binaries depend on this crate: it links clap, indicatif and anyhow,
+//! which no library of the workspace may. The choices of terrain-filter and
+//! terrain-cluster are behind the features `filter` and `cluster`.
+
+#![deny(missing_docs)]
+
+pub mod choices;
+mod feature_opts;
+mod progress;
+
+pub use feature_opts::{ChannelArg, FeatureOpts, channels_of};
+pub use progress::Progress;
