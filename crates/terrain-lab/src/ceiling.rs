@@ -1,4 +1,5 @@
-//! How far can Gaussian clustering of these features go? An in-sample
+//! `terrain-lab ceiling`: how far can Gaussian clustering of these features
+//! go? An in-sample
 //! supervised ceiling for the clustering experiment of
 //! `docs/results/clustering.md`.
 //!
@@ -12,25 +13,47 @@
 //! unsupervised objective prefers other structure than terrain.
 //!
 //! ```text
-//! cargo run --release -p terrain-cluster-cli --example clustering_ceiling -- \
-//!     ../shared/data/borealtc az 20 16
+//! cargo run --release -p terrain-lab -- ceiling --input ../shared/data/borealtc \
+//!     --channels az --reruns 20 --patch-len 16
 //! ```
 //!
-//! Arguments: BorealTC folder, channels (`az`, `all`, …), reruns, δ.
+//! The Markdown tables go to stdout; `docs/results/clustering-ceiling.md`
+//! holds them with their discussion.
 
-use anyhow::{Context, Result, bail};
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::{Args, ValueEnum};
 use rayon::prelude::*;
+use terrain_cli::{ChannelArg, channels_of};
 use terrain_cluster::{
     GaussianMixture, GmmEm, GmmEmParams, Init, InitParams, InitialModel, MrfEm, MrfEmParams,
     MrfLabels, NeighbourKernel, NeighbourSize, NeighbourSizeParams,
 };
 use terrain_dsp::log_space::argmax;
-use terrain_dsp::{DEFAULT_RIDGE, FeatureConfig, ZScore};
+use terrain_dsp::{DEFAULT_RIDGE, FeatureConfig, FeatureKind, ZScore};
 use terrain_eval::dataset::{extract_windows, open};
 use terrain_eval::metrics::{adjusted_mutual_information, hungarian_tpr};
 use terrain_eval::paths::{
     ArtificialPathParams, Construction, WindowPool, artificial_path, rerun_seeds,
 };
+
+/// Arguments of `terrain-lab ceiling`.
+#[derive(Debug, Args)]
+pub struct CeilingArgs {
+    /// A BorealTC folder (the full set: ../shared/data/borealtc).
+    #[arg(long, short)]
+    pub input: PathBuf,
+    /// Channels of the LB features, comma-separated, or `all` (the six axes).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "az")]
+    pub channels: Vec<ChannelArg>,
+    /// Random path reruns (seeds from 0).
+    #[arg(long, default_value_t = 50)]
+    pub reruns: usize,
+    /// Patch length δ (windows).
+    #[arg(long, default_value_t = 16)]
+    pub patch_len: usize,
+}
 
 const ROWS: [&str; 12] = [
     "GMM-EM (PCA-MRF init)",
@@ -120,15 +143,26 @@ fn one_path(x: &[f64], d: usize, truth: &[u32], k: usize, seed: u64) -> Result<V
     Ok(rows)
 }
 
-fn main() -> Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let [dir, channels, reruns, delta] = args.as_slice() else {
-        bail!("usage: clustering_ceiling BOREALTC_DIR CHANNELS RERUNS DELTA");
+/// Runs the ceiling on every path and prints the table.
+pub fn run(a: &CeilingArgs) -> Result<()> {
+    let (reruns, delta) = (a.reruns, a.patch_len);
+    // The channels as typed, for the table's heading.
+    let channels = a
+        .channels
+        .iter()
+        .filter_map(|c| c.to_possible_value().map(|v| v.get_name().to_owned()))
+        .collect::<Vec<_>>()
+        .join(",");
+    let config = FeatureConfig {
+        channels: channels_of(&a.channels)?,
+        features: FeatureKind::Lb,
+        window: 128,
+        hop: 100,
+        sample_rate_hz: 100.0,
+        ..FeatureConfig::default()
     };
-    let reruns: usize = reruns.parse().context("RERUNS")?;
-    let delta: usize = delta.parse().context("DELTA")?;
-    let config = FeatureConfig::from_names(channels, "lb", 128, 100, 100.0)?;
-    let data = open(&[dir.into()])?;
+    config.validate()?;
+    let data = open(std::slice::from_ref(&a.input))?;
     let set = extract_windows(&data, &config)?;
     let labels = set.labels()?;
     let k = set.class_names.len();

@@ -1,22 +1,46 @@
-//! `terraind eval --experiment classifiers`: every classifier × {DAS, LB} ×
+//! `terrain-lab classifiers`: every classifier × {DAS, LB} ×
 //! {az alone, six channels}, leave-runs-out (grouped k-fold by run)
 //! single-observation average per-class TPR, with training time, posterior
 //! time per window and model size (the dissertation's Tables 5.4–5.7), and the
 //! confusion matrix of the best configuration.
 
 use std::fmt::Write as _;
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use clap::Args;
+use terrain_cli::Progress;
+use terrain_cli::choices::{ClassifierItem, classifiers_of};
 use terrain_dsp::{Channel, FeatureConfig, FeatureKind};
-use terrain_eval::dataset::{Dataset, extract_windows};
+use terrain_eval::dataset::{Dataset, extract_windows, open};
 use terrain_eval::metrics::{ConfusionMatrix, average_tpr, per_class_tpr};
 use terrain_filter::PosteriorClassifier;
 use terrain_filter::model::{ClassifierKind, ClassifierParams};
 use terrain_filter::model_selection::grouped_k_fold;
 use terrain_filter::training::LabelledRows;
 
-use crate::progress::Progress;
+use crate::report::{report_head, write_report};
+
+/// Arguments of `terrain-lab classifiers`.
+#[derive(Debug, Args)]
+pub struct ClassifiersArgs {
+    /// A BorealTC folder (the full set for reports: ../shared/data/borealtc).
+    #[arg(long, short)]
+    pub input: PathBuf,
+    /// Classifiers, comma-separated, or `all` for every kind.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "svm")]
+    pub classifier: Vec<ClassifierItem>,
+    /// Folds of the leave-runs-out evaluation.
+    #[arg(long, default_value_t = 5)]
+    pub folds: usize,
+    /// Base seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The Markdown report to write.
+    #[arg(long)]
+    pub report: PathBuf,
+}
 
 /// One classifier on one feature configuration.
 pub struct Cell {
@@ -118,15 +142,17 @@ pub fn evaluate(
 }
 
 /// Runs the experiment and writes the report.
-pub fn run(
-    data: &Dataset,
-    kinds: &[ClassifierKind],
-    folds: usize,
-    seed: u64,
-    command: &str,
-) -> Result<String> {
+pub fn run(a: &ClassifiersArgs) -> Result<()> {
+    let kinds = classifiers_of(&a.classifier)?;
+    let data = open(std::slice::from_ref(&a.input))?;
+    let md = experiment(&data, &kinds, a.folds, a.seed)?;
+    write_report(&a.report, &md)
+}
+
+/// Evaluates every kind on every configuration and returns the report.
+fn experiment(data: &Dataset, kinds: &[ClassifierKind], folds: usize, seed: u64) -> Result<String> {
     let configs = configs();
-    let bar = Progress::new((configs.len() * kinds.len()) as u64, "classifiers");
+    let bar = Progress::bar((configs.len() * kinds.len()) as u64, "classifiers");
     let mut cells: Vec<Vec<Cell>> = vec![];
     for kind in kinds {
         let mut row = vec![];
@@ -141,13 +167,11 @@ pub fn run(
     }
     bar.finish();
 
-    let mut md = String::new();
+    let mut md = report_head("Classifiers on BorealTC, runs held out");
     let header: Vec<&str> = configs.iter().map(|c| c.0.as_str()).collect();
-    let _ = writeln!(md, "# Classifiers on BorealTC, runs held out\n");
     let _ = writeln!(
         md,
-        "Regenerate with:\n\n```\n{command}\n```\n\n\
-         Leave-runs-out: {folds}-fold grouped cross-validation with whole runs as groups \
+        "Leave-runs-out: {folds}-fold grouped cross-validation with whole runs as groups \
          (seed {seed}); the z-score normaliser is fitted on each fold's training runs. \
          Single-observation average per-class TPR (eq. 2.1) of the pooled out-of-fold \
          predictions over {} windows of {} runs. Every classifier runs with its documented \

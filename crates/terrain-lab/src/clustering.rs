@@ -1,14 +1,9 @@
-//! `terrain-cluster eval`: the dissertation's experiments on BorealTC paths →
-//! Markdown reports with SVG plots. `--experiment` picks one:
+//! `terrain-lab clustering`: Tables 6.1–6.4 and 7.1–7.2 of the dissertation,
+//! TPR against patch length for GMM and MRF, on BorealTC paths; and what the
+//! three experiments on artificial paths share (`clustering`, `selection`,
+//! `k`): their options ([`PathArgs`]) and the paths ([`path_of`]).
 //!
-//! - `clustering` (default): Tables 6.1–6.4 and 7.1–7.2, TPR against patch
-//!   length for GMM and MRF (this file);
-//! - `selection`: Table 8.1, feature selection to 6 features
-//!   (`eval_selection.rs`);
-//! - `k`: Tables 9.1–9.4, k estimation with ARI/AMI before and after purity
-//!   aggregation and Split per terrain (`eval_k.rs`).
-//!
-//! In the clustering experiment every rerun builds an artificial path over all BorealTC windows (patches of
+//! Every rerun builds an artificial path over all BorealTC windows (patches of
 //! δ consecutive windows of one run, one patch per class per round, A7/A8),
 //! z-scores the path, and clusters it with k = 5 known: GMM-EM and MRF-EM from
 //! the same initial model, MRF-EM with the estimated S̄ and with fixed S, and
@@ -19,10 +14,10 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
-use plotters::prelude::*;
 use rayon::prelude::*;
+use terrain_cli::FeatureOpts;
 use terrain_cluster::{
     GmmEm, GmmEmParams, Init, InitParams, InitialModel, MrfEm, MrfEmParams, NeighbourSize,
     NeighbourSizeParams,
@@ -34,72 +29,35 @@ use terrain_eval::paths::{
     ArtificialPathParams, Construction, WindowPool, artificial_path, rerun_seeds,
 };
 
-use crate::FeatureOpts;
+use crate::plots::{BLUE, RED, Series, line_chart};
+use crate::report::{create_parent, report_head, write_report};
 
-#[path = "eval_k.rs"]
-mod k_estimation;
-#[path = "eval_selection.rs"]
-mod selection;
-
-/// The experiments of `terrain-cluster eval`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Experiment {
-    /// GMM vs MRF and the initialisations (Tables 6.1–6.4, 7.1–7.2).
-    Clustering,
-    /// Feature selection to 6 features (Table 8.1).
-    Selection,
-    /// k estimation (Tables 9.1–9.4).
-    K,
-}
-
-/// Arguments of `terrain-cluster eval`.
+/// The options of every experiment on artificial BorealTC paths.
 #[derive(Debug, Args)]
-pub struct EvalArgs {
-    /// Which experiment to run.
-    #[arg(long, value_enum, default_value_t = Experiment::Clustering)]
-    experiment: Experiment,
+pub struct PathArgs {
     /// A BorealTC folder (the full set: ../shared/data/borealtc).
     #[arg(long, short)]
-    input: PathBuf,
+    pub input: PathBuf,
     /// Random path reruns per setting.
     #[arg(long, default_value_t = 50)]
-    reruns: usize,
+    pub reruns: usize,
     /// Base seed.
     #[arg(long, default_value_t = 0)]
-    seed: u64,
+    pub seed: u64,
+    /// Feature options.
     #[command(flatten)]
-    feature: FeatureOpts,
+    pub feature: FeatureOpts,
     /// The Markdown report (the SVG plot goes beside it).
     #[arg(long)]
-    report: PathBuf,
-    /// Patch length δ of the selection and k experiments (windows).
-    #[arg(long, default_value_t = 16)]
-    patch_len: usize,
-    /// Keep only the first N windows of every path (whole patches), to bound
-    /// the cost of the selection and k experiments; the report says so.
-    #[arg(long)]
-    max_path_windows: Option<usize>,
-    /// Selection experiment: the methods, comma-separated (mi-backward-R for R
-    /// in 1, 2, 4, 8, 56; j-sse, j-ll, j-mrf, j-cost, j-nip, j-mi;
-    /// posterior-kl; le, ld, lb, pca, mi-binning, pca-mi, pca-mi-binning)
-    /// [default: all].
-    #[arg(long)]
-    selection_methods: Option<String>,
-    /// Selection experiment: reruns of the six forward wrappers (the first N
-    /// seeds) [default: --reruns].
-    #[arg(long)]
-    wrapper_reruns: Option<usize>,
-    /// k experiment: the methods, comma-separated (bic, xmeans, gmeans,
-    /// pgmeans, consensus-ari, consensus-ami) [default: all].
-    #[arg(long)]
-    k_methods: Option<String>,
-    /// k experiment: largest candidate k.
-    #[arg(long, default_value_t = 10)]
-    k_max: usize,
-    /// k experiment: reruns of the consensus methods (the first N seeds)
-    /// [default: --reruns].
-    #[arg(long)]
-    consensus_reruns: Option<usize>,
+    pub report: PathBuf,
+}
+
+/// Arguments of `terrain-lab clustering`.
+#[derive(Debug, Args)]
+pub struct ClusteringArgs {
+    /// Input, reruns, seed, features and report.
+    #[command(flatten)]
+    pub paths: PathArgs,
 }
 
 const PATCHES: [usize; 6] = [1, 2, 4, 8, 16, 32];
@@ -212,17 +170,10 @@ fn mean(v: &[Scores]) -> Scores {
     m
 }
 
-/// Runs the chosen experiment and writes its report.
-pub fn run(a: EvalArgs) -> Result<()> {
-    match a.experiment {
-        Experiment::Clustering => run_clustering(a),
-        Experiment::Selection => selection::run(&a),
-        Experiment::K => k_estimation::run(&a),
-    }
-}
-
-/// The clustering experiment (Tables 6.1–6.4 and 7.1–7.2).
-fn run_clustering(a: EvalArgs) -> Result<()> {
+/// The clustering experiment (Tables 6.1–6.4 and 7.1–7.2): runs it and
+/// writes the report with its plot.
+pub fn run(a: &ClusteringArgs) -> Result<()> {
+    let a = &a.paths;
     let config = a.feature.config()?;
     let data = open(std::slice::from_ref(&a.input))?;
     let set = extract_windows(&data, &config)?;
@@ -253,7 +204,7 @@ fn run_clustering(a: EvalArgs) -> Result<()> {
             }
         }
         eprintln!(
-            "terrain-cluster eval: patches of {delta}: {} paths, {} failed",
+            "terrain-lab clustering: patches of {delta}: {} paths, {} failed",
             ok.len(),
             failed.len()
         );
@@ -356,9 +307,7 @@ fn run_clustering(a: EvalArgs) -> Result<()> {
              oracle on the same paths).\n"
         );
     }
-    if let Some(dir) = a.report.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
+    create_parent(&a.report)?;
     let svg = a.report.with_extension("svg");
     plot(&svg, &rows)?;
     let _ = writeln!(
@@ -367,9 +316,7 @@ fn run_clustering(a: EvalArgs) -> Result<()> {
         svg.file_name()
             .map_or(String::new(), |f| f.to_string_lossy().into_owned())
     );
-    std::fs::write(&a.report, md).with_context(|| format!("writing {}", a.report.display()))?;
-    println!("report written to {}", a.report.display());
-    Ok(())
+    write_report(&a.report, &md)
 }
 
 /// One patch length's results: δ, mean scores, paths used, errors of the failed ones.
@@ -381,65 +328,36 @@ fn plot(path: &Path, rows: &[PatchRow]) -> Result<()> {
         .filter(|r| r.2 > 0)
         .map(|r| (r.0, &r.1))
         .collect();
-    let err = |e: &dyn std::fmt::Display| anyhow::anyhow!("plot {}: {e}", path.display());
-    let root = SVGBackend::new(path, (760, 460)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption("Hungarian TPR against patch length", ("sans-serif", 18))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(-0.3f64..5.3f64, 0f64..1f64)
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc("patch length δ (windows)")
-        .y_desc("TPR")
-        .x_label_formatter(&|x| format!("{}", 2f64.powf(*x).round()))
-        .draw()
-        .map_err(|e| err(&e))?;
-    type Line<'a> = (&'a str, RGBColor, Vec<(f64, f64)>);
-    let series: [Line<'_>; 2] = [
-        (
-            "GMM-EM",
-            RGBColor(31, 119, 180),
-            rows.iter()
-                .map(|(d, s)| ((*d as f64).log2(), s.gmm.0))
+    let series = [
+        Series {
+            label: "GMM-EM".into(),
+            points: rows.iter().map(|(d, s)| (*d as f64, s.gmm.0)).collect(),
+            colour: Some(BLUE),
+        },
+        Series {
+            label: "MRF-EM (S̄)".into(),
+            points: rows
+                .iter()
+                .map(|(d, s)| (*d as f64, s.mrf_auto.0))
                 .collect(),
-        ),
-        (
-            "MRF-EM (S̄)",
-            RGBColor(214, 39, 40),
-            rows.iter()
-                .map(|(d, s)| ((*d as f64).log2(), s.mrf_auto.0))
-                .collect(),
-        ),
+            colour: Some(RED),
+        },
     ];
-    for (label, c, pts) in series {
-        chart
-            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
-            .map_err(|e| err(&e))?
-            .label(label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
-        chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))
-            .map_err(|e| err(&e))?;
-    }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+    line_chart(
+        path,
+        "Hungarian TPR against patch length",
+        "patch length δ (windows)",
+        "TPR",
+        (0.0, 1.0),
+        true,
+        &series,
+    )
 }
 
 /// The windows (pool indices) and truth labels of the artificial path of
 /// `seed` with patches of `patch_len` (A7, A8, rounds), cut to the first
 /// `max_windows` windows in whole patches if given.
-fn path_of(
+pub fn path_of(
     pool: &WindowPool<'_>,
     patch_len: usize,
     seed: u64,
@@ -463,63 +381,8 @@ fn path_of(
 }
 
 /// Rows `rows` of the row-major matrix `x` of width `d`, in that order.
-fn gather_rows(x: &[f64], d: usize, rows: &[usize]) -> Vec<f64> {
+pub fn gather_rows(x: &[f64], d: usize, rows: &[usize]) -> Vec<f64> {
     rows.iter()
         .flat_map(|&r| x[r * d..(r + 1) * d].iter().copied())
         .collect()
-}
-
-/// Mean and (sample) standard deviation; sd 0 for fewer than 2 values.
-fn mean_sd(v: &[f64]) -> (f64, f64) {
-    let n = v.len();
-    if n == 0 {
-        return (f64::NAN, f64::NAN);
-    }
-    let m = v.iter().sum::<f64>() / n as f64;
-    if n < 2 {
-        return (m, 0.0);
-    }
-    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1) as f64;
-    (m, var.sqrt())
-}
-
-/// Writes the report, creating its folder.
-fn write_report(path: &Path, md: &str) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
-    std::fs::write(path, md).with_context(|| format!("writing {}", path.display()))?;
-    println!("report written to {}", path.display());
-    Ok(())
-}
-
-/// The title line and the command that regenerates the report, as every
-/// report of `terrain-cluster eval` starts.
-fn report_head(title: &str) -> String {
-    format!(
-        "# {title}\n\nRegenerate with:\n\n```\n{}\n```\n\n",
-        command_line()
-    )
-}
-
-/// The sentence that says a report's paths were cut (`--max-path-windows`),
-/// or nothing.
-fn subsample_note(path_len: usize, max_path_windows: Option<usize>) -> String {
-    match max_path_windows {
-        Some(m) => format!(
-            " **Subsampled:** every path is cut to its first {path_len} windows (--max-path-windows {m})."
-        ),
-        None => String::new(),
-    }
-}
-
-/// The command that regenerates a report: this run's arguments behind
-/// `cargo run --release`, so the line works from the workspace root whatever
-/// target folder the binary was built in.
-fn command_line() -> String {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    format!(
-        "cargo run --release -p terrain-cluster-cli -- {}",
-        args.join(" ")
-    )
 }

@@ -1,4 +1,4 @@
-//! `terraind eval --experiment filter`: the dissertation's Tables 4.3, 4.4 and
+//! `terrain-lab filter`: the dissertation's Tables 4.3, 4.4 and
 //! 5.5 on BorealTC with runs held out — single-observation vs filtered TPR per
 //! travel distance (patches of 2..32 windows) and per scheme (static, w =
 //! 2..32, adaptive), and the mean adaptive window size per distance, per
@@ -14,12 +14,15 @@
 //! threshold choice.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use clap::{Args, ValueEnum};
+use terrain_cli::choices::{ClassifierItem, classifiers_of};
+use terrain_cli::{FeatureOpts, Progress};
 use terrain_dsp::FeatureConfig;
 use terrain_dsp::log_space::argmax;
-use terrain_eval::dataset::{Dataset, extract_windows};
+use terrain_eval::dataset::{Dataset, extract_windows, open};
 use terrain_eval::metrics::average_tpr;
 use terrain_eval::paths::{
     ArtificialPathParams, Construction, Dwell, MixedTimeline, NaturalPathParams, Path as EvalPath,
@@ -34,13 +37,42 @@ use terrain_filter::model_selection::grouped_k_fold;
 use terrain_filter::training::LabelledRows;
 
 use crate::plots::{Series, class_timeline, line_chart};
-use crate::progress::Progress;
+use crate::report::{create_parent, report_head, write_report};
+
+/// Arguments of `terrain-lab filter`.
+#[derive(Debug, Args)]
+pub struct FilterArgs {
+    /// A BorealTC folder (the full set for reports: ../shared/data/borealtc).
+    #[arg(long, short)]
+    pub input: PathBuf,
+    /// Classifiers, comma-separated, or `all` for every kind.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "svm")]
+    pub classifier: Vec<ClassifierItem>,
+    /// Which evaluation paths.
+    #[arg(long, value_enum, default_value_t = Paths::Artificial)]
+    pub paths: Paths,
+    /// Random reruns per path setting.
+    #[arg(long, default_value_t = 50)]
+    pub reruns: usize,
+    /// Folds of the leave-runs-out evaluation.
+    #[arg(long, default_value_t = 5)]
+    pub folds: usize,
+    /// Base seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Feature options.
+    #[command(flatten)]
+    pub feature: FeatureOpts,
+    /// The Markdown report to write (SVG plots go beside it).
+    #[arg(long)]
+    pub report: PathBuf,
+}
 
 /// The travel distances of Tables 4.3/4.4, as patch lengths in windows.
 pub const PATCH_LENS: [usize; 5] = [2, 4, 8, 16, 32];
 
 /// Which evaluation paths.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Paths {
     /// Constant patch lengths 2..32.
     Artificial,
@@ -205,10 +237,22 @@ fn run_path(
     })
 }
 
-/// Runs the experiment for each classifier and writes the report and plots
-/// beside `report`.
+/// Runs the experiment and writes its report with the plots beside it.
+pub fn run(a: &FilterArgs) -> Result<()> {
+    let kinds = classifiers_of(&a.classifier)?;
+    let config = a.feature.config()?;
+    let data = open(std::slice::from_ref(&a.input))?;
+    create_parent(&a.report)?;
+    let md = experiment(
+        &data, &a.input, &config, &kinds, a.paths, a.reruns, a.folds, a.seed, &a.report,
+    )?;
+    write_report(&a.report, &md)
+}
+
+/// Runs the experiment for each classifier, writes the plots beside
+/// `report` and returns the report.
 #[allow(clippy::too_many_arguments)]
-pub fn run(
+fn experiment(
     data: &Dataset,
     input: &Path,
     config: &FeatureConfig,
@@ -218,7 +262,6 @@ pub fn run(
     n_folds: usize,
     seed: u64,
     report: &Path,
-    command: &str,
 ) -> Result<String> {
     let k = data.class_names.len();
     let dir = report.parent().unwrap_or(Path::new("."));
@@ -241,15 +284,10 @@ pub fn run(
         .iter()
         .map(|s| scheme_name(*s))
         .collect();
-    let mut md = String::new();
+    let mut md = report_head("Temporally coherent filtering on BorealTC, runs held out");
     let _ = writeln!(
         md,
-        "# Temporally coherent filtering on BorealTC, runs held out\n"
-    );
-    let _ = writeln!(
-        md,
-        "Regenerate with:\n\n```\n{command}\n```\n\n\
-         Features: {} of channels {}. Protocol: {n_folds}-fold grouped CV by run (seed {seed}); \
+        "Features: {} of channels {}. Protocol: {n_folds}-fold grouped CV by run (seed {seed}); \
          per fold, the training runs are split 2/3 : 1/3 per class by runs, the classifier \
          fitted on 2/3 gives the posteriors on which each scheme's MSPRT threshold is chosen \
          (grid 0.51..0.96, estimation paths with patches 2..32), and the classifier fitted on \
@@ -261,7 +299,7 @@ pub fn run(
         config.features,
         config.channel_list()
     );
-    let bar = Progress::new((kinds.len() * settings.len()) as u64, "filter experiment");
+    let bar = Progress::bar((kinds.len() * settings.len()) as u64, "filter experiment");
     let mut done = 0;
     for &kind in kinds {
         let (labels, runs, folds) = folds_for(data, config, kind, n_folds, seed)
@@ -353,6 +391,7 @@ pub fn run(
                         .iter()
                         .map(|r| (r.patch_len.unwrap_or(1) as f64, r.single))
                         .collect(),
+                    colour: None,
                 },
                 Series {
                     label: "static".into(),
@@ -360,6 +399,7 @@ pub fn run(
                         .iter()
                         .map(|r| (r.patch_len.unwrap_or(1) as f64, r.filtered[idx("static")]))
                         .collect(),
+                    colour: None,
                 },
                 Series {
                     label: "w=8".into(),
@@ -367,6 +407,7 @@ pub fn run(
                         .iter()
                         .map(|r| (r.patch_len.unwrap_or(1) as f64, r.filtered[idx("w=8")]))
                         .collect(),
+                    colour: None,
                 },
                 Series {
                     label: "adaptive".into(),
@@ -374,6 +415,7 @@ pub fn run(
                         .iter()
                         .map(|r| (r.patch_len.unwrap_or(1) as f64, r.filtered[idx("adaptive")]))
                         .collect(),
+                    colour: None,
                 },
             ];
             let svg = dir.join(format!("{stem}_{kind}_tpr.svg"));

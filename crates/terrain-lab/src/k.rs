@@ -1,4 +1,4 @@
-//! `terrain-cluster eval --experiment k`: Tables 9.1–9.4 of the dissertation
+//! `terrain-lab k`: Tables 9.1–9.4 of the dissertation
 //! (estimating the number of terrains) on BorealTC paths.
 //!
 //! Every rerun builds an artificial path (patches of δ consecutive windows of
@@ -20,8 +20,9 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use plotters::prelude::*;
+use clap::Args;
 use rayon::prelude::*;
+use terrain_cli::choices::KMethodArg;
 use terrain_cluster::feature_selection::{
     ClusteringPipeline, PipelineParams, SpectralData, SpectralWindows,
 };
@@ -35,8 +36,35 @@ use terrain_eval::metrics::{
 };
 use terrain_eval::paths::{WindowPool, rerun_seeds};
 
-use super::selection::load_average;
-use super::{EvalArgs, gather_rows, mean_sd, path_of, report_head, subsample_note, write_report};
+use crate::clustering::{PathArgs, gather_rows, path_of};
+use crate::plots::{Panel, score_panels};
+use crate::report::{
+    create_parent, load_average, mean_sd, report_head, subsample_note, write_report,
+};
+
+/// Arguments of `terrain-lab k`.
+#[derive(Debug, Args)]
+pub struct KArgs {
+    /// Input, reruns, seed, features and report.
+    #[command(flatten)]
+    pub paths: PathArgs,
+    /// Patch length δ (windows).
+    #[arg(long, default_value_t = 16)]
+    pub patch_len: usize,
+    /// Keep only the first N windows of every path (whole patches), to bound
+    /// the cost; the report says so.
+    #[arg(long)]
+    pub max_path_windows: Option<usize>,
+    /// The methods, comma-separated [default: all].
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub k_methods: Vec<KMethodArg>,
+    /// Largest candidate k.
+    #[arg(long, default_value_t = 10)]
+    pub k_max: usize,
+    /// Reruns of the consensus methods (the first N seeds) [default: --reruns].
+    #[arg(long)]
+    pub consensus_reruns: Option<usize>,
+}
 
 /// The outcome of one method on one path.
 #[derive(Debug, Clone)]
@@ -78,21 +106,19 @@ enum Job {
     Consensus,
 }
 
-fn parse_methods(list: Option<&str>) -> Result<Vec<KMethod>> {
-    let Some(list) = list else {
-        return Ok(KMethod::ALL.to_vec());
-    };
-    let mut out = vec![];
-    for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let m = KMethod::from_name(name).with_context(|| format!("--k-methods {name}"))?;
-        if !out.contains(&m) {
-            out.push(m);
+/// The methods of a `--k-methods` list, each once, in the order given;
+/// every method when the list is empty.
+fn methods_of(list: &[KMethodArg]) -> Vec<KMethod> {
+    if list.is_empty() {
+        return KMethod::ALL.to_vec();
+    }
+    let mut out: Vec<KMethod> = vec![];
+    for &m in list {
+        if !out.contains(&m.into()) {
+            out.push(m.into());
         }
     }
-    if out.is_empty() {
-        bail!("--k-methods: no method given");
-    }
-    Ok(out)
+    out
 }
 
 /// argmax, ties to the smaller k, ignoring non-finite scores (failed candidates).
@@ -245,15 +271,15 @@ impl Row {
 }
 
 /// Runs the k experiment and writes the report and the plot.
-pub fn run(a: &EvalArgs) -> Result<()> {
+pub fn run(a: &KArgs) -> Result<()> {
     let wall = Instant::now();
     let load = load_average();
-    let methods = parse_methods(a.k_methods.as_deref())?;
+    let methods = methods_of(&a.k_methods);
     if a.k_max < 2 {
         bail!("--k-max {}: must be at least 2", a.k_max);
     }
-    let config = a.feature.config()?;
-    let data = open(std::slice::from_ref(&a.input))?;
+    let config = a.paths.feature.config()?;
+    let data = open(std::slice::from_ref(&a.paths.input))?;
     let set = extract_windows(&data, &config)?;
     let with_consensus = methods.iter().any(|m| m.needs_spectra());
     let spectra = if with_consensus {
@@ -274,9 +300,9 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     let all: Vec<usize> = (0..set.len()).collect();
     let pool = WindowPool::new(&labels, &set.run, &all)?;
     let d = set.dim();
-    let reruns = a.reruns.max(1);
+    let reruns = a.paths.reruns.max(1);
     let consensus_reruns = a.consensus_reruns.unwrap_or(reruns).min(reruns);
-    let seeds = rerun_seeds(a.seed, reruns);
+    let seeds = rerun_seeds(a.paths.seed, reruns);
     let (das_bins, das_cols, win_cols) = spectra.as_ref().map_or((0, 0, 0), |s| {
         let c = config.channels.len();
         (s.das_bins, s.das_bins * c, s.window * c)
@@ -314,7 +340,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         jobs.extend((0..reruns).map(|r| (Job::Single(m), r)));
     }
     eprintln!(
-        "terrain-cluster eval: k estimation on {} windows ({path_len} per path, δ = {}), {} jobs",
+        "terrain-lab k: k estimation on {} windows ({path_len} per path, δ = {}), {} jobs",
         set.len(),
         a.patch_len,
         jobs.len()
@@ -398,10 +424,8 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         consensus_reruns,
         set.len(),
     )?;
-    let svg = a.report.with_extension("svg");
-    if let Some(dir) = svg.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
+    let svg = a.paths.report.with_extension("svg");
+    create_parent(&svg)?;
     plot(&svg, &first_path, classes, a.k_max, seeds[0])?;
     let md = format!(
         "{md}![Score against k for every method on the path of seed {}]({})\n\nWall time: {:.1} min \
@@ -411,12 +435,12 @@ pub fn run(a: &EvalArgs) -> Result<()> {
             .map_or(String::new(), |f| f.to_string_lossy().into_owned()),
         wall.elapsed().as_secs_f64() / 60.0
     );
-    write_report(&a.report, &md)
+    write_report(&a.paths.report, &md)
 }
 
 #[allow(clippy::too_many_arguments)]
 fn report(
-    a: &EvalArgs,
+    a: &KArgs,
     class_names: &[String],
     rows: &[Row],
     k: usize,
@@ -425,7 +449,7 @@ fn report(
     consensus_reruns: usize,
     windows: usize,
 ) -> Result<String> {
-    let config = a.feature.config()?;
+    let config = a.paths.feature.config()?;
     let mut md = String::new();
     md.push_str(&report_head(
         "Estimating the number of terrains on BorealTC paths (Tables 9.1–9.4)",
@@ -452,7 +476,7 @@ fn report(
         a.patch_len,
         class_names.join(", "),
         a.k_max,
-        a.seed
+        a.paths.seed
     );
 
     let header: Vec<&str> = rows.iter().map(|r| r.method.name()).collect();
@@ -655,77 +679,19 @@ fn score_name(m: KMethod) -> &'static str {
 /// One panel per method: its score against k on one path, the true k as a
 /// dashed line and k̂ as a filled marker.
 fn plot(path: &Path, series: &[ScoreCurve], k_true: usize, k_max: usize, seed: u64) -> Result<()> {
-    let err = |e: &dyn std::fmt::Display| anyhow::anyhow!("plot {}: {e}", path.display());
-    let cols = 2usize;
-    let panels = series.len().max(1);
-    let grid_rows = panels.div_ceil(cols);
-    let root = SVGBackend::new(path, (900, 40 + 260 * grid_rows as u32)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let root = root
-        .titled(
-            &format!("Score against k on the path of seed {seed} (true k = {k_true}; ● = k̂)"),
-            ("sans-serif", 18),
-        )
-        .map_err(|e| err(&e))?;
-    let areas = root.split_evenly((grid_rows, cols));
-    let blue = RGBColor(31, 119, 180);
-    let red = RGBColor(214, 39, 40);
-    for ((method, scores, k_hat), area) in series.iter().zip(areas.iter()) {
-        let pts: Vec<(f64, f64)> = scores
-            .iter()
-            .filter(|(_, s)| s.is_finite())
-            .map(|&(k, s)| (k as f64, s))
-            .collect();
-        let (lo, hi) = pts
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                (lo.min(p.1), hi.max(p.1))
-            });
-        let (lo, hi) = if lo.is_finite() && hi > lo {
-            let pad = 0.08 * (hi - lo);
-            (lo - pad, hi + pad)
-        } else if lo.is_finite() {
-            (lo - 1.0, lo + 1.0)
-        } else {
-            (0.0, 1.0)
-        };
-        let mut chart = ChartBuilder::on(area)
-            .caption(score_name(*method), ("sans-serif", 14))
-            .margin(8)
-            .x_label_area_size(28)
-            .y_label_area_size(62)
-            .build_cartesian_2d(0.5f64..(k_max as f64 + 0.5), lo..hi)
-            .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc("k")
-            .x_labels(k_max)
-            .x_label_formatter(&|x| format!("{x:.0}"))
-            .y_label_formatter(&|y| format!("{y:.3e}"))
-            .draw()
-            .map_err(|e| err(&e))?;
-        // The true k, dashed.
-        let kt = k_true as f64;
-        let steps = 24;
-        chart
-            .draw_series((0..steps).step_by(2).map(|i| {
-                let y0 = lo + (hi - lo) * i as f64 / steps as f64;
-                let y1 = lo + (hi - lo) * (i + 1) as f64 / steps as f64;
-                PathElement::new(vec![(kt, y0), (kt, y1)], BLACK.mix(0.6))
-            }))
-            .map_err(|e| err(&e))?;
-        chart
-            .draw_series(LineSeries::new(pts.clone(), blue.stroke_width(2)))
-            .map_err(|e| err(&e))?;
-        chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, blue.filled())))
-            .map_err(|e| err(&e))?;
-        if let Some(&p) = pts.iter().rev().find(|p| p.0 == *k_hat as f64) {
-            chart
-                .draw_series(std::iter::once(Circle::new(p, 6, red.filled())))
-                .map_err(|e| err(&e))?;
-        }
-    }
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+    let panels: Vec<Panel> = series
+        .iter()
+        .map(|(method, scores, k_hat)| Panel {
+            caption: score_name(*method).to_owned(),
+            scores: scores.clone(),
+            chosen: *k_hat,
+        })
+        .collect();
+    score_panels(
+        path,
+        &format!("Score against k on the path of seed {seed} (true k = {k_true}; ● = k̂)"),
+        k_true,
+        k_max,
+        &panels,
+    )
 }

@@ -1,5 +1,6 @@
-//! SVG plots for the reports (plotters' SVG backend: no fonts or system
-//! libraries needed).
+//! The SVG plots of every report, in one place (plotters' SVG backend: no
+//! fonts or system libraries needed): line charts against travel distance or
+//! patch length, class timelines, and score-against-k panels.
 
 use std::path::Path;
 
@@ -12,7 +13,14 @@ pub struct Series {
     pub label: String,
     /// Points (x, y).
     pub points: Vec<(f64, f64)>,
+    /// Colour; `None` takes the series' place in the palette.
+    pub colour: Option<RGBColor>,
 }
+
+/// The palette's blue, its first colour.
+pub const BLUE: RGBColor = COLOURS[0];
+/// The palette's red.
+pub const RED: RGBColor = COLOURS[3];
 
 const COLOURS: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
@@ -69,7 +77,7 @@ pub fn line_chart(
         .draw()
         .map_err(|e| err(&e))?;
     for (i, s) in series.iter().enumerate() {
-        let c = COLOURS[i % COLOURS.len()];
+        let c = s.colour.unwrap_or(COLOURS[i % COLOURS.len()]);
         let pts: Vec<(f64, f64)> = s.points.iter().map(|&(x, y)| (tx(x), y)).collect();
         chart
             .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
@@ -148,6 +156,95 @@ pub fn class_timeline(
         .border_style(BLACK)
         .draw()
         .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// One panel of [`score_panels`]: a score against k.
+pub struct Panel {
+    /// Panel title.
+    pub caption: String,
+    /// (k, score) of every candidate; non-finite scores are left out.
+    pub scores: Vec<(usize, f64)>,
+    /// The chosen k, drawn as a filled red marker.
+    pub chosen: usize,
+}
+
+/// One panel per entry in a grid of two columns: its score against k (1 to
+/// `k_max`), the true k as a dashed line and the chosen k as a red marker.
+pub fn score_panels(
+    path: &Path,
+    title: &str,
+    k_true: usize,
+    k_max: usize,
+    panels: &[Panel],
+) -> Result<()> {
+    let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
+    let cols = 2usize;
+    let grid_rows = panels.len().max(1).div_ceil(cols);
+    let root = SVGBackend::new(path, (900, 40 + 260 * grid_rows as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let root = root
+        .titled(title, ("sans-serif", 18))
+        .map_err(|e| err(&e))?;
+    let areas = root.split_evenly((grid_rows, cols));
+    for (panel, area) in panels.iter().zip(areas.iter()) {
+        let pts: Vec<(f64, f64)> = panel
+            .scores
+            .iter()
+            .filter(|(_, s)| s.is_finite())
+            .map(|&(k, s)| (k as f64, s))
+            .collect();
+        let (lo, hi) = pts
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.1), hi.max(p.1))
+            });
+        let (lo, hi) = if lo.is_finite() && hi > lo {
+            let pad = 0.08 * (hi - lo);
+            (lo - pad, hi + pad)
+        } else if lo.is_finite() {
+            (lo - 1.0, lo + 1.0)
+        } else {
+            (0.0, 1.0)
+        };
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.caption, ("sans-serif", 14))
+            .margin(8)
+            .x_label_area_size(28)
+            .y_label_area_size(62)
+            .build_cartesian_2d(0.5f64..(k_max as f64 + 0.5), lo..hi)
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("k")
+            .x_labels(k_max)
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .y_label_formatter(&|y| format!("{y:.3e}"))
+            .draw()
+            .map_err(|e| err(&e))?;
+        // The true k, dashed.
+        let kt = k_true as f64;
+        let steps = 24;
+        chart
+            .draw_series((0..steps).step_by(2).map(|i| {
+                let y0 = lo + (hi - lo) * i as f64 / steps as f64;
+                let y1 = lo + (hi - lo) * (i + 1) as f64 / steps as f64;
+                PathElement::new(vec![(kt, y0), (kt, y1)], BLACK.mix(0.6))
+            }))
+            .map_err(|e| err(&e))?;
+        chart
+            .draw_series(LineSeries::new(pts.clone(), BLUE.stroke_width(2)))
+            .map_err(|e| err(&e))?;
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, BLUE.filled())))
+            .map_err(|e| err(&e))?;
+        if let Some(&p) = pts.iter().rev().find(|p| p.0 == panel.chosen as f64) {
+            chart
+                .draw_series(std::iter::once(Circle::new(p, 6, RED.filled())))
+                .map_err(|e| err(&e))?;
+        }
+    }
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }

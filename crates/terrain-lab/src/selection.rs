@@ -1,4 +1,4 @@
-//! `terrain-cluster eval --experiment selection`: Table 8.1 of the
+//! `terrain-lab selection`: Table 8.1 of the
 //! dissertation (feature selection and extraction to 6 features) on BorealTC
 //! paths.
 //!
@@ -20,6 +20,8 @@ use std::fmt::Write as _;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
+use clap::builder::PossibleValue;
+use clap::{Args, ValueEnum};
 use rayon::prelude::*;
 use terrain_cluster::feature_selection::{
     ClusteringPipeline, Criterion, ForwardParams, ForwardSelection, MiBackward, MiBackwardParams,
@@ -31,14 +33,39 @@ use terrain_eval::dataset::{extract_windows, open};
 use terrain_eval::metrics::{adjusted_mutual_information, hungarian_tpr};
 use terrain_eval::paths::{WindowPool, rerun_seeds};
 
-use super::{EvalArgs, gather_rows, mean_sd, path_of, report_head, subsample_note, write_report};
+use crate::clustering::{PathArgs, gather_rows, path_of};
+use crate::report::{load_average, mean_sd, report_head, subsample_note, write_report};
+
+/// Arguments of `terrain-lab selection`.
+#[derive(Debug, Args)]
+pub struct SelectionArgs {
+    /// Input, reruns, seed, features (the DAS stack: `--features das` or
+    /// none) and report.
+    #[command(flatten)]
+    pub paths: PathArgs,
+    /// Patch length δ (windows).
+    #[arg(long, default_value_t = 16)]
+    pub patch_len: usize,
+    /// Keep only the first N windows of every path (whole patches), to bound
+    /// the cost; the report says so.
+    #[arg(long)]
+    pub max_path_windows: Option<usize>,
+    /// The methods, comma-separated (mi-backward-R for R in 1, 2, 4, 8, 56;
+    /// j-sse, j-ll, j-mrf, j-cost, j-nip, j-mi; posterior-kl; le, ld, lb, pca,
+    /// mi-binning, pca-mi, pca-mi-binning) [default: all].
+    #[arg(long, value_enum, value_delimiter = ',', hide_possible_values = true)]
+    pub selection_methods: Vec<Method>,
+    /// Reruns of the six forward wrappers (the first N seeds) [default: --reruns].
+    #[arg(long)]
+    pub wrapper_reruns: Option<usize>,
+}
 
 /// Output dimension of every method (Table 8.1).
 const TARGET: usize = 6;
 
 /// One reduction to 6 features.
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Method {
+pub enum Method {
     MiBackward(usize),
     Forward(Criterion),
     PosteriorKl,
@@ -67,6 +94,40 @@ const ALL: [Method; 19] = [
     Method::Transform(Transform::PcaMi),
     Method::Transform(Transform::PcaMiBinning),
 ];
+
+/// The `--selection-methods` names of [`ALL`], in its order.
+const NAMES: [&str; 19] = [
+    "j-sse",
+    "j-ll",
+    "j-mrf",
+    "j-cost",
+    "j-nip",
+    "j-mi",
+    "mi-backward-1",
+    "mi-backward-2",
+    "mi-backward-4",
+    "mi-backward-8",
+    "mi-backward-56",
+    "posterior-kl",
+    "le",
+    "ld",
+    "lb",
+    "pca",
+    "mi-binning",
+    "pca-mi",
+    "pca-mi-binning",
+];
+
+impl ValueEnum for Method {
+    fn value_variants<'a>() -> &'a [Self] {
+        &ALL
+    }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        let i = ALL.iter().position(|m| m == self)?;
+        Some(PossibleValue::new(NAMES[i]))
+    }
+}
 
 impl Method {
     /// The `--selection-methods` name.
@@ -142,26 +203,19 @@ impl Method {
     }
 }
 
-fn parse_methods(list: Option<&str>) -> Result<Vec<Method>> {
-    let Some(list) = list else {
-        return Ok(ALL.to_vec());
-    };
-    let mut out = vec![];
-    for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let Some(m) = ALL.iter().copied().find(|m| m.name() == name) else {
-            bail!(
-                "--selection-methods {name}: expected one of {}",
-                ALL.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ")
-            );
-        };
+/// The methods of a `--selection-methods` list, each once, in the order
+/// given; every method when the list is empty.
+fn methods_of(list: &[Method]) -> Vec<Method> {
+    if list.is_empty() {
+        return ALL.to_vec();
+    }
+    let mut out: Vec<Method> = vec![];
+    for &m in list {
         if !out.contains(&m) {
             out.push(m);
         }
     }
-    if out.is_empty() {
-        bail!("--selection-methods: no method given");
-    }
-    Ok(out)
+    out
 }
 
 /// The DAS and raw windows of one path.
@@ -252,18 +306,18 @@ fn one(method: Method, p: &PathData, das_bins: usize, k: usize, seed: u64) -> Re
 }
 
 /// Runs the selection experiment and writes the report.
-pub fn run(a: &EvalArgs) -> Result<()> {
+pub fn run(a: &SelectionArgs) -> Result<()> {
     let wall = Instant::now();
     let load = load_average();
-    let methods = parse_methods(a.selection_methods.as_deref())?;
-    let base = a.feature.config_or(FeatureKind::Das)?;
+    let methods = methods_of(&a.selection_methods);
+    let base = a.paths.feature.config_or(FeatureKind::Das)?;
     if base.features != FeatureKind::Das || base.columns.is_some() {
         bail!(
-            "--experiment selection selects from the full DAS stack: give --features das \
+            "terrain-lab selection selects from the full DAS stack: give --features das \
              (or leave it out) and no column list"
         );
     }
-    let data = open(std::slice::from_ref(&a.input))?;
+    let data = open(std::slice::from_ref(&a.paths.input))?;
     let set = extract_windows(&data, &base)?;
     let spectra = SpectralWindows::extract(&data, &base)?;
     if spectra.len() != set.len() {
@@ -280,9 +334,9 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     let das_cols = spectra.das_bins * base.channels.len();
     let win_cols = spectra.window * base.channels.len();
     let freqs = column_frequencies_hz(&base).unwrap_or_default();
-    let reruns = a.reruns.max(1);
+    let reruns = a.paths.reruns.max(1);
     let wrapper_reruns = a.wrapper_reruns.unwrap_or(reruns).min(reruns);
-    let seeds = rerun_seeds(a.seed, reruns);
+    let seeds = rerun_seeds(a.paths.seed, reruns);
 
     let paths: Vec<PathData> = seeds
         .iter()
@@ -307,7 +361,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         jobs.extend((0..reruns).map(|r| (m, r)));
     }
     eprintln!(
-        "terrain-cluster eval: selection on {} windows ({} per path, δ = {}), {} jobs",
+        "terrain-lab selection: selection on {} windows ({} per path, δ = {}), {} jobs",
         set.len(),
         path_len,
         a.patch_len,
@@ -360,7 +414,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         a.patch_len,
         set.len(),
         set.class_names.join(", "),
-        a.seed
+        a.paths.seed
     );
 
     struct Row {
@@ -542,7 +596,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         wall.elapsed().as_secs_f64() / 60.0,
         load
     );
-    write_report(&a.report, &md)
+    write_report(&a.paths.report, &md)
 }
 
 fn hz(freqs: &[f64], c: usize) -> String {
@@ -582,10 +636,20 @@ fn bands_text(sets: &[Vec<usize>], freqs: &[f64]) -> String {
     format!("{} Hz ({n}/{})", bands.join(", "), sets.len())
 }
 
-/// The 1-minute load average, as a note beside the timings.
-pub(super) fn load_average() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .ok()
-        .and_then(|s| s.split_whitespace().next().map(str::to_owned))
-        .unwrap_or_else(|| "unknown".to_owned())
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_names_are_the_methods_names_and_lists_keep_their_order() {
+        for (m, name) in ALL.iter().zip(NAMES) {
+            assert_eq!(m.name(), name);
+            assert_eq!(Method::from_str(name, false), Ok(*m));
+        }
+        assert_eq!(methods_of(&[]), ALL.to_vec());
+        let lb = Method::Transform(Transform::Lb);
+        let mi8 = Method::MiBackward(8);
+        assert_eq!(methods_of(&[lb, mi8, lb]), vec![lb, mi8]);
+        assert!(Method::from_str("mi-backward-3", false).is_err());
+    }
 }
