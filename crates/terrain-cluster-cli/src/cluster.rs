@@ -11,6 +11,7 @@
 
 use anyhow::{Context, Result, anyhow, bail};
 use serde::Serialize;
+use terrain_cli::choices::InitArg;
 use terrain_cluster::{
     ClusterError, GmmEm, GmmEmParams, Init, InitParams, InitialModel, KMeans, KMeansInit,
     KMeansParams, MrfEm, MrfEmParams, NeighbourSize, NeighbourSizeParams,
@@ -19,8 +20,8 @@ use terrain_dsp::ZScore;
 
 use terrain_cli::Progress;
 
-/// Which model clusters.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+/// Which model clusters (`--model`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Model {
     /// Lloyd k-means (KKZ seeding).
@@ -31,6 +32,17 @@ pub enum Model {
     Mrf,
 }
 
+impl Model {
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Model::Kmeans => "kmeans",
+            Model::Gmm => "gmm",
+            Model::Mrf => "mrf",
+        }
+    }
+}
+
 /// Neighbour-set size: estimated (S̄, §6) or fixed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Neighbours {
@@ -38,35 +50,6 @@ pub enum Neighbours {
     Auto,
     /// A fixed even size S (0 is plain GMM-EM).
     Fixed(usize),
-}
-
-/// Parses an initialisation name.
-pub fn parse_init(s: &str) -> Result<Init> {
-    Ok(match s {
-        "random" => Init::Random,
-        "kmeans" => Init::KMeans,
-        "pca" => Init::Pca,
-        "pca-kmeans" => Init::PcaKMeans,
-        "pca-gmm" => Init::PcaGmm,
-        "pca-mrf" => Init::PcaMrf,
-        other => {
-            bail!("--init {other}: expected pca-mrf, pca-gmm, pca-kmeans, pca, kmeans or random")
-        }
-    })
-}
-
-/// The command-line name of an initialisation.
-pub fn init_name(init: Init) -> &'static str {
-    match init {
-        Init::Random => "random",
-        Init::KMeans => "kmeans",
-        Init::Pca => "pca",
-        Init::PcaKMeans => "pca-kmeans",
-        Init::PcaGmm => "pca-gmm",
-        Init::PcaMrf => "pca-mrf",
-        // `Init` is non-exhaustive; parse_init makes only the six above.
-        _ => "(unnamed initialisation)",
-    }
 }
 
 /// A clustering and what the summary reports.
@@ -105,7 +88,7 @@ pub struct Spec {
     /// Model.
     pub model: Model,
     /// Initialisation of GMM/MRF.
-    pub init: Init,
+    pub init: InitArg,
     /// Neighbour-set size of MRF-EM.
     pub neighbours: Neighbours,
     /// Seed.
@@ -181,7 +164,7 @@ pub fn cluster(
             )
         }
         Model::Gmm | Model::Mrf => {
-            let name = init_name(init);
+            let name = init.name();
             progress.phase(&format!("initialisation ({name})"));
             let start = InitialModel::fit(
                 &x,
@@ -189,7 +172,7 @@ pub fn cluster(
                 sequences,
                 &InitParams {
                     seed,
-                    ..InitParams::new(k, init)
+                    ..InitParams::new(k, Init::from(init))
                 },
             )
             .map_err(|e| step_error(e, format!("{name} initialisation of {shape}")))?;
@@ -320,7 +303,7 @@ mod tests {
         Spec {
             k: 2,
             model,
-            init: Init::PcaMrf,
+            init: InitArg::PcaMrf,
             neighbours: Neighbours::Auto,
             seed: 0,
         }
@@ -386,21 +369,5 @@ mod tests {
                 && e.contains("--k"),
             "{e}"
         );
-    }
-
-    #[test]
-    fn init_names_round_trip() {
-        for name in [
-            "random",
-            "kmeans",
-            "pca",
-            "pca-kmeans",
-            "pca-gmm",
-            "pca-mrf",
-        ] {
-            assert_eq!(init_name(parse_init(name).unwrap()), name);
-        }
-        let e = parse_init("pca_mrf").unwrap_err().to_string();
-        assert!(e.contains("--init pca_mrf") && e.contains("pca-mrf"), "{e}");
     }
 }

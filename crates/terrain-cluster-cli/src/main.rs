@@ -23,6 +23,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use terrain_cli::FeatureOpts;
+use terrain_cli::choices::{InitArg, KMethodArg};
 
 /// Temporally coherent clustering of logged drives: windows of the same
 /// terrain land in the same cluster.
@@ -56,21 +57,20 @@ struct ClusterArgs {
     /// Number of clusters, or `auto` to estimate it (see --k-method).
     #[arg(long, default_value = "5")]
     k: String,
-    /// How to estimate k with `--k auto`: bic, xmeans, gmeans, pgmeans,
-    /// consensus-ari or consensus-ami (the consensus methods cluster eight
+    /// How to estimate k with `--k auto` (the consensus methods cluster eight
     /// representations of the first --channels channel's DAS at every k,
     /// k from 2; --k-max at least 2).
-    #[arg(long, default_value = "bic")]
-    k_method: String,
+    #[arg(long, value_enum, default_value = "bic")]
+    k_method: KMethodArg,
     /// Largest k considered by `--k auto`.
     #[arg(long, default_value_t = 10)]
     k_max: usize,
-    /// Model: mrf (MRF-EM), gmm (GMM-EM) or kmeans.
-    #[arg(long, default_value = "mrf")]
-    model: String,
+    /// Model.
+    #[arg(long, value_enum, default_value_t = cluster::Model::Mrf)]
+    model: cluster::Model,
     /// Initialisation of GMM/MRF.
-    #[arg(long, default_value = "pca-mrf")]
-    init: String,
+    #[arg(long, value_enum, default_value_t = InitArg::PcaMrf)]
+    init: InitArg,
     /// Neighbour-set size of MRF-EM: `auto` (estimated S̄) or an even number.
     #[arg(long, default_value = "auto")]
     neighbours: String,
@@ -101,13 +101,7 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
         bail!("--out is required (clusters.csv, clusters.mcap or -)");
     };
     let config = a.feature.config()?;
-    let model = match a.model.as_str() {
-        "mrf" => cluster::Model::Mrf,
-        "gmm" => cluster::Model::Gmm,
-        "kmeans" => cluster::Model::Kmeans,
-        other => bail!("--model {other}: expected mrf, gmm or kmeans"),
-    };
-    let init = cluster::parse_init(&a.init)?;
+    let (model, init) = (a.model, a.init);
     let neighbours = match a.neighbours.as_str() {
         "auto" => cluster::Neighbours::Auto,
         n => {
@@ -122,7 +116,6 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
     };
     // Everything that can be checked without the data is checked before reading it.
     let k_fixed: Option<usize> = if a.k == "auto" {
-        terrain_cluster::k_estimation::KMethod::from_name(&a.k_method).context("--k-method")?;
         None
     } else {
         let k: usize =
@@ -140,12 +133,12 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
     progress.done(&format!("{} windows × {}", set.len(), set.dim()));
     let mut checked = input::check_windows(&set, &data, k_fixed.unwrap_or(1))?;
     let k_auto = if k_fixed.is_none() {
-        progress.phase(&format!("k estimation ({})", a.k_method));
+        progress.phase(&format!("k estimation ({})", a.k_method.0.name()));
         let e = output::estimate_k(
             &data,
             &set,
             &checked.sequences,
-            &a.k_method,
+            a.k_method.into(),
             a.k_max,
             a.seed,
         )?;
@@ -164,7 +157,7 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
         set.len(),
         set.dim(),
         checked.sequences.len(),
-        a.model
+        model.name()
     ));
     let c = cluster::cluster(
         &set.features,

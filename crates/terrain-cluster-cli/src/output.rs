@@ -213,13 +213,13 @@ pub fn estimate_k(
     data: &terrain_eval::dataset::Dataset,
     set: &WindowSet,
     sequences: &[usize],
-    method: &str,
+    m: KMethod,
     k_max: usize,
     seed: u64,
 ) -> Result<KEstimate> {
     use terrain_cluster::feature_selection::{SpectralData, SpectralWindows};
     use terrain_cluster::k_estimation::{KInput, KParams, estimate_k_with};
-    let m = KMethod::from_name(method).context("--k-method")?;
+    let method = m.name();
     if !m.needs_spectra() {
         return Ok(estimate(
             &set.features,

@@ -16,7 +16,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use serde::Serialize;
 use terrain_cluster::feature_selection::{
     Criterion, ForwardParams, ForwardSelection, MiBackward, MiBackwardParams, PosteriorKl,
@@ -37,10 +37,10 @@ pub struct SelectArgs {
     /// IMU topic of MCAP inputs (default: the one with schema sensor_msgs/msg/Imu).
     #[arg(long)]
     topic: Option<String>,
-    /// Selection: mi-backward (the thesis's best), posterior-kl, or a forward
-    /// wrapper j-mi, j-sse, j-ll, j-mrf, j-cost, j-nip.
-    #[arg(long, default_value = "mi-backward")]
-    method: String,
+    /// Selection: MI backward (the thesis's best), posterior-KL, or a forward
+    /// wrapper.
+    #[arg(long, value_enum, default_value_t = MethodArg::MiBackward)]
+    method: MethodArg,
     /// Columns removed per MI-backward step (the thesis compares 1, 2, 4, 8, 56).
     #[arg(long, default_value_t = 8)]
     r: usize,
@@ -71,22 +71,55 @@ enum Method {
     Forward(Criterion),
 }
 
-impl Method {
-    fn parse(s: &str) -> Result<Method> {
-        Ok(match s {
-            "mi-backward" => Method::MiBackward,
-            "posterior-kl" => Method::PosteriorKl,
-            "j-mi" => Method::Forward(Criterion::MutualInformation),
-            "j-sse" => Method::Forward(Criterion::Sse),
-            "j-ll" => Method::Forward(Criterion::LogLikelihood),
-            "j-mrf" => Method::Forward(Criterion::Mrf),
-            "j-cost" => Method::Forward(Criterion::Cost),
-            "j-nip" => Method::Forward(Criterion::IncoherentPairs),
-            other => bail!(
-                "--method {other}: expected mi-backward, posterior-kl, j-mi, j-sse, j-ll, \
-                 j-mrf, j-cost or j-nip"
-            ),
-        })
+/// `--method`: the selection method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MethodArg {
+    /// KSG mutual-information backward elimination (§8.3).
+    MiBackward,
+    /// Backward posterior-KL (§8.5).
+    PosteriorKl,
+    /// Forward wrapper, J_MI.
+    JMi,
+    /// Forward wrapper, J_SSE.
+    JSse,
+    /// Forward wrapper, J_LL.
+    JLl,
+    /// Forward wrapper, J_MRF.
+    JMrf,
+    /// Forward wrapper, J_cost.
+    JCost,
+    /// Forward wrapper, J_NIP (incoherent pairs).
+    JNip,
+}
+
+impl MethodArg {
+    /// The command-line name.
+    fn name(self) -> &'static str {
+        match self {
+            MethodArg::MiBackward => "mi-backward",
+            MethodArg::PosteriorKl => "posterior-kl",
+            MethodArg::JMi => "j-mi",
+            MethodArg::JSse => "j-sse",
+            MethodArg::JLl => "j-ll",
+            MethodArg::JMrf => "j-mrf",
+            MethodArg::JCost => "j-cost",
+            MethodArg::JNip => "j-nip",
+        }
+    }
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::MiBackward => Method::MiBackward,
+            MethodArg::PosteriorKl => Method::PosteriorKl,
+            MethodArg::JMi => Method::Forward(Criterion::MutualInformation),
+            MethodArg::JSse => Method::Forward(Criterion::Sse),
+            MethodArg::JLl => Method::Forward(Criterion::LogLikelihood),
+            MethodArg::JMrf => Method::Forward(Criterion::Mrf),
+            MethodArg::JCost => Method::Forward(Criterion::Cost),
+            MethodArg::JNip => Method::Forward(Criterion::IncoherentPairs),
+        }
     }
 }
 
@@ -111,7 +144,7 @@ struct Step {
 
 /// Runs the selection and writes the feature file.
 pub fn run(a: SelectArgs) -> Result<()> {
-    let method = Method::parse(&a.method)?;
+    let method = Method::from(a.method);
     let base = a.feature.config_or(FeatureKind::Das)?;
     if base.columns.is_some() {
         bail!(
@@ -146,7 +179,7 @@ pub fn run(a: SelectArgs) -> Result<()> {
         base.features,
         base.channel_list(),
         sequences.len(),
-        a.method,
+        a.method.name(),
         a.target
     );
     let (selected, steps) = match method {
@@ -217,7 +250,7 @@ pub fn run(a: SelectArgs) -> Result<()> {
     eprintln!("terrain-cluster select: wrote {}", a.out.display());
     if let Some(path) = &a.report {
         let report = Report {
-            method: &a.method,
+            method: a.method.name(),
             windows: set.len(),
             k: a.k,
             seed: a.seed,
@@ -253,7 +286,7 @@ fn header_text(a: &SelectArgs, s: &SelectedFeatures, windows: usize) -> String {
          --method {} --r {} --target {} --k {} --seed {} on {windows} windows of\n  {}\n\
          Use with: terraind train --feature-config FILE, terrain-cluster --feature-config FILE.\n",
         env!("CARGO_PKG_VERSION"),
-        a.method,
+        a.method.name(),
         a.r,
         a.target,
         a.k,
@@ -262,4 +295,21 @@ fn header_text(a: &SelectArgs, s: &SelectedFeatures, windows: usize) -> String {
     );
     h.push_str(&bands_text(s));
     h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn method_names_are_the_clap_spellings() {
+        for m in MethodArg::value_variants() {
+            let name = m.to_possible_value().map(|v| v.get_name().to_owned());
+            assert_eq!(name.as_deref(), Some(m.name()));
+        }
+        assert_eq!(
+            Method::from(MethodArg::JNip),
+            Method::Forward(Criterion::IncoherentPairs)
+        );
+    }
 }

@@ -778,8 +778,14 @@ fn errors_name_the_file_the_value_and_the_option() {
 
     let (_, e) = fail(&["--input", snow]);
     assert!(e.contains("--out is required"), "{e}");
-    let (_, e) = fail(&["--input", snow, "--init", "pca_mrf", "--out", o]);
-    assert!(e.contains("--init pca_mrf") && e.contains("pca-mrf"), "{e}");
+    // Choice flags are clap value enums: a usage error (exit 2) naming the
+    // flag, the value and the choices.
+    let (code, e) = fail(&["--input", snow, "--init", "pca_mrf", "--out", o]);
+    assert_eq!(code, 2);
+    assert!(
+        e.contains("'pca_mrf'") && e.contains("--init") && e.contains("pca-mrf"),
+        "{e}"
+    );
     let (_, e) = fail(&["--input", snow, "--k", "0", "--out", o]);
     assert!(e.contains("--k 0"), "{e}");
     let (_, e) = fail(&["--input", snow, "--neighbours", "3", "--out", o]);

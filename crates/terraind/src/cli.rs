@@ -3,8 +3,10 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 pub use terrain_cli::FeatureOpts;
+use terrain_cli::choices::{ClassifierArg, GridArg};
+use terrain_daemon::config::{Compression, WaitStrategy};
 
 /// Tells a ground vehicle which terrain it drives on from the vibration its IMU
 /// feels.
@@ -117,9 +119,9 @@ pub struct RunArgs {
     #[arg(long, value_name = "N", help_heading = "Service limits")]
     pub max_nodes: Option<usize>,
 
-    /// Wait strategy: busy-poll, sleep or event [wait.strategy].
-    #[arg(long, value_name = "STRATEGY", help_heading = "Waiting")]
-    pub wait: Option<String>,
+    /// Wait strategy [wait.strategy].
+    #[arg(long, value_enum, value_name = "STRATEGY", help_heading = "Waiting")]
+    pub wait: Option<WaitArg>,
     /// Sleep of the sleep strategy, µs [wait.sleep_us].
     #[arg(long, value_name = "US", help_heading = "Waiting")]
     pub sleep_us: Option<u64>,
@@ -161,20 +163,85 @@ pub struct RunArgs {
     /// Chunk size, KiB [record.chunk_kb].
     #[arg(long, value_name = "KIB", help_heading = "Recording")]
     pub chunk_kb: Option<u64>,
-    /// Compression: zstd, lz4 or none [record.compression] (also of --replay --out x.mcap).
-    #[arg(long, value_name = "CODEC", help_heading = "Recording")]
-    pub compression: Option<String>,
+    /// Compression [record.compression] (also of --replay --out x.mcap).
+    #[arg(long, value_enum, value_name = "CODEC", help_heading = "Recording")]
+    pub compression: Option<CompressionArg>,
     /// Recorder queue capacity, items [record.queue_capacity].
     #[arg(long, value_name = "N", help_heading = "Recording")]
     pub queue_capacity: Option<usize>,
-    /// Channels to record: any of imu,features,estimates,status, or none
-    /// [record.imu, record.features, record.estimates, record.status].
-    #[arg(long, value_name = "LIST", help_heading = "Recording")]
-    pub record_channels: Option<String>,
+    /// Channels to record, comma-separated: any of imu, features, estimates,
+    /// status, or none [record.imu, record.features, record.estimates,
+    /// record.status].
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        value_name = "LIST",
+        help_heading = "Recording"
+    )]
+    pub record_channels: Option<Vec<RecordChannel>>,
 
     /// Status period, ms [status_period_ms].
     #[arg(long, value_name = "MS")]
     pub status_period_ms: Option<u64>,
+}
+
+/// `--wait`: how the daemon waits for samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum WaitArg {
+    /// Spin on receive: lowest latency, one core at 100 %.
+    #[value(alias = "busy")]
+    BusyPoll,
+    /// Poll, sleeping --sleep-us when nothing came.
+    Sleep,
+    /// Block on the IMU event service, with a fallback poll tick.
+    Event,
+}
+
+impl From<WaitArg> for WaitStrategy {
+    fn from(w: WaitArg) -> Self {
+        match w {
+            WaitArg::BusyPoll => WaitStrategy::BusyPoll,
+            WaitArg::Sleep => WaitStrategy::Sleep,
+            WaitArg::Event => WaitStrategy::Event,
+        }
+    }
+}
+
+/// `--compression`: chunk compression of recordings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CompressionArg {
+    /// zstd.
+    Zstd,
+    /// lz4.
+    Lz4,
+    /// No compression.
+    None,
+}
+
+impl From<CompressionArg> for Compression {
+    fn from(c: CompressionArg) -> Self {
+        match c {
+            CompressionArg::Zstd => Compression::Zstd,
+            CompressionArg::Lz4 => Compression::Lz4,
+            CompressionArg::None => Compression::None,
+        }
+    }
+}
+
+/// An item of `--record-channels`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RecordChannel {
+    /// The IMU samples.
+    Imu,
+    /// The window features.
+    Features,
+    /// The terrain estimates.
+    Estimates,
+    /// The 1 Hz status.
+    Status,
+    /// Nothing (the others off).
+    None,
 }
 
 /// The subcommands.
@@ -207,12 +274,12 @@ pub struct TrainArgs {
     /// Labelled input: a BorealTC folder, or CSV files with a `terrain`/`label` column.
     #[arg(long, short, required = true, num_args = 1..)]
     pub input: Vec<PathBuf>,
-    /// Classifier: svm, mlp, knn, pnn, gmm, forest or ferns.
-    #[arg(long, default_value = "svm")]
-    pub classifier: String,
+    /// Classifier.
+    #[arg(long, value_enum, default_value = "svm")]
+    pub classifier: ClassifierArg,
     /// Hyper-parameter grid: default (coarse, documented) or full (§5.4.1).
-    #[arg(long, default_value = "default")]
-    pub grid: String,
+    #[arg(long, value_enum, default_value_t = GridArg::Default)]
+    pub grid: GridArg,
     /// Grouped cross-validation folds.
     #[arg(long, default_value_t = 5)]
     pub folds: usize,

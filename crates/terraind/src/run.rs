@@ -4,10 +4,10 @@
 use std::io::Write;
 
 use anyhow::{Context, Result, bail};
-use terrain_daemon::config::{Compression, Config, ServiceNames};
+use terrain_daemon::config::{Config, ServiceNames};
 use terrain_daemon::replay::{PublishTarget, ReplayJob, ReplayOutput, ReplayReport};
 
-use crate::cli::RunArgs;
+use crate::cli::{RecordChannel, RunArgs};
 
 /// The configuration: defaults, then the file, then the flags; validated.
 pub fn config_from_args(a: &RunArgs) -> Result<Config> {
@@ -55,14 +55,11 @@ pub fn config_from_args(a: &RunArgs) -> Result<Config> {
         queue_capacity => record.queue_capacity,
         status_period_ms => status_period_ms,
     }
-    if let Some(w) = &a.wait {
-        c.wait.strategy = w.parse().map_err(anyhow::Error::msg).context("--wait")?;
+    if let Some(w) = a.wait {
+        c.wait.strategy = w.into();
     }
-    if let Some(z) = &a.compression {
-        c.record.compression = z
-            .parse::<Compression>()
-            .map_err(anyhow::Error::msg)
-            .context("--compression")?;
+    if let Some(z) = a.compression {
+        c.record.compression = z.into();
     }
     if let Some(dir) = &a.record_dir {
         c.record.dir = Some(dir.clone());
@@ -73,16 +70,13 @@ pub fn config_from_args(a: &RunArgs) -> Result<Config> {
     if let Some(list) = &a.record_channels {
         let r = &mut c.record;
         (r.imu, r.features, r.estimates, r.status) = (false, false, false, false);
-        for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        for item in list {
             match item {
-                "imu" => r.imu = true,
-                "features" => r.features = true,
-                "estimates" => r.estimates = true,
-                "status" => r.status = true,
-                "none" => {}
-                other => bail!(
-                    "--record-channels: {other:?} is not a channel (imu, features, estimates, status, none)"
-                ),
+                RecordChannel::Imu => r.imu = true,
+                RecordChannel::Features => r.features = true,
+                RecordChannel::Estimates => r.estimates = true,
+                RecordChannel::Status => r.status = true,
+                RecordChannel::None => {}
             }
         }
     }

@@ -40,9 +40,12 @@ fn bad_configuration_names_the_field_and_exits_1() {
         let err = fails(&o);
         assert!(err.contains(needle), "{text:?}: {err}");
     }
-    // A flag overrides the file, and is checked the same way.
+    // A flag overrides the file, and is checked too: a choice flag by clap
+    // (usage error, exit 2, naming the value and the choices).
     let o = terraind().args(["--wait", "slow"]).output().unwrap();
-    assert!(fails(&o).contains("slow"));
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("slow") && err.contains("busy-poll"), "{err}");
     let o = terraind().args(["--imu-buffer", "1"]).output().unwrap();
     assert!(fails(&o).contains("limits.imu_buffer"));
     // No model: a clear error, not a crash.

@@ -77,9 +77,13 @@ fn bad_input_and_options_fail_with_a_clear_message() {
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.csv");
     std::fs::write(&bad, "time,ax,ay,az\n0,1,2,3\n0.01,1,2,nan\n").unwrap();
-    let cases: Vec<(Vec<String>, &str)> = vec![
+    // (arguments, exit code, what stderr says): 1 for bad data or a value the
+    // configuration rejects, 2 for clap's usage errors (a choice flag's
+    // unknown value, named with the flag).
+    let cases: Vec<(Vec<String>, i32, &str)> = vec![
         (
             vec!["--input".into(), bad.display().to_string()],
+            1,
             "bad.csv:3: column az: value \"nan\" is not finite",
         ),
         (
@@ -89,7 +93,8 @@ fn bad_input_and_options_fail_with_a_clear_message() {
                 "--channels".into(),
                 "az,zz".into(),
             ],
-            "unknown channel `zz`",
+            2,
+            "invalid value 'zz' for '--channels",
         ),
         (
             vec![
@@ -98,6 +103,7 @@ fn bad_input_and_options_fail_with_a_clear_message() {
                 "--features".into(),
                 "le:99".into(),
             ],
+            1,
             "`le.m` = 99",
         ),
         (
@@ -107,17 +113,18 @@ fn bad_input_and_options_fail_with_a_clear_message() {
                 "--window".into(),
                 "100".into(),
             ],
+            1,
             "log binning",
         ),
     ];
-    for (args, want) in cases {
+    for (args, code, want) in cases {
         let out = terraind()
             .arg("features")
             .args(&args)
             .args(["--out", "-"])
             .output()
             .unwrap();
-        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        assert_eq!(out.status.code(), Some(code), "{args:?}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(want), "{args:?}: {err}");
     }

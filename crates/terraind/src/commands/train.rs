@@ -9,7 +9,7 @@ use anyhow::{Context, Result, bail};
 use terrain_dsp::FeatureConfig;
 use terrain_eval::dataset::{Dataset, extract_windows, open};
 use terrain_filter::model::{
-    ClassifierKind, CvSummary, Grid, InputFile, MODEL_FORMAT, MODEL_VERSION, Model, Provenance,
+    ClassifierKind, CvSummary, InputFile, MODEL_FORMAT, MODEL_VERSION, Model, Provenance,
 };
 use terrain_filter::training::{TrainOptions, TrainOutcome, train};
 
@@ -32,9 +32,9 @@ pub struct TrainJob {
 impl TrainJob {
     /// Validates the arguments.
     pub fn from_args(a: TrainArgs) -> Result<Self> {
-        let kind: ClassifierKind = a.classifier.parse().context("--classifier")?;
+        let kind: ClassifierKind = a.classifier.into();
         let mut options = TrainOptions::new(kind);
-        options.grid = a.grid.parse::<Grid>().context("--grid")?;
+        options.grid = a.grid.into();
         options.folds = a.folds;
         options.seed = a.seed;
         options.select_filter = !a.no_filter_selection;
