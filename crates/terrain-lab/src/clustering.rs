@@ -29,7 +29,7 @@ use terrain_eval::paths::{
     ArtificialPathParams, Construction, WindowPool, artificial_path, rerun_seeds,
 };
 
-use crate::plots::{BLUE, RED, Series, line_chart};
+use crate::plots::{Axes, BLUE, RED, Series, line_chart};
 use crate::report::{create_parent, report_head, write_report};
 
 /// The options of every experiment on artificial BorealTC paths.
@@ -346,10 +346,14 @@ fn plot(path: &Path, rows: &[PatchRow]) -> Result<()> {
     line_chart(
         path,
         "Hungarian TPR against patch length",
-        "patch length δ (windows)",
-        "TPR",
-        (0.0, 1.0),
-        true,
+        &Axes {
+            x_label: "patch length δ (windows)",
+            y_label: "TPR",
+            y_range: (0.0, 1.0),
+            log2_x: true,
+            // Every δ keeps its place on the axis, also one whose paths all failed.
+            x_span: &PATCHES.map(|d| d as f64),
+        },
         &series,
     )
 }

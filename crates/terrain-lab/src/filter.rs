@@ -36,7 +36,7 @@ use terrain_filter::model::ClassifierKind;
 use terrain_filter::model_selection::grouped_k_fold;
 use terrain_filter::training::LabelledRows;
 
-use crate::plots::{Series, class_timeline, line_chart};
+use crate::plots::{Axes, Series, class_timeline, line_chart};
 use crate::report::{create_parent, report_head, write_report};
 
 /// Arguments of `terrain-lab filter`.
@@ -422,10 +422,13 @@ fn experiment(
             line_chart(
                 &svg,
                 &format!("{kind}: TPR against travel distance"),
-                "patch length (windows ≈ s)",
-                "average per-class TPR",
-                (0.0, 1.0),
-                true,
+                &Axes {
+                    x_label: "patch length (windows ≈ s)",
+                    y_label: "average per-class TPR",
+                    y_range: (0.0, 1.0),
+                    log2_x: true,
+                    x_span: &[],
+                },
                 &series,
             )?;
             let _ = writeln!(

@@ -33,18 +33,37 @@ const COLOURS: [RGBColor; 8] = [
     RGBColor(127, 127, 127),
 ];
 
-/// A line chart with markers, x on a log2 axis if `log2_x`.
-pub fn line_chart(
-    path: &Path,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    y_range: (f64, f64),
-    log2_x: bool,
-    series: &[Series],
-) -> Result<()> {
+/// The axes of a line chart.
+pub struct Axes<'a> {
+    /// Label of the x axis.
+    pub x_label: &'a str,
+    /// Label of the y axis.
+    pub y_label: &'a str,
+    /// The y axis, fixed.
+    pub y_range: (f64, f64),
+    /// x on a log2 axis.
+    pub log2_x: bool,
+    /// x values the axis spans even where no series has a point (an
+    /// experiment's settings, so that a setting without results keeps its
+    /// place); the axis spans every point and these, 0.3 beyond either end.
+    pub x_span: &'a [f64],
+}
+
+/// A line chart with markers.
+pub fn line_chart(path: &Path, title: &str, axes: &Axes<'_>, series: &[Series]) -> Result<()> {
+    let Axes {
+        x_label,
+        y_label,
+        y_range,
+        log2_x,
+        x_span,
+    } = *axes;
     let tx = |x: f64| if log2_x { x.log2() } else { x };
-    let xs = series.iter().flat_map(|s| s.points.iter().map(|p| tx(p.0)));
+    let xs = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .chain(x_span.iter().copied())
+        .map(tx);
     let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
         (a.min(x), b.max(x))
     });
