@@ -12,26 +12,16 @@ use std::path::{Path, PathBuf};
 use anyhow::{Result, bail};
 use rayon::prelude::*;
 use terrain_dsp::ImuReading;
-use terrain_eval::dataset::{Dataset, Labels, Recording, WindowSet, is_borealtc_dir, open};
-use terrain_log::{LogReader, ReadOptions, log_files};
+use terrain_eval::dataset::{
+    Dataset, Labels, Recording, WindowSet, is_borealtc_dir, open, run_id_of,
+};
+use terrain_log::{LogReader, ReadOptions, is_mcap_file, log_files};
 
 use terrain_cli::Progress;
-
-fn is_mcap(p: &Path) -> bool {
-    p.extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
-}
 
 /// A folder that is not a BorealTC folder but holds MCAP files: a rosbag2 bag.
 fn is_bag_dir(p: &Path) -> bool {
     p.is_dir() && !is_borealtc_dir(p) && log_files(p).is_ok_and(|f| !f.is_empty())
-}
-
-fn run_id_of(path: &Path) -> String {
-    path.file_stem().map_or_else(
-        || path.display().to_string(),
-        |s| s.to_string_lossy().into_owned(),
-    )
 }
 
 /// Reads the IMU samples of one MCAP file, or of the files of a rosbag2 bag
@@ -90,7 +80,7 @@ pub fn load_with_progress(
     let (mcap, other): (Vec<PathBuf>, Vec<PathBuf>) = inputs
         .iter()
         .cloned()
-        .partition(|p| is_mcap(p) || is_bag_dir(p));
+        .partition(|p| is_mcap_file(p) || is_bag_dir(p));
     progress.items(
         "reading inputs",
         mcap.len() as u64 + u64::from(!other.is_empty()),

@@ -56,7 +56,7 @@ mod writer;
 pub use error::{LogError, RecordLocation};
 pub use reader::{
     ChannelInfo, ImuMessages, ImuRecord, JsonMessages, LogReader, MessageCursor, MessageRef,
-    ReadOptions, log_files,
+    ReadOptions, is_mcap_file, log_files,
 };
 pub use recorder::{Recorder, RecorderParams, RecorderReport, RecorderStats};
 pub use records::{

@@ -80,7 +80,9 @@ pub fn read_csv_files(paths: &[PathBuf]) -> Result<Dataset, DataError> {
     })
 }
 
-fn run_id_of(path: &Path) -> String {
+/// The run id of a recording read from `path`: its file stem (`imu_03` of
+/// `SNOW/imu_03.csv`, `drive` of `drive.mcap`), or the whole path if it has none.
+pub fn run_id_of(path: &Path) -> String {
     path.file_stem().map_or_else(
         || path.display().to_string(),
         |s| s.to_string_lossy().into_owned(),

@@ -588,6 +588,26 @@ pub fn log_files(path: impl AsRef<Path>) -> Result<Vec<PathBuf>, LogError> {
     Ok(files)
 }
 
+/// Whether `path` is an MCAP file: its extension is `.mcap` (any case), or
+/// it starts with the MCAP magic. A folder is not one (a rosbag2 bag folder
+/// holds them: see [`log_files`]).
+pub fn is_mcap_file(path: impl AsRef<Path>) -> bool {
+    let path = path.as_ref();
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+    {
+        return true;
+    }
+    let mut magic = [0u8; 8];
+    File::open(path)
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut magic))
+        .is_ok_and(|()| magic == MCAP_MAGIC)
+}
+
+/// The 8 bytes every MCAP file starts (and ends) with.
+const MCAP_MAGIC: [u8; 8] = *b"\x89MCAP0\r\n";
+
 /// The `relative_file_paths` list of a rosbag2 `metadata.yaml` (block style,
 /// as rosbag2 and rosbags write it).
 fn relative_file_paths(yaml: &str) -> Vec<String> {
@@ -613,5 +633,21 @@ mod tests {
         let yaml = "rosbag2_bagfile_information:\n  version: 9\n  relative_file_paths:\n  - bag_0.mcap\n  - 'bag_1.mcap'\n  starting_time:\n    nanoseconds_since_epoch: 1\n";
         assert_eq!(relative_file_paths(yaml), ["bag_0.mcap", "bag_1.mcap"]);
         assert!(relative_file_paths("version: 9\n").is_empty());
+    }
+
+    #[test]
+    fn mcap_files_are_known_by_extension_or_magic() {
+        let dir = std::env::temp_dir().join(format!("terrain-log-is-mcap-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let magic = dir.join("log.bin");
+        std::fs::write(&magic, [&MCAP_MAGIC[..], b"rest"].concat()).unwrap();
+        let csv = dir.join("imu.csv");
+        std::fs::write(&csv, "time,ax,ay,az\n").unwrap();
+        assert!(is_mcap_file(&magic), "by its magic");
+        assert!(is_mcap_file(dir.join("missing.MCAP")), "by its extension");
+        assert!(!is_mcap_file(&csv));
+        assert!(!is_mcap_file(&dir), "a folder is not a file");
+        assert!(!is_mcap_file(dir.join("missing.csv")));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
