@@ -21,7 +21,7 @@
 //! recorded pace, by sample timestamps).
 
 use std::fs::File;
-use std::io::{BufWriter, Read, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime};
@@ -325,17 +325,7 @@ fn io_err<'p>(path: &'p Path, op: &'static str) -> impl Fn(std::io::Error) -> Er
 
 /// Whether `path` is an MCAP input (a directory, `.mcap`, or the MCAP magic).
 fn is_mcap(path: &Path) -> bool {
-    if path.is_dir()
-        || path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
-    {
-        return true;
-    }
-    let mut magic = [0u8; 8];
-    File::open(path)
-        .and_then(|mut f| f.read_exact(&mut magic))
-        .is_ok_and(|()| magic == *b"\x89MCAP0\r\n")
+    path.is_dir() || terrain_log::is_mcap_file(path)
 }
 
 /// Runs `job`; `stop` (a signal flag) ends it early but cleanly.
