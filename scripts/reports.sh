@@ -12,26 +12,25 @@ reports=("$@")
 [ ${#reports[@]} -eq 0 ] && reports=(classifiers filter clustering ceiling selection k k-six)
 [ -d "$data" ] || { echo "reports.sh: $data: no BorealTC folder there" >&2; exit 2; }
 
-terraind=(cargo run --release -p terraind --)
-cluster=(cargo run --release -p terrain-cluster-cli --)
+lab=(cargo run --release -p terrain-lab --)
 for r in "${reports[@]}"; do
     echo "== $r"
     case "$r" in
-    classifiers) "${terraind[@]}" eval --input "$data" --experiment classifiers --classifier all \
+    classifiers) "${lab[@]}" classifiers --input "$data" --classifier all \
         --report docs/results/classifiers.md ;;
-    filter) "${terraind[@]}" eval --input "$data" --experiment filter --classifier gmm,mlp,forest,svm \
+    filter) "${lab[@]}" filter --input "$data" --classifier gmm,mlp,forest,svm \
         --channels all --features lb --reruns 50 --report docs/results/filter.md ;;
-    clustering) "${cluster[@]}" eval --input "$data" --reruns 50 --report docs/results/clustering.md ;;
+    clustering) "${lab[@]}" clustering --input "$data" --reruns 50 --report docs/results/clustering.md ;;
     ceiling)
-        # The example prints Markdown tables; clustering-ceiling.md holds them
+        # The ceiling prints Markdown tables; clustering-ceiling.md holds them
         # with their discussion, so its numbers are checked, not overwritten.
         for ch in az all; do
-            cargo run --release -p terrain-cluster-cli --example clustering_ceiling -- "$data" "$ch" 50 16
+            "${lab[@]}" ceiling --input "$data" --channels "$ch" --reruns 50 --patch-len 16
         done ;;
-    selection) "${cluster[@]}" eval --experiment selection --input "$data" --reruns 12 --wrapper-reruns 3 \
+    selection) "${lab[@]}" selection --input "$data" --reruns 12 --wrapper-reruns 3 \
         --report docs/results/selection.md ;;
-    k) "${cluster[@]}" eval --experiment k --input "$data" --reruns 50 --report docs/results/k.md ;;
-    k-six) "${cluster[@]}" eval --experiment k --input "$data" --channels all \
+    k) "${lab[@]}" k --input "$data" --reruns 50 --report docs/results/k.md ;;
+    k-six) "${lab[@]}" k --input "$data" --channels all \
         --k-methods bic,xmeans,gmeans,pgmeans --reruns 50 --report docs/results/k-six-channels.md ;;
     *) echo "reports.sh: unknown report $r (classifiers filter clustering ceiling selection k k-six)" >&2; exit 2 ;;
     esac
