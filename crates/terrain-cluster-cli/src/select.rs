@@ -8,9 +8,9 @@
 //! The candidate columns are a full feature stack (by default the 64 DAS bins
 //! of `az`; `--channels az,gz` for a multi-channel stack). The chosen columns
 //! are written as a feature file: the base configuration with `columns`, so
-//! `terraind train|features|eval --feature-config features.toml` and
-//! `terrain-cluster --feature-config features.toml` compute exactly those
-//! columns. The file's header comments name the bands in Hz.
+//! `terraind train|features --feature-config features.toml`, `terrain-lab
+//! filter --feature-config …` and `terrain-cluster --feature-config …`
+//! compute exactly those columns. The file's header comments name the bands in Hz.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;

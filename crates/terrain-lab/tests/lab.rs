@@ -1,0 +1,247 @@
+//! `terrain-lab` end to end on the bundled BorealTC subset: every subcommand
+//! runs with few reruns, writes its report (head with the command that
+//! regenerates it, tables, plots beside it), and bad choices are usage errors.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn lab(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_terrain-lab"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn mini() -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/borealtc-mini")
+        .display()
+        .to_string()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("terrain-lab-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs `terrain-lab SUB ARGS --report DIR/SUB.md` and returns the report.
+fn report(sub: &str, args: &[&str], dir: &Path) -> String {
+    let path = dir.join(format!("{sub}.md"));
+    let path_s = path.display().to_string();
+    let mut all = vec![sub];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--report", &path_s]);
+    let o = lab(&all);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{all:?}: {err}");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains(&format!("report written to {path_s}")),
+        "{out}"
+    );
+    let md = std::fs::read_to_string(&path).unwrap();
+    // The head: title, then the command that regenerates the report.
+    let want = format!(
+        "\n\nRegenerate with:\n\n```\ncargo run --release -p terrain-lab -- {}\n```\n\n",
+        all.join(" ")
+    );
+    assert!(md.starts_with("# ") && md.contains(&want), "{md}");
+    md
+}
+
+#[test]
+fn filter_writes_tables_claims_and_plots() {
+    let dir = scratch("filter");
+    let md = report(
+        "filter",
+        &["--input", &mini(), "--classifier", "gmm", "--reruns", "1"],
+        &dir,
+    );
+    assert!(md.starts_with("# Temporally coherent filtering on BorealTC, runs held out"));
+    assert!(
+        md.contains("## gmm") && md.contains("| patches | single |"),
+        "{md}"
+    );
+    assert!(md.contains("Claims of chapter 4"), "{md}");
+    for svg in ["filter_gmm_tpr.svg", "filter_gmm_path.svg"] {
+        let text = std::fs::read_to_string(dir.join(svg)).unwrap();
+        assert!(text.starts_with("<svg"), "{svg}");
+    }
+}
+
+#[test]
+fn classifiers_writes_every_table_and_the_confusion_matrix() {
+    let dir = scratch("classifiers");
+    let md = report(
+        "classifiers",
+        &["--input", &mini(), "--classifier", "gmm", "--folds", "3"],
+        &dir,
+    );
+    for section in [
+        "## Average per-class TPR",
+        "## Training time per fold (s)",
+        "## Best configuration: gmm on",
+        "| true \\ predicted | ASPHALT |",
+        "- gmm: ",
+    ] {
+        assert!(md.contains(section), "{section}: {md}");
+    }
+    assert!(
+        md.contains("| classifier | DAS az | DAS six | LB az | LB six |"),
+        "{md}"
+    );
+}
+
+#[test]
+fn clustering_reports_every_patch_length() {
+    let dir = scratch("clustering");
+    let md = report("clustering", &["--input", &mini(), "--reruns", "1"], &dir);
+    for delta in [1, 2, 4, 8, 16, 32] {
+        assert!(md.contains(&format!("\n| {delta} | ")), "δ = {delta}: {md}");
+    }
+    assert!(md.contains("## Initialisations at δ = 16"), "{md}");
+    assert!(dir.join("clustering.svg").exists());
+}
+
+#[test]
+fn selection_and_k_report_the_methods_asked_for() {
+    let dir = scratch("selection-k");
+    let common = [
+        "--input",
+        &mini(),
+        "--reruns",
+        "1",
+        "--max-path-windows",
+        "80",
+    ];
+    let mut args = common.to_vec();
+    args.extend_from_slice(&["--selection-methods", "lb,pca"]);
+    let md = report("selection", &args, &dir);
+    assert!(
+        md.contains("| LB | 1 |") && md.contains("| PCA6 | 1 |"),
+        "{md}"
+    );
+    assert!(md.contains("**Subsampled:**"), "{md}");
+    assert!(!md.contains("J_SSE"), "a method not asked for: {md}");
+
+    let mut args = common.to_vec();
+    args.extend_from_slice(&["--k-methods", "bic,xmeans", "--k-max", "6"]);
+    let md = report("k", &args, &dir);
+    assert!(
+        md.contains("| aggregation | criterion | bic | xmeans |"),
+        "{md}"
+    );
+    assert!(md.contains("## Histogram of k̂"), "{md}");
+    assert!(dir.join("k.svg").exists());
+}
+
+#[test]
+fn ceiling_prints_its_table() {
+    let o = lab(&[
+        "ceiling",
+        "--input",
+        &mini(),
+        "--channels",
+        "az",
+        "--reruns",
+        "1",
+        "--patch-len",
+        "16",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.starts_with(
+            "LB of az (6 columns), δ = 16, k = 5, 1 paths (0 failed)\n| model | TPR | AMI |\n"
+        ),
+        "{out}"
+    );
+    assert_eq!(
+        out.lines().filter(|l| l.starts_with("| MRF-EM")).count(),
+        10,
+        "{out}"
+    );
+}
+
+#[test]
+fn bad_choices_are_usage_errors_and_bad_settings_errors() {
+    let dir = scratch("bad");
+    let report = dir.join("r.md");
+    let report = report.to_str().unwrap();
+    let m = mini();
+    for (args, code, want) in [
+        (
+            vec![
+                "filter", "--input", &m, "--paths", "curvy", "--report", report,
+            ],
+            2,
+            "'curvy'",
+        ),
+        (
+            vec![
+                "filter",
+                "--input",
+                &m,
+                "--classifier",
+                "gmm,lda",
+                "--report",
+                report,
+            ],
+            2,
+            "'lda'",
+        ),
+        (
+            vec![
+                "k",
+                "--input",
+                &m,
+                "--k-methods",
+                "elbow",
+                "--report",
+                report,
+            ],
+            2,
+            "'elbow'",
+        ),
+        (
+            vec![
+                "selection",
+                "--input",
+                &m,
+                "--selection-methods",
+                "mi-backward-3",
+                "--report",
+                report,
+            ],
+            2,
+            "'mi-backward-3'",
+        ),
+        (
+            vec![
+                "selection",
+                "--input",
+                &m,
+                "--features",
+                "lb",
+                "--report",
+                report,
+            ],
+            1,
+            "full DAS stack",
+        ),
+        (
+            vec!["k", "--input", &m, "--k-max", "1", "--report", report],
+            1,
+            "--k-max 1",
+        ),
+    ] {
+        let o = lab(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+    assert!(!Path::new(report).exists(), "no failing run wrote a report");
+}
