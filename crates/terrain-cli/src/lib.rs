@@ -16,3 +16,18 @@ mod progress;
 
 pub use feature_opts::{ChannelArg, FeatureOpts, channels_of};
 pub use progress::Progress;
+
+use std::process::ExitCode;
+
+/// The one place a binary turns its result into an exit code: 0 on success,
+/// 1 with `PROGRAM: error: …` (the whole context chain) on stderr otherwise.
+/// Usage errors never get here: clap exits with 2 while parsing.
+pub fn exit_code(program: &str, result: anyhow::Result<()>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{program}: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -197,11 +197,5 @@ fn main() -> ExitCode {
         Some(Command::Select(a)) => select::run(a),
         None => run_cluster(cli.cluster),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("terrain-cluster: error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    terrain_cli::exit_code("terrain-cluster", result)
 }

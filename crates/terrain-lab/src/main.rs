@@ -66,11 +66,5 @@ fn main() -> ExitCode {
         Command::Selection(a) => selection::run(&a),
         Command::K(a) => k::run(&a),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("terrain-lab: error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    terrain_cli::exit_code("terrain-lab", result)
 }

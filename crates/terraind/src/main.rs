@@ -26,11 +26,5 @@ fn main() -> ExitCode {
         }),
         None => run::run(args.run),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("terraind: error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    terrain_cli::exit_code("terraind", result)
 }
