@@ -7,17 +7,14 @@
 //!     [--features lb --channels az,...] [--seed N] --out clusters.csv|clusters.mcap
 //!     [--report report.json]
 //! terrain-cluster select --input FILES --method mi-backward --r 8 --target 6 --out features.toml
-//! terrain-cluster eval --input BOREALTC_DIR --report docs/results/clustering.md
 //! ```
 //!
 //! Raw clap arguments → validated job → `run(job)`; only `main` turns errors
 //! into an exit code.
 
 mod cluster;
-mod eval;
 mod input;
 mod output;
-mod progress;
 mod select;
 
 use std::path::PathBuf;
@@ -25,7 +22,8 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
-use terrain_dsp::{FeatureConfig, FeatureKind};
+use terrain_cli::FeatureOpts;
+use terrain_cli::choices::{InitArg, KMethodArg};
 
 /// Temporally coherent clustering of logged drives: windows of the same
 /// terrain land in the same cluster.
@@ -45,60 +43,9 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Reproduce the dissertation's clustering tables on BorealTC paths.
-    Eval(eval::EvalArgs),
     /// Unsupervised feature selection (chapter 8): writes a feature file
     /// that `terraind` and `terrain-cluster` take with `--feature-config`.
     Select(select::SelectArgs),
-}
-
-/// Feature options, as in `terraind`: the flags, or a feature file written
-/// by `terrain-cluster select`.
-#[derive(Debug, Clone, Args)]
-pub struct FeatureOpts {
-    /// Feature configuration file (TOML, as `terrain-cluster select --out`
-    /// writes it); replaces the other feature flags.
-    #[arg(long, conflicts_with_all = ["channels", "features", "window", "hop", "sample_rate"])]
-    pub feature_config: Option<PathBuf>,
-    /// Channels, comma-separated (ax, ay, az, gx, gy, gz, amag) or `all`.
-    #[arg(long, default_value = "az")]
-    pub channels: String,
-    /// Descriptor per channel: das, lb, ld or le:M [default: lb; das for `select`].
-    #[arg(long)]
-    pub features: Option<String>,
-    /// Samples per window.
-    #[arg(long, default_value_t = 128)]
-    pub window: usize,
-    /// Samples between window starts.
-    #[arg(long, default_value_t = 100)]
-    pub hop: usize,
-    /// Nominal IMU sample rate, Hz.
-    #[arg(long, default_value_t = 100.0)]
-    pub sample_rate: f64,
-}
-
-impl FeatureOpts {
-    /// The validated feature configuration (LB when `--features` is not given).
-    pub fn config(&self) -> Result<FeatureConfig> {
-        self.config_or(FeatureKind::Lb)
-    }
-
-    /// The validated feature configuration, with `kind` when `--features`
-    /// is not given.
-    pub fn config_or(&self, kind: FeatureKind) -> Result<FeatureConfig> {
-        if let Some(path) = &self.feature_config {
-            return Ok(FeatureConfig::read_toml(path)?);
-        }
-        let features = self.features.clone().unwrap_or_else(|| kind.to_string());
-        FeatureConfig::from_names(
-            &self.channels,
-            &features,
-            self.window,
-            self.hop,
-            self.sample_rate,
-        )
-        .context("feature options (--channels, --features, --window, --hop, --sample-rate)")
-    }
 }
 
 #[derive(Debug, Args)]
@@ -110,21 +57,20 @@ struct ClusterArgs {
     /// Number of clusters, or `auto` to estimate it (see --k-method).
     #[arg(long, default_value = "5")]
     k: String,
-    /// How to estimate k with `--k auto`: bic, xmeans, gmeans, pgmeans,
-    /// consensus-ari or consensus-ami (the consensus methods cluster eight
+    /// How to estimate k with `--k auto` (the consensus methods cluster eight
     /// representations of the first --channels channel's DAS at every k,
     /// k from 2; --k-max at least 2).
-    #[arg(long, default_value = "bic")]
-    k_method: String,
+    #[arg(long, value_enum, default_value = "bic")]
+    k_method: KMethodArg,
     /// Largest k considered by `--k auto`.
     #[arg(long, default_value_t = 10)]
     k_max: usize,
-    /// Model: mrf (MRF-EM), gmm (GMM-EM) or kmeans.
-    #[arg(long, default_value = "mrf")]
-    model: String,
+    /// Model.
+    #[arg(long, value_enum, default_value_t = cluster::Model::Mrf)]
+    model: cluster::Model,
     /// Initialisation of GMM/MRF.
-    #[arg(long, default_value = "pca-mrf")]
-    init: String,
+    #[arg(long, value_enum, default_value_t = InitArg::PcaMrf)]
+    init: InitArg,
     /// Neighbour-set size of MRF-EM: `auto` (estimated S̄) or an even number.
     #[arg(long, default_value = "auto")]
     neighbours: String,
@@ -155,13 +101,7 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
         bail!("--out is required (clusters.csv, clusters.mcap or -)");
     };
     let config = a.feature.config()?;
-    let model = match a.model.as_str() {
-        "mrf" => cluster::Model::Mrf,
-        "gmm" => cluster::Model::Gmm,
-        "kmeans" => cluster::Model::Kmeans,
-        other => bail!("--model {other}: expected mrf, gmm or kmeans"),
-    };
-    let init = cluster::parse_init(&a.init)?;
+    let (model, init) = (a.model, a.init);
     let neighbours = match a.neighbours.as_str() {
         "auto" => cluster::Neighbours::Auto,
         n => {
@@ -176,7 +116,6 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
     };
     // Everything that can be checked without the data is checked before reading it.
     let k_fixed: Option<usize> = if a.k == "auto" {
-        terrain_cluster::k_estimation::KMethod::from_name(&a.k_method).context("--k-method")?;
         None
     } else {
         let k: usize =
@@ -187,19 +126,19 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
         }
         Some(k)
     };
-    let progress = progress::Progress::stderr();
+    let progress = terrain_cli::Progress::stderr();
     let data = input::load_with_progress(&a.input, a.topic.as_deref(), &progress)?;
     progress.phase("features");
     let set = terrain_eval::dataset::extract_windows(&data, &config)?;
     progress.done(&format!("{} windows × {}", set.len(), set.dim()));
     let mut checked = input::check_windows(&set, &data, k_fixed.unwrap_or(1))?;
     let k_auto = if k_fixed.is_none() {
-        progress.phase(&format!("k estimation ({})", a.k_method));
+        progress.phase(&format!("k estimation ({})", a.k_method.0.name()));
         let e = output::estimate_k(
             &data,
             &set,
             &checked.sequences,
-            &a.k_method,
+            a.k_method.into(),
             a.k_max,
             a.seed,
         )?;
@@ -218,7 +157,7 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
         set.len(),
         set.dim(),
         checked.sequences.len(),
-        a.model
+        model.name()
     ));
     let c = cluster::cluster(
         &set.features,
@@ -255,15 +194,8 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Some(Command::Eval(a)) => eval::run(a),
         Some(Command::Select(a)) => select::run(a),
         None => run_cluster(cli.cluster),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("terrain-cluster: error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    terrain_cli::exit_code("terrain-cluster", result)
 }

@@ -3,7 +3,10 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+pub use terrain_cli::FeatureOpts;
+use terrain_cli::choices::{ClassifierArg, GridArg};
+use terrain_daemon::config::{Compression, WaitStrategy};
 
 /// Tells a ground vehicle which terrain it drives on from the vibration its IMU
 /// feels.
@@ -116,9 +119,9 @@ pub struct RunArgs {
     #[arg(long, value_name = "N", help_heading = "Service limits")]
     pub max_nodes: Option<usize>,
 
-    /// Wait strategy: busy-poll, sleep or event [wait.strategy].
-    #[arg(long, value_name = "STRATEGY", help_heading = "Waiting")]
-    pub wait: Option<String>,
+    /// Wait strategy [wait.strategy].
+    #[arg(long, value_enum, value_name = "STRATEGY", help_heading = "Waiting")]
+    pub wait: Option<WaitArg>,
     /// Sleep of the sleep strategy, µs [wait.sleep_us].
     #[arg(long, value_name = "US", help_heading = "Waiting")]
     pub sleep_us: Option<u64>,
@@ -160,20 +163,85 @@ pub struct RunArgs {
     /// Chunk size, KiB [record.chunk_kb].
     #[arg(long, value_name = "KIB", help_heading = "Recording")]
     pub chunk_kb: Option<u64>,
-    /// Compression: zstd, lz4 or none [record.compression] (also of --replay --out x.mcap).
-    #[arg(long, value_name = "CODEC", help_heading = "Recording")]
-    pub compression: Option<String>,
+    /// Compression [record.compression] (also of --replay --out x.mcap).
+    #[arg(long, value_enum, value_name = "CODEC", help_heading = "Recording")]
+    pub compression: Option<CompressionArg>,
     /// Recorder queue capacity, items [record.queue_capacity].
     #[arg(long, value_name = "N", help_heading = "Recording")]
     pub queue_capacity: Option<usize>,
-    /// Channels to record: any of imu,features,estimates,status, or none
-    /// [record.imu, record.features, record.estimates, record.status].
-    #[arg(long, value_name = "LIST", help_heading = "Recording")]
-    pub record_channels: Option<String>,
+    /// Channels to record, comma-separated: any of imu, features, estimates,
+    /// status, or none [record.imu, record.features, record.estimates,
+    /// record.status].
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        value_name = "LIST",
+        help_heading = "Recording"
+    )]
+    pub record_channels: Option<Vec<RecordChannel>>,
 
     /// Status period, ms [status_period_ms].
     #[arg(long, value_name = "MS")]
     pub status_period_ms: Option<u64>,
+}
+
+/// `--wait`: how the daemon waits for samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum WaitArg {
+    /// Spin on receive: lowest latency, one core at 100 %.
+    #[value(alias = "busy")]
+    BusyPoll,
+    /// Poll, sleeping --sleep-us when nothing came.
+    Sleep,
+    /// Block on the IMU event service, with a fallback poll tick.
+    Event,
+}
+
+impl From<WaitArg> for WaitStrategy {
+    fn from(w: WaitArg) -> Self {
+        match w {
+            WaitArg::BusyPoll => WaitStrategy::BusyPoll,
+            WaitArg::Sleep => WaitStrategy::Sleep,
+            WaitArg::Event => WaitStrategy::Event,
+        }
+    }
+}
+
+/// `--compression`: chunk compression of recordings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CompressionArg {
+    /// zstd.
+    Zstd,
+    /// lz4.
+    Lz4,
+    /// No compression.
+    None,
+}
+
+impl From<CompressionArg> for Compression {
+    fn from(c: CompressionArg) -> Self {
+        match c {
+            CompressionArg::Zstd => Compression::Zstd,
+            CompressionArg::Lz4 => Compression::Lz4,
+            CompressionArg::None => Compression::None,
+        }
+    }
+}
+
+/// An item of `--record-channels`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RecordChannel {
+    /// The IMU samples.
+    Imu,
+    /// The window features.
+    Features,
+    /// The terrain estimates.
+    Estimates,
+    /// The 1 Hz status.
+    Status,
+    /// Nothing (the others off).
+    None,
 }
 
 /// The subcommands.
@@ -184,68 +252,6 @@ pub enum Command {
     /// Train a terrain model from labelled data (grouped CV grid search, filter
     /// selection, final fit) and write the model file.
     Train(TrainArgs),
-    /// Reproduce the dissertation's experiments on real data, held out by runs,
-    /// and write a Markdown report with SVG plots.
-    Eval(EvalArgs),
-}
-
-/// Arguments of `terraind eval`.
-#[derive(Debug, Args)]
-pub struct EvalArgs {
-    /// A BorealTC folder (the full set for reports: ../shared/data/borealtc).
-    #[arg(long, short, required = true)]
-    pub input: PathBuf,
-    /// Experiment: `filter` (Tables 4.3, 4.4, 5.5: filtered vs single-observation
-    /// TPR per travel distance and scheme) or `classifiers` (Tables 5.4–5.7:
-    /// every classifier × {DAS, LB} × {az, six channels}).
-    #[arg(long, default_value = "filter")]
-    pub experiment: String,
-    /// Classifiers, comma-separated (filter experiment); `all` for every kind.
-    #[arg(long, default_value = "svm")]
-    pub classifier: String,
-    /// Paths of the filter experiment: artificial, var or natural.
-    #[arg(long, default_value = "artificial")]
-    pub paths: String,
-    /// Random reruns per path setting.
-    #[arg(long, default_value_t = 50)]
-    pub reruns: usize,
-    /// Folds of the leave-runs-out evaluation.
-    #[arg(long, default_value_t = 5)]
-    pub folds: usize,
-    /// Base seed.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Feature options (filter experiment).
-    #[command(flatten)]
-    pub feature: FeatureOpts,
-    /// The Markdown report to write (SVG plots go beside it).
-    #[arg(long)]
-    pub report: PathBuf,
-}
-
-/// The feature options shared by every command that computes features.
-#[derive(Debug, Clone, Args)]
-pub struct FeatureOpts {
-    /// Feature configuration file (TOML, as `terrain-cluster select --out`
-    /// writes it); replaces the other feature flags.
-    #[arg(long, conflicts_with_all = ["channels", "features", "window", "hop", "sample_rate"])]
-    pub feature_config: Option<PathBuf>,
-    /// Channels, comma-separated: ax, ay, az, gx, gy, gz, amag, or `all` (six axes).
-    #[arg(long, default_value = "az")]
-    pub channels: String,
-    /// Descriptor per channel: das (64-bin amplitude spectrum), lb (6-bin log
-    /// binning), ld (low-dimensional descriptor) or le:M (first M DAS bins).
-    #[arg(long, default_value = "lb")]
-    pub features: String,
-    /// Samples per window.
-    #[arg(long, default_value_t = 128)]
-    pub window: usize,
-    /// Samples between window starts.
-    #[arg(long, default_value_t = 100)]
-    pub hop: usize,
-    /// Nominal IMU sample rate, Hz.
-    #[arg(long, default_value_t = 100.0)]
-    pub sample_rate: f64,
 }
 
 /// Arguments of `terraind features`.
@@ -268,12 +274,12 @@ pub struct TrainArgs {
     /// Labelled input: a BorealTC folder, or CSV files with a `terrain`/`label` column.
     #[arg(long, short, required = true, num_args = 1..)]
     pub input: Vec<PathBuf>,
-    /// Classifier: svm, mlp, knn, pnn, gmm, forest or ferns.
-    #[arg(long, default_value = "svm")]
-    pub classifier: String,
+    /// Classifier.
+    #[arg(long, value_enum, default_value = "svm")]
+    pub classifier: ClassifierArg,
     /// Hyper-parameter grid: default (coarse, documented) or full (§5.4.1).
-    #[arg(long, default_value = "default")]
-    pub grid: String,
+    #[arg(long, value_enum, default_value_t = GridArg::Default)]
+    pub grid: GridArg,
     /// Grouped cross-validation folds.
     #[arg(long, default_value_t = 5)]
     pub folds: usize,

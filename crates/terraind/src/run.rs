@@ -4,10 +4,10 @@
 use std::io::Write;
 
 use anyhow::{Context, Result, bail};
-use terraind::config::{Compression, Config, ServiceNames};
-use terraind::replay::{PublishTarget, ReplayJob, ReplayOutput, ReplayReport};
+use terrain_daemon::config::{Config, ServiceNames};
+use terrain_daemon::replay::{PublishTarget, ReplayJob, ReplayOutput, ReplayReport};
 
-use crate::cli::RunArgs;
+use crate::cli::{RecordChannel, RunArgs};
 
 /// The configuration: defaults, then the file, then the flags; validated.
 pub fn config_from_args(a: &RunArgs) -> Result<Config> {
@@ -55,14 +55,11 @@ pub fn config_from_args(a: &RunArgs) -> Result<Config> {
         queue_capacity => record.queue_capacity,
         status_period_ms => status_period_ms,
     }
-    if let Some(w) = &a.wait {
-        c.wait.strategy = w.parse().map_err(anyhow::Error::msg).context("--wait")?;
+    if let Some(w) = a.wait {
+        c.wait.strategy = w.into();
     }
-    if let Some(z) = &a.compression {
-        c.record.compression = z
-            .parse::<Compression>()
-            .map_err(anyhow::Error::msg)
-            .context("--compression")?;
+    if let Some(z) = a.compression {
+        c.record.compression = z.into();
     }
     if let Some(dir) = &a.record_dir {
         c.record.dir = Some(dir.clone());
@@ -73,16 +70,13 @@ pub fn config_from_args(a: &RunArgs) -> Result<Config> {
     if let Some(list) = &a.record_channels {
         let r = &mut c.record;
         (r.imu, r.features, r.estimates, r.status) = (false, false, false, false);
-        for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        for item in list {
             match item {
-                "imu" => r.imu = true,
-                "features" => r.features = true,
-                "estimates" => r.estimates = true,
-                "status" => r.status = true,
-                "none" => {}
-                other => bail!(
-                    "--record-channels: {other:?} is not a channel (imu, features, estimates, status, none)"
-                ),
+                RecordChannel::Imu => r.imu = true,
+                RecordChannel::Features => r.features = true,
+                RecordChannel::Estimates => r.estimates = true,
+                RecordChannel::Status => r.status = true,
+                RecordChannel::None => {}
             }
         }
     }
@@ -107,7 +101,7 @@ fn init_logging(filter: &str) {
 pub fn run(a: RunArgs) -> Result<()> {
     let cfg = config_from_args(&a)?;
     init_logging(&cfg.log);
-    let stop = terraind::daemon::stop_flag_on_signals()?;
+    let stop = terrain_daemon::daemon::stop_flag_on_signals()?;
     match &a.replay {
         Some(input) => replay(&a, &cfg, input, &stop),
         None => {
@@ -116,7 +110,7 @@ pub fn run(a: RunArgs) -> Result<()> {
                     "no model: pass --model FILE or set `model` in the configuration (see `terraind --help`; train one with `terraind train`)"
                 );
             }
-            let report = terraind::daemon::run(&cfg, &stop)?;
+            let report = terrain_daemon::daemon::run(&cfg, &stop)?;
             if let Some(r) = &report.recording {
                 for f in &r.files {
                     eprintln!("terraind: recorded {}", f.display());
@@ -151,7 +145,7 @@ fn replay(
             limits: cfg.limits.clone(),
         });
     }
-    let report = terraind::replay::run(&job, Some(stop))
+    let report = terrain_daemon::replay::run(&job, Some(stop))
         .with_context(|| format!("replaying {}", input.display()))?;
     print_report(&report, a.out.is_none())
 }

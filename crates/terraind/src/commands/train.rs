@@ -9,13 +9,12 @@ use anyhow::{Context, Result, bail};
 use terrain_dsp::FeatureConfig;
 use terrain_eval::dataset::{Dataset, extract_windows, open};
 use terrain_filter::model::{
-    ClassifierKind, CvSummary, Grid, InputFile, MODEL_FORMAT, MODEL_VERSION, Model, Provenance,
+    ClassifierKind, CvSummary, InputFile, MODEL_FORMAT, MODEL_VERSION, Model, Provenance,
 };
 use terrain_filter::training::{TrainOptions, TrainOutcome, train};
 
-use super::features::feature_config;
 use crate::cli::TrainArgs;
-use crate::progress::Progress;
+use terrain_cli::Progress;
 
 /// A validated `train` invocation.
 #[derive(Debug, Clone)]
@@ -33,9 +32,9 @@ pub struct TrainJob {
 impl TrainJob {
     /// Validates the arguments.
     pub fn from_args(a: TrainArgs) -> Result<Self> {
-        let kind: ClassifierKind = a.classifier.parse().context("--classifier")?;
+        let kind: ClassifierKind = a.classifier.into();
         let mut options = TrainOptions::new(kind);
-        options.grid = a.grid.parse::<Grid>().context("--grid")?;
+        options.grid = a.grid.into();
         options.folds = a.folds;
         options.seed = a.seed;
         options.select_filter = !a.no_filter_selection;
@@ -44,7 +43,7 @@ impl TrainJob {
         }
         Ok(TrainJob {
             inputs: a.input,
-            config: feature_config(&a.feature)?,
+            config: a.feature.config()?,
             options,
             out: a.out,
         })
@@ -80,7 +79,7 @@ pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
         job.options.kind
     );
     let points = job.options.kind.grid(job.options.grid).len();
-    let bar = Progress::new((points * job.options.folds) as u64, "grid search");
+    let bar = Progress::bar((points * job.options.folds) as u64, "grid search");
     let outcome = train(&set, &job.options, &|done, _| bar.set(done as u64))?;
     bar.finish();
 
