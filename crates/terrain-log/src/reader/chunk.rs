@@ -3,7 +3,7 @@
 use mcap::records::op;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
-use super::scan::{Catalog, Ctx, u64_at};
+use super::context::{Catalog, Ctx, u64_at};
 use super::{Segment, SegmentKind};
 use crate::error::{LogError, RecordLocation};
 

@@ -1,6 +1,7 @@
 //! [`LogReader`]: reads our logs and rosbag2 MCAP files.
 
 mod chunk;
+mod context;
 mod scan;
 
 use std::cmp::Reverse;
@@ -13,7 +14,8 @@ use std::sync::Arc;
 use serde::de::DeserializeOwned;
 
 use self::chunk::{DecodedSegment, decode_segment};
-use self::scan::{Ctx, scan};
+use self::context::Ctx;
+use self::scan::scan;
 use crate::cdr::decode_imu;
 use crate::error::{LogError, RecordLocation};
 use crate::records::JsonRecord;
