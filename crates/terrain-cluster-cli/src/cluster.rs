@@ -166,7 +166,7 @@ pub fn cluster(
                     ..KMeansParams::new(k)
                 },
             )
-            .map_err(|e| step_error(e, format!("k-means of {shape}")))?;
+            .map_err(|e| step_error(e.into(), format!("k-means of {shape}")))?;
             progress.done(&format!("{} iterations, SSE {:.6e}", km.iterations, km.sse));
             let means = km.centres.chunks(d).map(<[f64]>::to_vec).collect();
             (

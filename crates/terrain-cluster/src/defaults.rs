@@ -3,13 +3,14 @@
 //! The `Default` impls of the `XxxParams` structs use these constants and
 //! nothing else, so that a default changes here or nowhere.
 
-/// Lloyd k-means iteration cap (ALGORITHMS.md §4.1).
-pub const KMEANS_MAX_ITER: usize = 300;
+/// Lloyd k-means iteration cap (ALGORITHMS.md §4.1); k-means lives in
+/// terrain-math, which owns the value.
+pub const KMEANS_MAX_ITER: usize = terrain_math::kmeans::defaults::MAX_ITER;
 
 /// k-means centre-shift tolerance. 0 means the thesis rule only: stop when the
 /// assignments stop changing (§4.1). A positive value adds sklearn's rule
 /// (squared centre shift ≤ tol · mean feature variance).
-pub const KMEANS_TOL: f64 = 0.0;
+pub const KMEANS_TOL: f64 = terrain_math::kmeans::defaults::TOL;
 
 /// EM relative stopping tolerance ε in |L_t − L_{t−1}| ≤ ε·|L_{t−1}| (E23),
 /// shared by GMM-EM and MRF-EM (§5.3 step 4).
@@ -38,7 +39,7 @@ pub const OUTLIER_KNN: usize = 16;
 pub const MCD_QUANTILE: f64 = 0.975;
 
 /// Seed of every randomised step unless the caller sets one (STYLE.md §4).
-pub const SEED: u64 = 0;
+pub const SEED: u64 = terrain_math::kmeans::defaults::SEED;
 
 /// Independent restarts of a randomly initialised k-means or GMM-EM.
-pub const RESTARTS: usize = 1;
+pub const RESTARTS: usize = terrain_math::kmeans::defaults::RESTARTS;

@@ -1,6 +1,7 @@
 //! The one error type of `terrain-cluster`.
 
 use terrain_dsp::DspError;
+use terrain_math::{CheckError, MathError};
 use thiserror::Error;
 
 /// Everything that can go wrong when configuring or running a clustering
@@ -14,39 +15,12 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum ClusterError {
-    /// A parameter is outside its valid range.
-    #[error("invalid parameter `{field}` = {value}: {reason}")]
-    InvalidParam {
-        /// The field's name in its `XxxParams` struct.
-        field: &'static str,
-        /// The offending value, printed.
-        value: String,
-        /// What the valid range is.
-        reason: &'static str,
-    },
-    /// A buffer has the wrong length (the feature matrix is not `n × d`, the
-    /// sequence lengths do not add up to n, a given model has the wrong shape).
-    #[error("{what} has {got} values, expected {expected}")]
-    Length {
-        /// Which buffer.
-        what: &'static str,
-        /// Its length.
-        got: usize,
-        /// The expected length.
-        expected: usize,
-    },
-    /// The feature matrix (or a value derived from it) holds NaN or ±∞.
-    #[error("{what} holds a non-finite value {value} at row {row}, column {col}")]
-    NonFinite {
-        /// Which matrix.
-        what: &'static str,
-        /// Row of the first non-finite value.
-        row: usize,
-        /// Column of the first non-finite value.
-        col: usize,
-        /// The value.
-        value: f64,
-    },
+    /// A parameter is outside its valid range, a buffer has the wrong length
+    /// (the feature matrix is not `n × d`, the sequence lengths do not add up
+    /// to n, a given model has the wrong shape), or the feature matrix (or a
+    /// value derived from it) holds NaN or ±∞.
+    #[error(transparent)]
+    Check(#[from] CheckError),
     /// Fewer windows (rows) than the algorithm needs for this k.
     #[error("{got} windows are too few for {what} with k = {k}: at least {needed} are needed")]
     TooFewWindows {
@@ -96,45 +70,71 @@ pub enum ClusterError {
         /// Its total weight Σ_i w_ij.
         weight: f64,
     },
+    /// A numerical step of a shared building block failed (a k-NN rotation
+    /// that is not finite).
+    #[error("{what} failed: {detail}")]
+    Numerical {
+        /// Which step.
+        what: &'static str,
+        /// Numbers that say why.
+        detail: String,
+    },
     /// A `terrain-dsp` building block (PCA, Gaussian) refused its input.
     #[error("terrain-dsp: {0}")]
     Dsp(#[from] DspError),
 }
 
+impl From<MathError> for ClusterError {
+    /// k-means and k-NN errors keep the variants they had when k-means lived
+    /// in this crate.
+    fn from(e: MathError) -> Self {
+        match e {
+            MathError::Check(c) => ClusterError::Check(c),
+            MathError::TooFewRows {
+                what,
+                got,
+                needed,
+                k,
+            } => ClusterError::TooFewWindows {
+                what,
+                got,
+                needed,
+                k,
+            },
+            MathError::Degenerate { what, got, needed } => {
+                ClusterError::DegenerateFeatures { what, got, needed }
+            }
+            MathError::Numerical { what, detail } => ClusterError::Numerical { what, detail },
+            other => ClusterError::Numerical {
+                what: "terrain-math",
+                detail: other.to_string(),
+            },
+        }
+    }
+}
+
+/// A [`CheckError::InvalidParam`] as a [`ClusterError`].
 pub(crate) fn invalid(
     field: &'static str,
     value: impl ToString,
     reason: &'static str,
 ) -> ClusterError {
-    ClusterError::InvalidParam {
-        field,
-        value: value.to_string(),
-        reason,
-    }
+    terrain_math::check::invalid(field, value, reason).into()
 }
 
 /// Checks a row-major `n × d` feature matrix: `d ≥ 1`, length a multiple of d,
 /// every value finite. Returns n.
 pub(crate) fn check_matrix(x: &[f64], d: usize) -> Result<usize, ClusterError> {
-    if d == 0 {
-        return Err(invalid("d", 0, "the feature dimension must be at least 1"));
-    }
-    if !x.len().is_multiple_of(d) {
-        return Err(ClusterError::Length {
-            what: "feature matrix",
-            got: x.len(),
-            expected: (x.len() / d + 1) * d,
-        });
-    }
-    if let Some((i, v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(ClusterError::NonFinite {
-            what: "feature matrix",
-            row: i / d,
-            col: i % d,
-            value: *v,
-        });
-    }
-    Ok(x.len() / d)
+    Ok(terrain_math::check::check_matrix("feature matrix", x, d)?)
+}
+
+/// Checks that buffer `what` has length `expected`.
+pub(crate) fn check_len(
+    what: &'static str,
+    got: usize,
+    expected: usize,
+) -> Result<(), ClusterError> {
+    Ok(terrain_math::check::check_len(what, got, expected)?)
 }
 
 /// Checks sequence lengths against n: every length ≥ 1 and the sum equal to n.
@@ -148,11 +148,7 @@ pub(crate) fn check_sequences(sequence_lengths: &[usize], n: usize) -> Result<()
     }
     let total: usize = sequence_lengths.iter().sum();
     if total != n {
-        return Err(ClusterError::Length {
-            what: "sequence lengths (sum)",
-            got: total,
-            expected: n,
-        });
+        return check_len("sequence lengths (sum)", total, n);
     }
     Ok(())
 }
@@ -186,16 +182,25 @@ mod tests {
     fn matrix_checks() {
         assert!(matches!(
             check_matrix(&[1.0, 2.0, 3.0], 2),
-            Err(ClusterError::Length { .. })
+            Err(ClusterError::Check(CheckError::Length { .. }))
         ));
         assert!(matches!(
             check_matrix(&[1.0], 0),
-            Err(ClusterError::InvalidParam { field: "d", .. })
+            Err(ClusterError::Check(CheckError::InvalidParam {
+                field: "d",
+                ..
+            }))
         ));
+        let e = check_matrix(&[1.0, 2.0, 3.0, f64::NAN], 2).unwrap_err();
         assert!(matches!(
-            check_matrix(&[1.0, 2.0, 3.0, f64::NAN], 2),
-            Err(ClusterError::NonFinite { row: 1, col: 1, .. })
+            e,
+            ClusterError::Check(CheckError::NonFinite {
+                index: 3,
+                width: 2,
+                ..
+            })
         ));
+        assert!(e.to_string().contains("row 1, column 1"), "{e}");
         assert_eq!(check_matrix(&[1.0, 2.0, 3.0, 4.0], 2).unwrap(), 2);
         assert!(check_sequences(&[2, 3], 5).is_ok());
         assert!(check_sequences(&[2, 2], 5).is_err());

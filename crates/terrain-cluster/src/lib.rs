@@ -61,7 +61,6 @@ pub mod feature_selection;
 mod gmm_em;
 pub mod init;
 pub mod k_estimation;
-mod kmeans;
 mod mcd;
 mod mixture;
 pub mod mrf_em;
@@ -78,7 +77,6 @@ pub use init::{
     Init, InitParams, InitialModel, OutlierParams, OutlierRemoval, OutlierSide, Pddp, PddpOptions,
     PddpParams, Refinement, SplitCriterion, SubclusterNeighbours, knn_weights,
 };
-pub use kmeans::{KMeans, KMeansInit, KMeansParams, kkz_seeds};
 pub use mcd::{EXACT_CANDIDATES, McdParams, McdSubset, UnivariateMcd};
 pub use mixture::GaussianMixture;
 pub use mrf_em::{
@@ -87,3 +85,4 @@ pub use mrf_em::{
 pub use neighbour_size::{EvenRounding, NeighbourCount, NeighbourSize, NeighbourSizeParams};
 pub use posteriors::Posteriors;
 pub use stats::chi2_quantile;
+pub use terrain_math::{CheckError, KMeans, KMeansInit, KMeansParams, kkz_seeds};

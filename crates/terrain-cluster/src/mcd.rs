@@ -28,6 +28,7 @@
 use crate::defaults;
 use crate::error::{ClusterError, invalid};
 use crate::stats::chi2_quantile;
+use terrain_math::CheckError;
 
 /// Most near-minimal windows whose variance is recomputed exactly.
 pub const EXACT_CANDIDATES: usize = 64;
@@ -137,12 +138,12 @@ impl UnivariateMcd {
             });
         }
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-            return Err(ClusterError::NonFinite {
+            return Err(ClusterError::Check(CheckError::NonFinite {
                 what: "MCD values",
-                row: i,
-                col: 0,
+                index: i,
+                width: 1,
                 value: values[i],
-            });
+            }));
         }
         let mut sorted = values.to_vec();
         sorted.sort_by(f64::total_cmp);
@@ -348,7 +349,7 @@ mod tests {
     fn params_rules() {
         assert!(McdParams::default().validate().is_ok());
         let field = |p: McdParams| match p.validate() {
-            Err(ClusterError::InvalidParam { field, .. }) => field,
+            Err(ClusterError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         let with = |subset| McdParams {
@@ -399,7 +400,7 @@ mod tests {
         ));
         assert!(matches!(
             UnivariateMcd::fit(&[1.0, f64::NAN, 2.0], &McdParams::default()),
-            Err(ClusterError::NonFinite { row: 1, .. })
+            Err(ClusterError::Check(CheckError::NonFinite { index: 1, .. }))
         ));
     }
 }

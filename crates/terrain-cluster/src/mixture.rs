@@ -18,6 +18,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use terrain_dsp::{Gaussian, log_space};
+use terrain_math::CheckError;
 
 use crate::density::Densities;
 use crate::error::{ClusterError, check_matrix, invalid};
@@ -48,19 +49,19 @@ impl GaussianMixture {
             ));
         }
         if weights.len() != components.len() {
-            return Err(ClusterError::Length {
+            return Err(ClusterError::Check(CheckError::Length {
                 what: "mixture weights",
                 got: weights.len(),
                 expected: components.len(),
-            });
+            }));
         }
         let d = components[0].dim();
         if let Some(j) = components.iter().position(|g| g.dim() != d) {
-            return Err(ClusterError::Length {
+            return Err(ClusterError::Check(CheckError::Length {
                 what: "component mean",
                 got: components[j].dim(),
                 expected: d,
-            });
+            }));
         }
         for g in &components {
             g.validate()?;
@@ -92,19 +93,19 @@ impl GaussianMixture {
     ) -> Result<Self, ClusterError> {
         let k = weights.len();
         if k == 0 || means.is_empty() || !means.len().is_multiple_of(k) {
-            return Err(ClusterError::Length {
+            return Err(ClusterError::Check(CheckError::Length {
                 what: "means",
                 got: means.len(),
                 expected: k.max(1) * (means.len() / k.max(1)).max(1),
-            });
+            }));
         }
         let d = means.len() / k;
         if covariances.len() != k * d * d {
-            return Err(ClusterError::Length {
+            return Err(ClusterError::Check(CheckError::Length {
                 what: "covariances",
                 got: covariances.len(),
                 expected: k * d * d,
-            });
+            }));
         }
         let comps = (0..k)
             .map(|j| {
@@ -132,11 +133,11 @@ impl GaussianMixture {
     ) -> Result<Self, ClusterError> {
         let n = check_matrix(x, d)?;
         if labels.len() != n {
-            return Err(ClusterError::Length {
+            return Err(ClusterError::Check(CheckError::Length {
                 what: "labels",
                 got: labels.len(),
                 expected: n,
-            });
+            }));
         }
         if let Some(&l) = labels.iter().find(|&&l| l as usize >= k) {
             return Err(invalid("labels", l, "every label must be below k"));
@@ -185,11 +186,11 @@ impl GaussianMixture {
     ) -> Result<Self, ClusterError> {
         let n = check_matrix(x, d)?;
         if posteriors.len() != n {
-            return Err(ClusterError::Length {
+            return Err(ClusterError::Check(CheckError::Length {
                 what: "posterior rows",
                 got: posteriors.len(),
                 expected: n,
-            });
+            }));
         }
         let (totals, comps) = weighted_gaussians(
             x,
@@ -206,11 +207,11 @@ impl GaussianMixture {
     fn check_data(&self, x: &[f64], d: usize) -> Result<usize, ClusterError> {
         let n = check_matrix(x, d)?;
         if d != self.dim() {
-            return Err(ClusterError::Length {
+            return Err(ClusterError::Check(CheckError::Length {
                 what: "feature row",
                 got: d,
                 expected: self.dim(),
-            });
+            }));
         }
         Ok(n)
     }

@@ -25,9 +25,9 @@ use terrain_dsp::Gaussian;
 
 use crate::defaults;
 use crate::error::{ClusterError, check_matrix, check_sequences, invalid};
-use crate::kmeans::{KMeans, KMeansInit, KMeansParams};
 use crate::mixture::GaussianMixture;
 use crate::stats::chi2_quantile;
+use terrain_math::kmeans::{KMeans, KMeansInit, KMeansParams};
 
 /// How the mean S_i is mapped to an even S̄ (A34).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -219,12 +219,13 @@ pub(crate) fn mahalanobis_sq(g: &Gaussian, x: &[f64], scratch: &mut [f64]) -> f6
 #[cfg(test)]
 mod tests {
     use super::*;
+    use terrain_math::CheckError;
 
     #[test]
     fn params_rules() {
         assert!(NeighbourSizeParams::new(3).validate().is_ok());
         let field = |p: NeighbourSizeParams| match p.validate() {
-            Err(ClusterError::InvalidParam { field, .. }) => field,
+            Err(ClusterError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(field(NeighbourSizeParams::new(0)), "k");

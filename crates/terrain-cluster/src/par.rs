@@ -4,7 +4,7 @@
 //! results are collected in chunk order and combined sequentially, so every
 //! reduction gives the same bits whatever the size of the rayon pool.
 
-/// Rows per parallel chunk. Large enough to amortise rayon's overhead (a chunk
-/// of 6-feature rows is ~100 kB), small enough to balance 2–16 threads on the
-/// 10⁴–10⁵-window drives of the thesis.
-pub(crate) const CHUNK_ROWS: usize = 2048;
+/// Rows per parallel chunk: the one constant of terrain-math, which k-means
+/// uses too, so that every reduction of the clustering pipeline cuts the rows
+/// alike.
+pub(crate) use terrain_math::par::CHUNK_ROWS;

@@ -5,6 +5,7 @@
 //! crate build their outputs from rows they normalised with the same helpers.
 
 use terrain_dsp::log_space;
+use terrain_math::CheckError;
 
 use crate::error::{ClusterError, invalid};
 
@@ -33,12 +34,12 @@ impl Posteriors {
             .iter()
             .position(|v| v.is_nan() || *v == f64::INFINITY)
         {
-            return Err(ClusterError::NonFinite {
+            return Err(ClusterError::Check(CheckError::NonFinite {
                 what: "log-scores",
-                row: i / k,
-                col: i % k,
+                index: i,
+                width: k,
                 value: scores[i],
-            });
+            }));
         }
         let norms = scores
             .chunks_exact_mut(k)
@@ -52,12 +53,12 @@ impl Posteriors {
     pub fn from_weights(mut weights: Vec<f64>, k: usize) -> Result<Self, ClusterError> {
         check_shape(&weights, k)?;
         if let Some(i) = weights.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
-            return Err(ClusterError::NonFinite {
+            return Err(ClusterError::Check(CheckError::NonFinite {
                 what: "weights (must be finite and ≥ 0)",
-                row: i / k,
-                col: i % k,
+                index: i,
+                width: k,
                 value: weights[i],
-            });
+            }));
         }
         for row in weights.chunks_exact_mut(k) {
             log_space::normalize(row);
@@ -139,11 +140,11 @@ fn check_shape(values: &[f64], k: usize) -> Result<(), ClusterError> {
         return Err(invalid("k", 0, "must be at least 1"));
     }
     if !values.len().is_multiple_of(k) {
-        return Err(ClusterError::Length {
+        return Err(ClusterError::Check(CheckError::Length {
             what: "posterior matrix",
             got: values.len(),
             expected: (values.len() / k + 1) * k,
-        });
+        }));
     }
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! The one error type of `terrain-dsp`.
 
+use terrain_math::CheckError;
 use thiserror::Error;
 
 /// Everything that can go wrong when configuring or running a DSP stage.
@@ -73,22 +74,49 @@ pub enum DspError {
     Fft(String),
 }
 
-pub(crate) fn invalid(field: &'static str, value: impl ToString, reason: &'static str) -> DspError {
-    DspError::InvalidParam {
-        field,
-        value: value.to_string(),
-        reason,
-    }
-}
+// Conversions are functions, not `From` impls: a second `From` source for
+// this enum would leave `?` in closures without an inferable error type.
 
-pub(crate) fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), DspError> {
-    if got == expected {
-        Ok(())
-    } else {
-        Err(DspError::Length {
+/// A shared check's error (terrain-math) as a [`DspError`], with the variant
+/// and message of this enum.
+pub(crate) fn from_check(e: CheckError) -> DspError {
+    match e {
+        CheckError::InvalidParam {
+            field,
+            value,
+            reason,
+        } => DspError::InvalidParam {
+            field,
+            value,
+            reason,
+        },
+        CheckError::Length {
             what,
             got,
             expected,
-        })
+        } => DspError::Length {
+            what,
+            got,
+            expected,
+        },
+        CheckError::NonFinite {
+            what, index, value, ..
+        } => DspError::NonFinite { what, index, value },
+        CheckError::TooFewRows { what, got, needed } => DspError::TooFewRows { what, got, needed },
+        other => DspError::InvalidParam {
+            field: "input",
+            value: other.to_string(),
+            reason: "failed a check",
+        },
     }
+}
+
+/// A [`DspError::InvalidParam`]: `field` = `value` breaks `reason`.
+pub(crate) fn invalid(field: &'static str, value: impl ToString, reason: &'static str) -> DspError {
+    from_check(terrain_math::check::invalid(field, value, reason))
+}
+
+/// Checks that buffer `what` has length `expected`.
+pub(crate) fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), DspError> {
+    terrain_math::check::check_len(what, got, expected).map_err(from_check)
 }

@@ -1,5 +1,6 @@
 //! Errors of the classifiers.
 
+use terrain_math::{CheckError, MathError};
 use thiserror::Error;
 
 /// Everything that can go wrong fitting or applying a classifier.
@@ -66,30 +67,80 @@ pub enum ClassifierError {
     },
 }
 
+// Conversions are functions, not `From` impls: a second `From` source for
+// this enum would leave `?` in closures of this crate without an inferable
+// error type.
+
+/// A shared check's error as a [`ClassifierError`], with the variant (and
+/// message) of this enum.
+pub(crate) fn from_check(e: CheckError) -> ClassifierError {
+    {
+        match e {
+            CheckError::InvalidParam {
+                field,
+                value,
+                reason,
+            } => ClassifierError::InvalidParam {
+                field,
+                value,
+                reason,
+            },
+            CheckError::Length {
+                what,
+                got,
+                expected,
+            } => ClassifierError::Length {
+                what,
+                got,
+                expected,
+            },
+            CheckError::NonFinite {
+                what, index, value, ..
+            } => ClassifierError::NonFinite { what, index, value },
+            // Per-class row counts are `TooFewRows`; a row count of a whole
+            // buffer has no variant of its own here.
+            other => ClassifierError::Numerical {
+                what: "input check",
+                detail: other.to_string(),
+            },
+        }
+    }
+}
+
+/// A terrain-math error as a [`ClassifierError`].
+pub(crate) fn from_math(e: MathError) -> ClassifierError {
+    {
+        match e {
+            MathError::Check(c) => from_check(c),
+            MathError::Numerical { what, detail } => ClassifierError::Numerical { what, detail },
+            other => ClassifierError::Numerical {
+                what: "terrain-math",
+                detail: other.to_string(),
+            },
+        }
+    }
+}
+
+/// A [`ClassifierError::InvalidParam`]: `field` = `value` breaks `reason`.
 pub(crate) fn invalid(
     field: &'static str,
     value: impl ToString,
     reason: &'static str,
 ) -> ClassifierError {
-    ClassifierError::InvalidParam {
-        field,
-        value: value.to_string(),
-        reason,
-    }
+    from_check(terrain_math::check::invalid(field, value, reason))
 }
 
+/// Checks that buffer `what` has length `expected`.
 pub(crate) fn check_len(
     what: &'static str,
     got: usize,
     expected: usize,
 ) -> Result<(), ClassifierError> {
-    if got == expected {
-        Ok(())
-    } else {
-        Err(ClassifierError::Length {
-            what,
-            got,
-            expected,
-        })
-    }
+    terrain_math::check::check_len(what, got, expected).map_err(from_check)
+}
+
+/// Checks that every value of `v` is finite (the first bad one named by its
+/// index).
+pub(crate) fn check_finite(what: &'static str, v: &[f64]) -> Result<(), ClassifierError> {
+    terrain_math::check::check_finite(what, v, 1).map_err(from_check)
 }

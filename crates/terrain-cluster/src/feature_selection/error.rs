@@ -3,6 +3,7 @@
 
 use terrain_dsp::DspError;
 use terrain_eval::metrics::MetricsError;
+use terrain_math::{CheckError, MathError};
 use thiserror::Error;
 
 use crate::ClusterError;
@@ -16,48 +17,11 @@ use crate::ClusterError;
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum SelectionError {
-    /// A parameter is outside its valid range.
-    #[error("invalid parameter `{field}` = {value}: {reason}")]
-    InvalidParam {
-        /// The field's name in its `XxxParams` struct.
-        field: &'static str,
-        /// The offending value, printed.
-        value: String,
-        /// What the valid range is.
-        reason: &'static str,
-    },
-    /// A buffer has the wrong length.
-    #[error("{what} has {got} values, expected {expected}")]
-    Length {
-        /// Which buffer.
-        what: &'static str,
-        /// Its length.
-        got: usize,
-        /// The expected length.
-        expected: usize,
-    },
-    /// A matrix holds NaN or ±∞.
-    #[error("{what} holds a non-finite value {value} at row {row}, column {col}")]
-    NonFinite {
-        /// Which matrix.
-        what: &'static str,
-        /// Row of the first non-finite value.
-        row: usize,
-        /// Column of the first non-finite value.
-        col: usize,
-        /// The value.
-        value: f64,
-    },
-    /// Too few rows (windows) for the estimator.
-    #[error("{what} needs at least {needed} rows, got {got}")]
-    TooFewRows {
-        /// Which estimator or step.
-        what: &'static str,
-        /// Rows given (after dropping unusable ones, where that applies).
-        got: usize,
-        /// Rows needed.
-        needed: usize,
-    },
+    /// A parameter is outside its valid range, a buffer has the wrong
+    /// length, a matrix holds NaN or ±∞, or there are too few rows (windows)
+    /// for the estimator (after dropping unusable ones, where that applies).
+    #[error(transparent)]
+    Check(#[from] CheckError),
     /// A column index is outside the feature matrix or the feature configuration.
     #[error("column {column} is out of range: the {what} has {columns} columns")]
     ColumnOutOfRange {
@@ -109,16 +73,20 @@ pub enum SelectionError {
     Metrics(#[from] MetricsError),
 }
 
+impl From<MathError> for SelectionError {
+    /// As when k-means lived in terrain-cluster: a clustering error.
+    fn from(e: MathError) -> Self {
+        SelectionError::Cluster(e.into())
+    }
+}
+
+/// A [`CheckError::InvalidParam`] as a [`SelectionError`].
 pub(crate) fn invalid(
     field: &'static str,
     value: impl ToString,
     reason: &'static str,
 ) -> SelectionError {
-    SelectionError::InvalidParam {
-        field,
-        value: value.to_string(),
-        reason,
-    }
+    terrain_math::check::invalid(field, value, reason).into()
 }
 
 /// Checks a row-major `n × d` matrix (d ≥ 1, length a multiple of d, finite
@@ -128,25 +96,22 @@ pub(crate) fn check_matrix(
     x: &[f64],
     d: usize,
 ) -> Result<usize, SelectionError> {
-    if d == 0 {
-        return Err(invalid("d", 0, "the feature dimension must be at least 1"));
+    Ok(terrain_math::check::check_matrix(what, x, d)?)
+}
+
+/// Checks the feature matrix and that the `target` number of columns is at
+/// most d (`reason` says what the search does with them); returns n.
+pub(crate) fn check_target(
+    x: &[f64],
+    d: usize,
+    target: usize,
+    reason: &'static str,
+) -> Result<usize, SelectionError> {
+    let n = check_matrix("feature matrix", x, d)?;
+    if target > d {
+        return Err(invalid("target", target, reason));
     }
-    if !x.len().is_multiple_of(d) {
-        return Err(SelectionError::Length {
-            what,
-            got: x.len(),
-            expected: (x.len() / d + 1) * d,
-        });
-    }
-    if let Some((i, v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(SelectionError::NonFinite {
-            what,
-            row: i / d,
-            col: i % d,
-            value: *v,
-        });
-    }
-    Ok(x.len() / d)
+    Ok(n)
 }
 
 /// Checks that `got` equals `expected`.
@@ -155,15 +120,7 @@ pub(crate) fn check_len(
     got: usize,
     expected: usize,
 ) -> Result<(), SelectionError> {
-    if got == expected {
-        Ok(())
-    } else {
-        Err(SelectionError::Length {
-            what,
-            got,
-            expected,
-        })
-    }
+    Ok(terrain_math::check::check_len(what, got, expected)?)
 }
 
 /// The columns `cols` of the row-major `n × d` matrix `x`, as a new
@@ -210,11 +167,11 @@ mod tests {
 
     #[test]
     fn messages_carry_the_numbers() {
-        let e = SelectionError::TooFewRows {
+        let e = SelectionError::from(CheckError::TooFewRows {
             what: "KSG",
             got: 3,
             needed: 4,
-        };
+        });
         assert_eq!(e.to_string(), "KSG needs at least 4 rows, got 3");
         let e = SelectionError::ColumnOutOfRange {
             what: "feature matrix",
@@ -230,7 +187,11 @@ mod tests {
         assert!(check_matrix("x", &[1.0, 2.0, 3.0], 2).is_err());
         assert!(matches!(
             check_matrix("x", &[1.0, f64::NAN], 1),
-            Err(SelectionError::NonFinite { row: 1, col: 0, .. })
+            Err(SelectionError::Check(CheckError::NonFinite {
+                index: 1,
+                width: 1,
+                ..
+            }))
         ));
         assert!(check_matrix("x", &[1.0], 0).is_err());
         let x = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];

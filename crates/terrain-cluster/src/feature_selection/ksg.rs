@@ -38,6 +38,7 @@
 
 use rayon::prelude::*;
 use statrs::function::gamma::digamma;
+use terrain_math::CheckError;
 
 use super::error::{SelectionError, check_len, check_matrix, invalid};
 
@@ -111,11 +112,11 @@ impl KsgMutualInformation {
         check_len("KSG y rows", check_matrix("KSG y", y, dy)?, n)?;
         let k = self.params.k;
         if n <= k {
-            return Err(SelectionError::TooFewRows {
+            return Err(SelectionError::Check(CheckError::TooFewRows {
                 what: "KSG (continuous)",
                 got: n,
                 needed: k + 1,
-            });
+            }));
         }
         let dz = dx + dy;
         let mut z = Vec::with_capacity(n * dz);
@@ -268,11 +269,11 @@ impl KsgMutualInformation {
         }
         let kept: Vec<usize> = (0..n).filter(|&i| k_of[i] > 0).collect();
         if kept.is_empty() {
-            return Err(SelectionError::TooFewRows {
+            return Err(SelectionError::Check(CheckError::TooFewRows {
                 what: "KSG (continuous vs labels: rows whose label occurs at least twice)",
                 got: 0,
                 needed: 2,
-            });
+            }));
         }
         let vals: Vec<f64> = kept.iter().map(|&i| c[i]).collect();
         let all = match order {
@@ -359,11 +360,11 @@ struct LabelGroups {
 impl LabelGroups {
     fn new(labels: &[u32]) -> Result<Self, SelectionError> {
         if labels.is_empty() {
-            return Err(SelectionError::TooFewRows {
+            return Err(SelectionError::Check(CheckError::TooFewRows {
                 what: "KSG (continuous vs labels)",
                 got: 0,
                 needed: 2,
-            });
+            }));
         }
         let mut distinct: Vec<u32> = labels.to_vec();
         distinct.sort_unstable();
@@ -633,7 +634,10 @@ mod tests {
                 k: 0,
                 clip_negative: true
             }),
-            Err(SelectionError::InvalidParam { field: "k", .. })
+            Err(SelectionError::Check(CheckError::InvalidParam {
+                field: "k",
+                ..
+            }))
         ));
         assert_eq!(KsgParams::default().k, 3);
     }
@@ -777,11 +781,11 @@ mod tests {
         let est = KsgMutualInformation::new(KsgParams::default()).unwrap();
         assert!(matches!(
             est.continuous(&[1.0, 2.0, 3.0], 1, &[1.0, 2.0, 3.0], 1),
-            Err(SelectionError::TooFewRows {
+            Err(SelectionError::Check(CheckError::TooFewRows {
                 got: 3,
                 needed: 4,
                 ..
-            })
+            }))
         ));
         assert!(est.continuous(&[1.0; 5], 1, &[1.0; 4], 1).is_err());
         assert!(est.continuous_discrete(&[1.0, f64::NAN], &[0, 0]).is_err());

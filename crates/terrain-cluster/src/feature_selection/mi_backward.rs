@@ -24,7 +24,9 @@ use std::sync::Arc;
 
 use terrain_dsp::FeatureConfig;
 
-use super::error::{SelectionError, check_len, check_matrix, gather_columns, invalid};
+use super::error::{
+    SelectionError, check_len, check_matrix, check_target, gather_columns, invalid,
+};
 use super::ksg::{KsgMutualInformation, KsgParams};
 use super::pipeline::{ClusteringPipeline, PipelineParams};
 use super::selected::SelectedFeatures;
@@ -144,14 +146,12 @@ impl MiBackward {
         mut rank: impl FnMut(&[usize], &[u32]) -> Result<Vec<f64>, SelectionError>,
     ) -> Result<MiBackward, SelectionError> {
         params.validate()?;
-        check_matrix("feature matrix", x, d)?;
-        if params.target > d {
-            return Err(invalid(
-                "target",
-                params.target,
-                "cannot keep more columns than the matrix has",
-            ));
-        }
+        check_target(
+            x,
+            d,
+            params.target,
+            "cannot keep more columns than the matrix has",
+        )?;
         KsgMutualInformation::new(params.ksg)?;
         let mut active: Vec<usize> = (0..d).collect();
         let mut steps = Vec::new();
@@ -223,12 +223,13 @@ pub(crate) fn largest(score: &[f64], count: usize) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use terrain_math::CheckError;
 
     #[test]
     fn params_rules() {
         assert!(MiBackwardParams::new(3).validate().is_ok());
         let field = |p: MiBackwardParams| match p.validate() {
-            Err(SelectionError::InvalidParam { field, .. }) => field,
+            Err(SelectionError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(

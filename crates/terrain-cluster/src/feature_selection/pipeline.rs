@@ -27,6 +27,7 @@ use crate::{
     NeighbourSizeParams, OutlierParams, OutlierRemoval, defaults,
 };
 use terrain_dsp::ZScore;
+use terrain_math::CheckError;
 
 use super::error::{SelectionError, check_matrix, invalid};
 
@@ -144,19 +145,19 @@ impl PreparedFeatures {
         params.validate()?;
         let n = check_matrix("feature matrix", x, d)?;
         if n < 2 {
-            return Err(SelectionError::TooFewRows {
+            return Err(SelectionError::Check(CheckError::TooFewRows {
                 what: "clustering pipeline",
                 got: n,
                 needed: 2,
-            });
+            }));
         }
         let total: usize = sequence_lengths.iter().sum();
         if total != n || sequence_lengths.contains(&0) {
-            return Err(SelectionError::Length {
+            return Err(SelectionError::Check(CheckError::Length {
                 what: "sequence lengths (sum, each ≥ 1)",
                 got: total,
                 expected: n,
-            });
+            }));
         }
         let mut z = x.to_vec();
         if params.standardize {
@@ -229,11 +230,11 @@ impl PreparedFeatures {
             start += len;
         }
         if inliers.is_empty() {
-            return Err(SelectionError::TooFewRows {
+            return Err(SelectionError::Check(CheckError::TooFewRows {
                 what: "initial model (inliers)",
                 got: 0,
                 needed: k,
-            });
+            }));
         }
         Ok(InitialModel::fit(&xs, d, &lens, &params)?)
     }
@@ -331,8 +332,10 @@ mod tests {
     fn params_rules() {
         assert!(PipelineParams::new(3).validate().is_ok());
         let field = |p: PipelineParams| match p.validate() {
-            Err(SelectionError::InvalidParam { field, .. }) => field,
-            Err(SelectionError::Cluster(crate::ClusterError::InvalidParam { field, .. })) => field,
+            Err(SelectionError::Check(CheckError::InvalidParam { field, .. })) => field,
+            Err(SelectionError::Cluster(crate::ClusterError::Check(
+                CheckError::InvalidParam { field, .. },
+            ))) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(field(PipelineParams::new(0)), "k");

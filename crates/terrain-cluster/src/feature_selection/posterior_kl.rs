@@ -22,7 +22,7 @@
 use rayon::prelude::*;
 use terrain_dsp::{FeatureConfig, Gaussian, log_space};
 
-use super::error::{SelectionError, check_matrix, gather_columns, invalid};
+use super::error::{SelectionError, check_target, gather_columns, invalid};
 use super::mi_backward::{DEFAULT_TARGET, smallest};
 use super::pipeline::{ClusteringPipeline, PipelineParams};
 use super::selected::SelectedFeatures;
@@ -96,14 +96,12 @@ impl PosteriorKl {
         params: &PosteriorKlParams,
     ) -> Result<PosteriorKl, SelectionError> {
         params.validate()?;
-        check_matrix("feature matrix", x, d)?;
-        if params.target > d {
-            return Err(invalid(
-                "target",
-                params.target,
-                "cannot keep more columns than the matrix has",
-            ));
-        }
+        check_target(
+            x,
+            d,
+            params.target,
+            "cannot keep more columns than the matrix has",
+        )?;
         let mut active: Vec<usize> = (0..d).collect();
         let mut steps = Vec::new();
         while active.len() > params.target {
@@ -217,12 +215,13 @@ fn mean_kl(w: &Posteriors, v: &Posteriors) -> f64 {
 mod tests {
     use super::*;
     use crate::feature_selection::pipeline::NeighbourChoice;
+    use terrain_math::CheckError;
 
     #[test]
     fn params_rules() {
         assert!(PosteriorKlParams::new(2).validate().is_ok());
         let field = |p: PosteriorKlParams| match p.validate() {
-            Err(SelectionError::InvalidParam { field, .. }) => field,
+            Err(SelectionError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(

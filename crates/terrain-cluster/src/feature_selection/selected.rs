@@ -146,6 +146,7 @@ pub fn column_frequencies_hz(base: &FeatureConfig) -> Option<Vec<f64>> {
 mod tests {
     use super::*;
     use terrain_dsp::Channel;
+    use terrain_math::CheckError;
 
     fn das(channels: Vec<Channel>) -> FeatureConfig {
         FeatureConfig {
@@ -204,16 +205,19 @@ mod tests {
         s.names[0] = "az.das9".into();
         assert!(matches!(
             s.validate(),
-            Err(SelectionError::InvalidParam { field: "names", .. })
+            Err(SelectionError::Check(CheckError::InvalidParam {
+                field: "names",
+                ..
+            }))
         ));
         let mut s = SelectedFeatures::from_columns(das(vec![Channel::Az]), vec![1, 2]).unwrap();
         s.bands_hz[1] = 7.0;
         assert!(matches!(
             s.validate(),
-            Err(SelectionError::InvalidParam {
+            Err(SelectionError::Check(CheckError::InvalidParam {
                 field: "bands_hz",
                 ..
-            })
+            }))
         ));
         s.bands_hz.pop();
         assert!(s.validate().is_err());

@@ -18,6 +18,7 @@
 //! (not z-scored): the pipeline z-scores what it clusters.
 
 use terrain_dsp::{LD_LEN, LogBinning, LowDimensionalDescriptor, LowEnergy, Pca, ZScore};
+use terrain_math::CheckError;
 
 use super::error::{SelectionError, check_len, check_matrix, invalid};
 use super::ksg::KsgParams;
@@ -71,19 +72,19 @@ impl<'a> SpectralData<'a> {
         let width = check_matrix("DAS matrix", self.das, 1)?;
         let rows = self.sequences.iter().sum::<usize>();
         if rows == 0 || !width.is_multiple_of(rows) {
-            return Err(SelectionError::Length {
+            return Err(SelectionError::Check(CheckError::Length {
                 what: "DAS matrix (values; rows = sum of sequence lengths)",
                 got: width,
                 expected: rows.max(1) * self.das_bins,
-            });
+            }));
         }
         let cols = width / rows;
         if !cols.is_multiple_of(self.das_bins) {
-            return Err(SelectionError::Length {
+            return Err(SelectionError::Check(CheckError::Length {
                 what: "DAS columns (a multiple of das_bins)",
                 got: cols,
                 expected: (cols / self.das_bins).max(1) * self.das_bins,
-            });
+            }));
         }
         if let Some(w) = self.windows {
             check_matrix("raw windows", w, 1)?;
@@ -463,7 +464,7 @@ mod tests {
     fn params_rules() {
         assert!(TransformParams::new(2).validate().is_ok());
         let field = |p: TransformParams| match p.validate() {
-            Err(SelectionError::InvalidParam { field, .. }) => field,
+            Err(SelectionError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(

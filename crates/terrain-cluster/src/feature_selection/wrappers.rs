@@ -29,8 +29,11 @@
 
 use rayon::prelude::*;
 use terrain_dsp::{FeatureConfig, log_space};
+use terrain_math::CheckError;
 
-use super::error::{SelectionError, check_len, check_matrix, column, gather_columns, invalid};
+use super::error::{
+    SelectionError, check_len, check_matrix, check_target, column, gather_columns, invalid,
+};
 use super::ksg::{KsgMutualInformation, KsgParams};
 use super::mi_backward::DEFAULT_TARGET;
 use super::pipeline::{ClusteringPipeline, PipelineParams};
@@ -134,14 +137,12 @@ impl ForwardSelection {
         params: &ForwardParams,
     ) -> Result<ForwardSelection, SelectionError> {
         params.validate()?;
-        check_matrix("feature matrix", x, d)?;
-        if params.target > d {
-            return Err(invalid(
-                "target",
-                params.target,
-                "cannot select more columns than the matrix has",
-            ));
-        }
+        check_target(
+            x,
+            d,
+            params.target,
+            "cannot select more columns than the matrix has",
+        )?;
         let ksg = KsgMutualInformation::new(params.ksg)?;
         let mut selected: Vec<usize> = Vec::with_capacity(params.target);
         let mut steps = Vec::new();
@@ -179,11 +180,13 @@ impl ForwardSelection {
                 return Err(SelectionError::AllCandidatesFailed {
                     candidates: candidates.len(),
                     size: selected.len() + 1,
-                    first: Box::new(first_err.unwrap_or(SelectionError::TooFewRows {
-                        what: "forward selection",
-                        got: 0,
-                        needed: 1,
-                    })),
+                    first: Box::new(first_err.unwrap_or(SelectionError::Check(
+                        CheckError::TooFewRows {
+                            what: "forward selection",
+                            got: 0,
+                            needed: 1,
+                        },
+                    ))),
                 });
             }
             // argmin, ties to the lowest column (candidates are ascending).
@@ -372,7 +375,7 @@ mod tests {
     fn params_rules() {
         assert!(ForwardParams::new(3, Criterion::Sse).validate().is_ok());
         let field = |p: ForwardParams| match p.validate() {
-            Err(SelectionError::InvalidParam { field, .. }) => field,
+            Err(SelectionError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         let base = ForwardParams::new(3, Criterion::Cost);

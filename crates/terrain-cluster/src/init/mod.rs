@@ -15,23 +15,18 @@
 //! full data (§8.4.1). The random and k-means rows of Tables 7.1/7.2 are the
 //! Ch. 6 inits, without outlier removal.
 
-mod kmeans;
 mod outliers;
 mod pddp;
-mod random;
 
 pub use outliers::{OutlierParams, OutlierRemoval, OutlierSide, knn_weights};
 pub use pddp::{Pddp, PddpOptions, PddpParams, Refinement, SplitCriterion, SubclusterNeighbours};
 
-pub(crate) use kmeans::kmeans_mixture;
-pub(crate) use random::random_mixture;
-
 use crate::defaults;
 use crate::error::{ClusterError, check_matrix, check_sequences};
-use crate::gmm_em::RandomCovariance;
-use crate::kmeans::KMeansInit;
+use crate::gmm_em::{RandomCovariance, kmeans_mixture, random_mixture};
 use crate::mixture::GaussianMixture;
 use crate::mrf_em::MrfEmParams;
+use terrain_math::kmeans::KMeansInit;
 
 /// The initialisations compared in Ch. 7.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

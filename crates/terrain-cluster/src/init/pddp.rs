@@ -38,9 +38,9 @@ use terrain_dsp::Pca;
 use super::outliers::{OutlierParams, OutlierRemoval};
 use crate::error::{ClusterError, check_matrix, check_sequences, invalid};
 use crate::gmm_em::{GmmEmParams, run as gmm_run};
-use crate::kmeans::{KMeans, KMeansInit, KMeansParams, gather_rows};
 use crate::mixture::GaussianMixture;
 use crate::mrf_em::{MrfEm, MrfEmParams};
+use terrain_math::kmeans::{KMeans, KMeansInit, KMeansParams, gather_rows};
 
 /// How the two children of a split are refined (§7.4.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -282,7 +282,7 @@ fn sse(x: &[f64], d: usize, members: &[usize]) -> f64 {
     mean.iter_mut().for_each(|m| *m /= members.len() as f64);
     members
         .iter()
-        .map(|&i| crate::kmeans::sq_dist(&x[i * d..(i + 1) * d], &mean))
+        .map(|&i| terrain_math::kmeans::sq_dist(&x[i * d..(i + 1) * d], &mean))
         .sum()
 }
 
@@ -401,6 +401,7 @@ fn refine(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use terrain_math::CheckError;
 
     /// Three blobs in time runs of 20 windows, plus two far outliers. (Three
     /// blobs placed symmetrically would put one on the first splitting plane.)
@@ -420,7 +421,7 @@ mod tests {
     fn params_rules() {
         assert!(PddpParams::new(3, Refinement::Mrf).validate().is_ok());
         let field = |p: PddpParams| match p.validate() {
-            Err(ClusterError::InvalidParam { field, .. }) => field,
+            Err(ClusterError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(field(PddpParams::new(0, Refinement::None)), "k");
@@ -520,10 +521,10 @@ mod tests {
         };
         assert!(matches!(
             bad.validate(),
-            Err(ClusterError::InvalidParam {
+            Err(ClusterError::Check(CheckError::InvalidParam {
                 field: "min_split_rows",
                 ..
-            })
+            }))
         ));
     }
 

@@ -13,6 +13,7 @@
 //! k.
 
 use rayon::prelude::*;
+use terrain_math::CheckError;
 
 use super::error::{KError, argmax_first, check_matrix, check_range, invalid};
 use crate::feature_selection::{PipelineParams, PreparedFeatures};
@@ -174,11 +175,11 @@ impl Bic {
             None => Err(KError::AllCandidatesFailed {
                 method: "BIC",
                 candidates: ks.len(),
-                first: Box::new(first_err.unwrap_or(KError::TooFewRows {
+                first: Box::new(first_err.unwrap_or(KError::Check(CheckError::TooFewRows {
                     what: "BIC",
                     got: n,
                     needed: k_max,
-                })),
+                }))),
             }),
         }
     }
@@ -232,7 +233,7 @@ mod tests {
     fn params_rules() {
         assert!(BicParams::default().validate().is_ok());
         let field = |p: BicParams| match p.validate() {
-            Err(KError::InvalidParam { field, .. }) => field,
+            Err(KError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(

@@ -42,6 +42,7 @@
 use std::collections::HashMap;
 use std::hash::Hash;
 use std::sync::{Arc, Mutex, PoisonError};
+use terrain_math::CheckError;
 
 use rayon::prelude::*;
 use terrain_eval::metrics::Contingency;
@@ -248,11 +249,11 @@ impl Consensus {
                     .flat_map(|s| s.failures.first())
                     .map(|(_, e)| KError::Selection(e.clone()))
                     .next()
-                    .unwrap_or(KError::TooFewRows {
+                    .unwrap_or(KError::Check(CheckError::TooFewRows {
                         what: "consensus",
                         got: 0,
                         needed: 2,
-                    }),
+                    })),
             ),
         })?;
         Ok(Consensus {
@@ -769,8 +770,11 @@ mod tests {
     fn params_rules() {
         assert!(ConsensusParams::default().validate().is_ok());
         let field = |p: ConsensusParams| match p.validate() {
-            Err(KError::InvalidParam { field, .. }) => field,
-            Err(KError::Selection(SelectionError::InvalidParam { field, .. })) => field,
+            Err(KError::Check(CheckError::InvalidParam { field, .. })) => field,
+            Err(KError::Selection(SelectionError::Check(CheckError::InvalidParam {
+                field,
+                ..
+            }))) => field,
             other => panic!("{other:?}"),
         };
         let base = ConsensusParams::default();

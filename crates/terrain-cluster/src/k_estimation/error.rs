@@ -2,6 +2,7 @@
 
 use terrain_dsp::DspError;
 use terrain_eval::metrics::MetricsError;
+use terrain_math::{CheckError, MathError};
 use thiserror::Error;
 
 use crate::ClusterError;
@@ -16,46 +17,11 @@ use crate::feature_selection::SelectionError;
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum KError {
-    /// A parameter is outside its valid range.
-    #[error("invalid parameter `{field}` = {value}: {reason}")]
-    InvalidParam {
-        /// The field's name in its `XxxParams` struct.
-        field: &'static str,
-        /// The offending value, printed.
-        value: String,
-        /// What the valid range is.
-        reason: &'static str,
-    },
-    /// A buffer has the wrong length.
-    #[error("{what} has {got} values, expected {expected}")]
-    Length {
-        /// Which buffer.
-        what: &'static str,
-        /// Its length.
-        got: usize,
-        /// The expected length.
-        expected: usize,
-    },
-    /// A value that must be finite is NaN or ±∞.
-    #[error("{what} holds a non-finite value {value} at index {index}")]
-    NonFinite {
-        /// Which buffer.
-        what: &'static str,
-        /// Index of the first non-finite value.
-        index: usize,
-        /// The value.
-        value: f64,
-    },
-    /// Too few rows for the method or test.
-    #[error("{what} needs at least {needed} rows, got {got}")]
-    TooFewRows {
-        /// Which method or test.
-        what: &'static str,
-        /// Rows given.
-        got: usize,
-        /// Rows needed.
-        needed: usize,
-    },
+    /// A parameter is outside its valid range, a buffer has the wrong
+    /// length, a value that must be finite is NaN or ±∞, or there are too few
+    /// rows for the method or test.
+    #[error(transparent)]
+    Check(#[from] CheckError),
     /// The consensus methods need the spectra of the diversified
     /// representations (§9.5), which were not given.
     #[error(
@@ -89,35 +55,22 @@ pub enum KError {
     Metrics(#[from] MetricsError),
 }
 
-pub(crate) fn invalid(field: &'static str, value: impl ToString, reason: &'static str) -> KError {
-    KError::InvalidParam {
-        field,
-        value: value.to_string(),
-        reason,
+impl From<MathError> for KError {
+    /// As when k-means lived in terrain-cluster: a clustering error.
+    fn from(e: MathError) -> Self {
+        KError::Cluster(e.into())
     }
+}
+
+/// A [`CheckError::InvalidParam`] as a [`KError`].
+pub(crate) fn invalid(field: &'static str, value: impl ToString, reason: &'static str) -> KError {
+    terrain_math::check::invalid(field, value, reason).into()
 }
 
 /// Checks a row-major `n × d` matrix (d ≥ 1, length a multiple of d, finite)
 /// and returns n.
 pub(crate) fn check_matrix(x: &[f64], d: usize) -> Result<usize, KError> {
-    if d == 0 {
-        return Err(invalid("d", 0, "the feature dimension must be at least 1"));
-    }
-    if !x.len().is_multiple_of(d) {
-        return Err(KError::Length {
-            what: "feature matrix",
-            got: x.len(),
-            expected: (x.len() / d + 1) * d,
-        });
-    }
-    if let Some((i, v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(KError::NonFinite {
-            what: "feature matrix",
-            index: i,
-            value: *v,
-        });
-    }
-    Ok(x.len() / d)
+    Ok(terrain_math::check::check_matrix("feature matrix", x, d)?)
 }
 
 /// Checks 1 ≤ k_min ≤ k_max.
@@ -159,19 +112,25 @@ mod tests {
         assert!(check_range(1, 10).is_ok());
         assert!(matches!(
             check_range(0, 3),
-            Err(KError::InvalidParam { field: "k_min", .. })
+            Err(KError::Check(CheckError::InvalidParam {
+                field: "k_min",
+                ..
+            }))
         ));
         assert!(matches!(
             check_range(4, 3),
-            Err(KError::InvalidParam { field: "k_max", .. })
+            Err(KError::Check(CheckError::InvalidParam {
+                field: "k_max",
+                ..
+            }))
         ));
         assert_eq!(argmax_first(&[(1, 2.0), (2, 5.0), (3, 5.0)]), Some(2));
         assert_eq!(argmax_first(&[(1, f64::NEG_INFINITY)]), None);
-        let e = KError::TooFewRows {
+        let e = KError::from(CheckError::TooFewRows {
             what: "Anderson–Darling",
             got: 3,
             needed: 8,
-        };
+        });
         assert_eq!(
             e.to_string(),
             "Anderson–Darling needs at least 8 rows, got 3"

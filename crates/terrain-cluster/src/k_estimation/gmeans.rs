@@ -23,9 +23,11 @@
 
 use rayon::prelude::*;
 use terrain_dsp::Pca;
+use terrain_math::CheckError;
 
 use super::error::{KError, check_matrix, invalid};
-use super::xmeans::{MIN_SPLIT_SIZE, kmeans_from, mean_row, members_of};
+use super::splitting::{kmeans_from, split_rounds};
+use super::xmeans::MIN_SPLIT_SIZE;
 use crate::{KMeans, defaults};
 
 /// The A*² critical value at α = 1e-4 (Hamerly & Elkan; smile `GMeans.java`).
@@ -46,11 +48,11 @@ pub fn normal_cdf(z: f64) -> f64 {
 pub fn anderson_darling(values: &[f64]) -> Result<f64, KError> {
     let n = values.len();
     if n < 2 {
-        return Err(KError::TooFewRows {
+        return Err(KError::Check(CheckError::TooFewRows {
             what: "Anderson–Darling",
             got: n,
             needed: 2,
-        });
+        }));
     }
     check_matrix(values, 1)?;
     let mut y = values.to_vec();
@@ -59,11 +61,11 @@ pub fn anderson_darling(values: &[f64]) -> Result<f64, KError> {
     let mean = y.iter().sum::<f64>() / nf;
     let sd = (y.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (nf - 1.0)).sqrt();
     if sd.is_nan() || sd <= 0.0 {
-        return Err(KError::TooFewRows {
+        return Err(KError::Check(CheckError::TooFewRows {
             what: "Anderson–Darling (distinct values)",
             got: 1,
             needed: 2,
-        });
+        }));
     }
     let (lo, hi) = (CDF_CLAMP.ln(), (-CDF_CLAMP).ln_1p());
     // ln Φ(z) and ln(1 − Φ(z)) = ln Φ(−z), each through erfc (no cancellation).
@@ -154,67 +156,36 @@ impl GMeans {
     /// Deterministic.
     pub fn fit(x: &[f64], d: usize, k_max: usize, params: &GMeansParams) -> Result<GMeans, KError> {
         params.validate()?;
-        let n = check_matrix(x, d)?;
-        if k_max == 0 {
-            return Err(invalid("k_max", 0, "must be at least 1"));
-        }
-        if n == 0 {
-            return Err(KError::TooFewRows {
-                what: "g-means",
-                got: 0,
-                needed: 1,
-            });
-        }
-        let mut centres = mean_row(x, d);
-        let mut rounds = Vec::new();
-        let mut capped = false;
-        loop {
-            let km = kmeans_from(x, d, centres, params.kmeans_max_iter)?;
-            let k = km.k();
-            let members = members_of(&km.labels, k);
-            let tests: Vec<Option<(f64, Vec<f64>)>> = (0..k)
-                .into_par_iter()
-                .map(|j| test_cluster(x, d, &members[j], km.centre(j), params))
-                .collect();
-            let max_statistic = tests.iter().flatten().map(|(a, _)| *a).fold(0.0, f64::max);
-            let mut split: Vec<(usize, f64)> = tests
-                .iter()
-                .enumerate()
-                .filter_map(|(j, t)| {
-                    t.as_ref()
-                        .filter(|(a, _)| *a > params.critical_value)
-                        .map(|(a, _)| (j, *a))
-                })
-                .collect();
-            split.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
-            let room = k_max.saturating_sub(k);
-            if split.len() > room {
-                capped = true;
-                split.truncate(room);
-            }
-            rounds.push(GMeansRound {
+        let out = split_rounds(
+            "g-means",
+            x,
+            d,
+            k_max,
+            params.kmeans_max_iter,
+            |_, km, members| {
+                let tests: Vec<Option<(f64, Vec<f64>)>> = (0..km.k())
+                    .into_par_iter()
+                    .map(|j| test_cluster(x, d, &members[j], km.centre(j), params))
+                    .collect();
+                // Over every tested cluster, split or not.
+                let max_statistic = tests.iter().flatten().map(|(a, _)| *a).fold(0.0, f64::max);
+                let splits = tests
+                    .into_iter()
+                    .map(|t| t.filter(|(a, _)| *a > params.critical_value))
+                    .collect();
+                (splits, max_statistic)
+            },
+            |k, max_statistic, splits| GMeansRound {
                 k,
                 max_statistic,
-                splits: split.len(),
-            });
-            if split.is_empty() {
-                return Ok(GMeans {
-                    kmeans: km,
-                    rounds,
-                    capped,
-                });
-            }
-            let mut next = Vec::with_capacity((k + split.len()) * d);
-            for (j, t) in tests.iter().enumerate() {
-                match t {
-                    Some((_, children)) if split.iter().any(|&(s, _)| s == j) => {
-                        next.extend_from_slice(children)
-                    }
-                    _ => next.extend_from_slice(km.centre(j)),
-                }
-            }
-            centres = next;
-        }
+                splits,
+            },
+        )?;
+        Ok(GMeans {
+            kmeans: out.kmeans,
+            rounds: out.rounds,
+            capped: out.capped,
+        })
     }
 }
 
@@ -286,7 +257,7 @@ mod tests {
     fn params_rules() {
         assert!(GMeansParams::default().validate().is_ok());
         let field = |p: GMeansParams| match p.validate() {
-            Err(KError::InvalidParam { field, .. }) => field,
+            Err(KError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(

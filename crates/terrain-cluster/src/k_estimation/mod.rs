@@ -49,6 +49,7 @@ mod consensus;
 mod error;
 mod gmeans;
 mod pgmeans;
+mod splitting;
 mod xmeans;
 
 pub use bic::{Bic, BicParams, bic_from_log_likelihood, gmm_bic, gmm_parameter_count};
@@ -68,6 +69,7 @@ pub use pgmeans::{
 pub use xmeans::{MIN_SPLIT_SIZE, XMeans, XMeansBic, XMeansParams, XMeansRound, spherical_bic};
 
 use terrain_dsp::ZScore;
+use terrain_math::CheckError;
 
 use crate::defaults;
 use crate::feature_selection::SpectralData;
@@ -292,11 +294,11 @@ pub fn estimate_k_with(input: &KInput<'_>, params: &KParams) -> Result<KEstimate
     let n = check_matrix(x, d)?;
     let sum: usize = input.sequences.iter().sum();
     if sum != n {
-        return Err(KError::Length {
+        return Err(KError::Check(CheckError::Length {
             what: "sequence lengths (sum)",
             got: sum,
             expected: n,
-        });
+        }));
     }
     let mut z = x.to_vec();
     if params.standardize {
@@ -380,10 +382,10 @@ mod tests {
         }
         assert!(matches!(
             KMethod::from_name("elbow"),
-            Err(KError::InvalidParam {
+            Err(KError::Check(CheckError::InvalidParam {
                 field: "method",
                 ..
-            })
+            }))
         ));
         assert!(KMethod::ConsensusAmi.needs_spectra() && !KMethod::PgMeans.needs_spectra());
     }
@@ -393,46 +395,52 @@ mod tests {
         assert!(KParams::default().validate().is_ok());
         assert!(matches!(
             KParams::new(KMethod::Bic, 0, 0).validate(),
-            Err(KError::InvalidParam { field: "k_max", .. })
+            Err(KError::Check(CheckError::InvalidParam {
+                field: "k_max",
+                ..
+            }))
         ));
         let mut p = KParams::new(KMethod::PgMeans, 5, 0);
         p.pgmeans.projections = 0;
         assert!(matches!(
             p.validate(),
-            Err(KError::InvalidParam {
+            Err(KError::Check(CheckError::InvalidParam {
                 field: "projections",
                 ..
-            })
+            }))
         ));
         let mut p = KParams::new(KMethod::GMeans, 5, 0);
         p.gmeans.critical_value = -1.0;
         assert!(matches!(
             p.validate(),
-            Err(KError::InvalidParam {
+            Err(KError::Check(CheckError::InvalidParam {
                 field: "critical_value",
                 ..
-            })
+            }))
         ));
         let mut p = KParams::new(KMethod::XMeans, 5, 0);
         p.xmeans.min_split_size = 0;
         assert!(matches!(
             p.validate(),
-            Err(KError::InvalidParam {
+            Err(KError::Check(CheckError::InvalidParam {
                 field: "min_split_size",
                 ..
-            })
+            }))
         ));
         let mut p = KParams::new(KMethod::ConsensusAri, 5, 0);
         p.consensus.k_min = 1;
         assert!(matches!(
             p.validate(),
-            Err(KError::InvalidParam { field: "k_min", .. })
+            Err(KError::Check(CheckError::InvalidParam {
+                field: "k_min",
+                ..
+            }))
         ));
         let mut p = KParams::new(KMethod::Bic, 5, 0);
         p.bic.tol = f64::NAN;
         assert!(matches!(
             p.validate(),
-            Err(KError::InvalidParam { field: "tol", .. })
+            Err(KError::Check(CheckError::InvalidParam { field: "tol", .. }))
         ));
     }
 
@@ -445,7 +453,7 @@ mod tests {
         ));
         assert!(matches!(
             estimate_k(&x, 1, &[3], 3, KMethod::Bic, 0),
-            Err(KError::Length { .. })
+            Err(KError::Check(CheckError::Length { .. }))
         ));
         assert!(estimate_k(&[f64::NAN], 1, &[1], 3, KMethod::Bic, 0).is_err());
     }

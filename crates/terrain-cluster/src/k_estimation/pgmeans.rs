@@ -37,10 +37,12 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use terrain_dsp::{Gaussian, log_space};
+use terrain_math::CheckError;
 
 use super::bic::{BicParams, fit_gmm, prepare};
 use super::error::{KError, check_matrix, invalid};
 use super::gmeans::normal_cdf;
+use crate::gmm_em::best_run;
 use crate::{GaussianMixture, GmmEm, GmmEmParams, GmmInit, Init, KMeansInit, defaults};
 
 /// The thesis's number of random projections (−2.62·ln 1e-3 ≈ 18.1).
@@ -81,11 +83,11 @@ pub fn lilliefors_critical_value(alpha: f64, n: usize) -> Result<f64, KError> {
         return Err(invalid("alpha", alpha, "must be in (0, 1)"));
     }
     if n == 0 {
-        return Err(KError::TooFewRows {
+        return Err(KError::Check(CheckError::TooFewRows {
             what: "Lilliefors critical value",
             got: 0,
             needed: 1,
-        });
+        }));
     }
     let nt = n.min(100) as f64;
     let m = nt + DW_N;
@@ -114,19 +116,19 @@ pub fn ks_statistic_mixture(
     sds: &[f64],
 ) -> Result<f64, KError> {
     if y.is_empty() {
-        return Err(KError::TooFewRows {
+        return Err(KError::Check(CheckError::TooFewRows {
             what: "KS statistic",
             got: 0,
             needed: 1,
-        });
+        }));
     }
     check_matrix(y, 1)?;
     if means.len() != weights.len() || sds.len() != weights.len() || weights.is_empty() {
-        return Err(KError::Length {
+        return Err(KError::Check(CheckError::Length {
             what: "projected mixture (means, sds)",
             got: means.len().min(sds.len()),
             expected: weights.len(),
-        });
+        }));
     }
     if weights.iter().any(|w| !(w.is_finite() && *w >= 0.0))
         || sds.iter().any(|s| !(s.is_finite() && *s > 0.0))
@@ -302,11 +304,11 @@ impl PgMeans {
             return Err(invalid("k_max", 0, "must be at least 1"));
         }
         if n < 2 {
-            return Err(KError::TooFewRows {
+            return Err(KError::Check(CheckError::TooFewRows {
                 what: "pg-means",
                 got: n,
                 needed: 2,
-            });
+            }));
         }
         let critical_value = lilliefors_critical_value(params.test_level(), n)?;
         let prepared = match params.init {
@@ -456,31 +458,15 @@ fn grow(x: &[f64], d: usize, current: &GmmEm, params: &PgMeansParams) -> Result<
             Ok(GmmEm::fit(x, d, &p)?)
         })
         .collect();
-    let mut best: Option<GmmEm> = None;
-    let mut first_err = None;
-    for f in fits {
-        match f {
-            Ok(g) => {
-                if best
-                    .as_ref()
-                    .is_none_or(|b| g.final_log_likelihood() > b.final_log_likelihood())
-                {
-                    best = Some(g);
-                }
-            }
-            Err(e) => {
-                first_err.get_or_insert(e);
-            }
-        }
-    }
+    let (best, first_err) = best_run(fits);
     best.ok_or_else(|| KError::AllCandidatesFailed {
         method: "pg-means (new component)",
         candidates: candidates.len(),
-        first: Box::new(first_err.unwrap_or(KError::TooFewRows {
+        first: Box::new(first_err.unwrap_or(KError::Check(CheckError::TooFewRows {
             what: "pg-means",
             got: n,
             needed: k + 1,
-        })),
+        }))),
     })
 }
 
@@ -516,7 +502,7 @@ mod tests {
     fn params_rules() {
         assert!(PgMeansParams::default().validate().is_ok());
         let field = |p: PgMeansParams| match p.validate() {
-            Err(KError::InvalidParam { field, .. }) => field,
+            Err(KError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         let base = PgMeansParams::default();

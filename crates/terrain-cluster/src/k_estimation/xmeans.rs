@@ -37,9 +37,11 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use terrain_math::kmeans::sq_dist;
 
-use super::error::{KError, check_matrix, invalid};
-use crate::{KMeans, KMeansInit, KMeansParams, defaults};
+use super::error::{KError, invalid};
+use super::splitting::{kmeans_from, mean_row, split_rounds};
+use crate::{KMeans, defaults};
 
 /// Minimum cluster size tested for a split (A47, as smile does).
 pub const MIN_SPLIT_SIZE: usize = 25;
@@ -177,66 +179,28 @@ impl XMeans {
     /// Runs x-means on the row-major `n × d` matrix `x` up to `k_max` clusters.
     pub fn fit(x: &[f64], d: usize, k_max: usize, params: &XMeansParams) -> Result<XMeans, KError> {
         params.validate()?;
-        let n = check_matrix(x, d)?;
-        if k_max == 0 {
-            return Err(invalid("k_max", 0, "must be at least 1"));
-        }
-        if n == 0 {
-            return Err(KError::TooFewRows {
-                what: "x-means",
-                got: 0,
-                needed: 1,
-            });
-        }
-        let mut centres = mean_row(x, d);
-        let mut rounds = Vec::new();
-        let mut capped = false;
-        loop {
-            let km = kmeans_from(x, d, centres, params.kmeans_max_iter)?;
-            let k = km.k();
-            let members = members_of(&km.labels, k);
-            let sizes: Vec<usize> = members.iter().map(Vec::len).collect();
-            let global = spherical_bic(&sizes, km.sse, d, params.bic);
-            let round = rounds.len() as u64;
-            let tests: Vec<Option<(f64, Vec<f64>)>> = (0..k)
-                .into_par_iter()
-                .map(|j| try_split(x, d, &members[j], params, stream(round, j)))
-                .collect();
-            let mut gains: Vec<(usize, f64)> = tests
-                .iter()
-                .enumerate()
-                .filter_map(|(j, t)| t.as_ref().map(|(g, _)| (j, *g)))
-                .collect();
-            // Largest gain first, ties to the lower cluster.
-            gains.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
-            let room = k_max.saturating_sub(k);
-            if gains.len() > room {
-                capped = true;
-                gains.truncate(room);
-            }
-            rounds.push(XMeansRound {
-                k,
-                bic: global,
-                splits: gains.len(),
-            });
-            if gains.is_empty() {
-                return Ok(XMeans {
-                    kmeans: km,
-                    rounds,
-                    capped,
-                });
-            }
-            let mut next = Vec::with_capacity((k + gains.len()) * d);
-            for (j, t) in tests.iter().enumerate() {
-                match t {
-                    Some((_, children)) if gains.iter().any(|&(g, _)| g == j) => {
-                        next.extend_from_slice(children)
-                    }
-                    _ => next.extend_from_slice(km.centre(j)),
-                }
-            }
-            centres = next;
-        }
+        let out = split_rounds(
+            "x-means",
+            x,
+            d,
+            k_max,
+            params.kmeans_max_iter,
+            |round, km, members| {
+                let sizes: Vec<usize> = members.iter().map(Vec::len).collect();
+                let global = spherical_bic(&sizes, km.sse, d, params.bic);
+                let tests = (0..km.k())
+                    .into_par_iter()
+                    .map(|j| try_split(x, d, &members[j], params, stream(round, j)))
+                    .collect();
+                (tests, global)
+            },
+            |k, bic, splits| XMeansRound { k, bic, splits },
+        )?;
+        Ok(XMeans {
+            kmeans: out.kmeans,
+            rounds: out.rounds,
+            capped: out.capped,
+        })
     }
 }
 
@@ -306,46 +270,10 @@ fn try_split(
     best
 }
 
-pub(crate) fn kmeans_from(
-    x: &[f64],
-    d: usize,
-    centres: Vec<f64>,
-    max_iter: usize,
-) -> Result<KMeans, KError> {
-    let k = centres.len() / d;
-    let p = KMeansParams {
-        max_iter,
-        ..KMeansParams::new(k).with_init(KMeansInit::Given(centres))
-    };
-    Ok(KMeans::fit(x, d, &p)?)
-}
-
-pub(crate) fn mean_row(x: &[f64], d: usize) -> Vec<f64> {
-    let n = (x.len() / d).max(1) as f64;
-    let mut m = vec![0.0; d];
-    for row in x.chunks_exact(d) {
-        m.iter_mut().zip(row).for_each(|(a, b)| *a += b);
-    }
-    m.iter_mut().for_each(|a| *a /= n);
-    m
-}
-
-pub(crate) fn members_of(labels: &[u32], k: usize) -> Vec<Vec<usize>> {
-    let mut m = vec![Vec::new(); k];
-    for (i, &l) in labels.iter().enumerate() {
-        if let Some(v) = m.get_mut(l as usize) {
-            v.push(i);
-        }
-    }
-    m
-}
-
-pub(crate) fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(p, q)| (p - q) * (p - q)).sum()
-}
-
 #[cfg(test)]
 mod tests {
+    use terrain_math::CheckError;
+
     use super::*;
 
     /// numpy transcription of both formulas (ALGORITHMS.md §9.2), by hand.
@@ -382,7 +310,7 @@ mod tests {
     fn params_rules() {
         assert!(XMeansParams::default().validate().is_ok());
         let field = |p: XMeansParams| match p.validate() {
-            Err(KError::InvalidParam { field, .. }) => field,
+            Err(KError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(

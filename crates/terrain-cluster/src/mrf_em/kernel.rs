@@ -361,6 +361,7 @@ impl RowTaps<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use terrain_math::CheckError;
 
     #[test]
     fn gaussian_taps_by_hand() {
@@ -424,10 +425,10 @@ mod tests {
         for s in [0, 3] {
             assert!(matches!(
                 NeighbourMixer::new(s, NeighbourKernel::Gaussian, &[5]),
-                Err(ClusterError::InvalidParam {
+                Err(ClusterError::Check(CheckError::InvalidParam {
                     field: "neighbours",
                     ..
-                })
+                }))
             ));
         }
         assert!(NeighbourMixer::new(2, NeighbourKernel::Gaussian, &[0, 3]).is_err());

@@ -68,6 +68,7 @@ mod objective;
 
 use rayon::prelude::*;
 use terrain_dsp::{Gaussian, log_space};
+use terrain_math::CheckError;
 
 pub use kernel::{Boundary, NeighbourKernel, NeighbourMixer, neighbour_kernel};
 
@@ -234,11 +235,11 @@ impl MrfEm {
         check_sequences(sequence_lengths, n)?;
         let k = init.k();
         if init.dim() != d {
-            return Err(ClusterError::Length {
+            return Err(ClusterError::Check(CheckError::Length {
                 what: "initial model dimension",
                 got: init.dim(),
                 expected: d,
-            });
+            }));
         }
         if n < k {
             return Err(ClusterError::TooFewWindows {
@@ -310,8 +311,7 @@ impl MrfEm {
         sequence_lengths: &[usize],
         params: &MrfEmParams,
     ) -> Result<f64, ClusterError> {
-        let mixer = self.check_state(x, d, sequence_lengths, params)?;
-        Ok(explicit_objective(x, d, &mixer, &self.state(params)))
+        self.evaluate(x, d, sequence_lengths, params, explicit_objective)
     }
 
     /// The Jensen gap G ≥ 0 of the returned state: L2 after one more iteration
@@ -325,8 +325,21 @@ impl MrfEm {
         sequence_lengths: &[usize],
         params: &MrfEmParams,
     ) -> Result<f64, ClusterError> {
+        self.evaluate(x, d, sequence_lengths, params, jensen_gap)
+    }
+
+    /// `f` of the returned state, after checking that the data, sequences and
+    /// parameters are those of the fit.
+    fn evaluate(
+        &self,
+        x: &[f64],
+        d: usize,
+        sequence_lengths: &[usize],
+        params: &MrfEmParams,
+        f: fn(&[f64], usize, &NeighbourMixer, &ObjectiveState<'_>) -> f64,
+    ) -> Result<f64, ClusterError> {
         let mixer = self.check_state(x, d, sequence_lengths, params)?;
-        Ok(jensen_gap(x, d, &mixer, &self.state(params)))
+        Ok(f(x, d, &mixer, &self.state(params)))
     }
 
     fn state<'a>(&'a self, params: &MrfEmParams) -> ObjectiveState<'a> {
@@ -349,11 +362,11 @@ impl MrfEm {
         let n = check_matrix(x, d)?;
         check_sequences(sequence_lengths, n)?;
         if n != self.priors.len() || d != self.components[0].dim() {
-            return Err(ClusterError::Length {
+            return Err(ClusterError::Check(CheckError::Length {
                 what: "feature matrix (rows of the fit)",
                 got: n,
                 expected: self.priors.len(),
-            });
+            }));
         }
         NeighbourMixer::with_boundary(
             self.neighbours,
@@ -486,12 +499,12 @@ fn iterate<const K: usize>(
         // 4. L2 in closed form (see `objective`).
         let l2 = l1 + beta * ls + 0.5 * lq;
         if !l2.is_finite() {
-            return Err(ClusterError::NonFinite {
-                what: "MRF objective (row: iteration)",
-                row: t,
-                col: 0,
+            return Err(ClusterError::Check(CheckError::NonFinite {
+                what: "MRF objective (index: iteration)",
+                index: t,
+                width: 1,
                 value: l2,
-            });
+            }));
         }
         observe(t, l2);
         let stop = history
@@ -579,7 +592,7 @@ fn iterate<const K: usize>(
 mod tests {
     use super::*;
     use crate::gmm_em::{GmmEm, GmmInit};
-    use crate::kmeans::KMeansInit;
+    use terrain_math::kmeans::KMeansInit;
 
     /// Two 2-D classes in runs of 15 windows, noisy enough that the GMM errs.
     fn path() -> (Vec<f64>, Vec<u32>) {
@@ -611,7 +624,7 @@ mod tests {
     fn params_rules() {
         assert!(MrfEmParams::default().validate().is_ok());
         let field = |p: MrfEmParams| match p.validate() {
-            Err(ClusterError::InvalidParam { field, .. }) => field,
+            Err(ClusterError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(field(MrfEmParams::new(3)), "neighbours");

@@ -45,13 +45,9 @@ pub(crate) struct ObjectiveState<'a> {
     pub beta: f64,
 }
 
-/// (6.4) evaluated term by term, sequentially; p is recomputed from θ and π.
-pub(crate) fn explicit_objective(
-    x: &[f64],
-    d: usize,
-    mixer: &NeighbourMixer,
-    st: &ObjectiveState<'_>,
-) -> f64 {
+/// p recomputed from θ and π, sequentially: p_ij ∝ N(x_i | θ_j)·π_ij (π
+/// floored at 1e-300), with the log normalisers ln Σ_j N(x_i | θ_j)·π_ij.
+fn state_posteriors(x: &[f64], d: usize, st: &ObjectiveState<'_>) -> (Vec<f64>, Vec<f64>) {
     let n = x.len() / d;
     let k = st.components.len();
     let mut log_n = vec![0.0; n * k];
@@ -68,6 +64,20 @@ pub(crate) fn explicit_objective(
             p[i * k + j] = (a[j] - lse[i]).exp();
         }
     }
+    (p, lse)
+}
+
+/// (6.4) evaluated term by term, sequentially; p is recomputed from θ and π.
+pub(crate) fn explicit_objective(
+    x: &[f64],
+    d: usize,
+    mixer: &NeighbourMixer,
+    st: &ObjectiveState<'_>,
+) -> f64 {
+    let n = x.len() / d;
+    let k = st.components.len();
+    let pi = st.priors.as_slice();
+    let (p, lse) = state_posteriors(x, d, st);
     let mut pi_n = vec![0.0; n * k];
     let mut p_n = vec![0.0; n * k];
     mixer.mix(pi, k, &mut pi_n);
@@ -113,19 +123,8 @@ pub(crate) fn jensen_gap(
 ) -> f64 {
     let n = x.len() / d;
     let k = st.components.len();
-    let mut log_n = vec![0.0; n * k];
-    log_densities(st.components, x, d, &mut log_n);
     let pi = st.priors.as_slice();
-    let mut p = vec![0.0; n * k];
-    for i in 0..n {
-        let a: Vec<f64> = (0..k)
-            .map(|j| log_n[i * k + j] + pi[i * k + j].max(log_space::PROB_FLOOR).ln())
-            .collect();
-        let lse = log_space::log_sum_exp(&a);
-        for j in 0..k {
-            p[i * k + j] = (a[j] - lse).exp();
-        }
-    }
+    let (p, _) = state_posteriors(x, d, st);
     let ln = |z: &[f64]| -> Vec<f64> {
         z.iter()
             .map(|v| v.max(log_space::PROB_FLOOR).ln())

@@ -10,7 +10,7 @@
 //!
 //! **Early stopping (A14).** Before training, `K = round(0.1·n)` k-means clusters
 //! are fitted to the training features with KKZ seeding
-//! ([`terrain_cluster::KMeans`]); the training row nearest to each final centre
+//! ([`terrain_math::KMeans`]); the training row nearest to each final centre
 //! (ties to the lowest row index; a row nearest to two centres counts once) goes
 //! to the validation set and the others are trained on. After every L-BFGS
 //! iteration an observer evaluates the validation cross-entropy (mean over the
@@ -41,8 +41,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use terrain_cluster::{KMeans, KMeansInit, KMeansParams};
 use terrain_dsp::log_space::{log_normalize, log_sum_exp, normalize};
+use terrain_math::{KMeans, KMeansInit, KMeansParams};
 
 use crate::classifier::{Fit, PosteriorClassifier, TrainingSet, check_input};
 use crate::error::{ClassifierError, check_len, invalid};

@@ -15,14 +15,20 @@
 //! and the last equals `score(X) · n` after T iterations. Responsibilities and
 //! labels always come from a final E-step under the returned model.
 
+mod kmeans_init;
+mod random_init;
+
 use rayon::prelude::*;
+use terrain_math::CheckError;
+
+pub(crate) use kmeans_init::kmeans_mixture;
+pub(crate) use random_init::random_mixture;
 
 use crate::defaults;
 use crate::error::{ClusterError, check_matrix, invalid};
-use crate::init::{kmeans_mixture, random_mixture};
-use crate::kmeans::KMeansInit;
 use crate::mixture::{GaussianMixture, gmm_e_step};
 use crate::posteriors::Posteriors;
+use terrain_math::kmeans::KMeansInit;
 
 /// The EM stopping rule (E23), shared by GMM-EM and MRF-EM.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -235,11 +241,11 @@ impl GmmEm {
         }
         if let GmmInit::Given(m) = &params.init {
             if m.dim() != d {
-                return Err(ClusterError::Length {
+                return Err(ClusterError::Check(CheckError::Length {
                     what: "given model dimension",
                     got: m.dim(),
                     expected: d,
-                });
+                }));
             }
             return run_observed(x, d, m.clone(), params, observe);
         }
@@ -250,24 +256,7 @@ impl GmmEm {
                 run_observed(x, d, init, params, observe)
             })
             .collect();
-        let mut best: Option<GmmEm> = None;
-        let mut first_err = None;
-        for r in runs {
-            match r {
-                Ok(g) => {
-                    if best
-                        .as_ref()
-                        .is_none_or(|b| g.final_log_likelihood() > b.final_log_likelihood())
-                    {
-                        best = Some(g);
-                    }
-                }
-                Err(e) => {
-                    first_err.get_or_insert(e);
-                }
-            }
-        }
-        match (best, first_err) {
+        match best_run(runs) {
             (Some(b), _) => Ok(b),
             (None, Some(e)) => Err(e),
             (None, None) => Err(invalid("restarts", 0, "must be at least 1")),
@@ -281,6 +270,31 @@ impl GmmEm {
             .copied()
             .unwrap_or(f64::NEG_INFINITY)
     }
+}
+
+/// The run of highest final log-likelihood (ties to the earliest) and the
+/// first error, both in the order of `runs` (restarts, candidates).
+pub(crate) fn best_run<E>(
+    runs: impl IntoIterator<Item = Result<GmmEm, E>>,
+) -> (Option<GmmEm>, Option<E>) {
+    let mut best: Option<GmmEm> = None;
+    let mut first_err = None;
+    for r in runs {
+        match r {
+            Ok(g) => {
+                if best
+                    .as_ref()
+                    .is_none_or(|b| g.final_log_likelihood() > b.final_log_likelihood())
+                {
+                    best = Some(g);
+                }
+            }
+            Err(e) => {
+                first_err.get_or_insert(e);
+            }
+        }
+    }
+    (best, first_err)
 }
 
 fn initial_model(
@@ -338,12 +352,12 @@ pub(crate) fn run_observed(
     for t in 0..=params.max_iter {
         let ll = gmm_e_step(&model.components, &model.weights, x, d, &mut resp);
         if !ll.is_finite() {
-            return Err(ClusterError::NonFinite {
-                what: "log-likelihood (row: iteration)",
-                row: t,
-                col: 0,
+            return Err(ClusterError::Check(CheckError::NonFinite {
+                what: "log-likelihood (index: iteration)",
+                index: t,
+                width: 1,
                 value: ll,
-            });
+            }));
         }
         observe(t, ll);
         if let Some(&prev) = history.last() {
@@ -398,7 +412,7 @@ mod tests {
 
     fn field(p: GmmEmParams) -> &'static str {
         match p.validate() {
-            Err(ClusterError::InvalidParam { field, .. }) => field,
+            Err(ClusterError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         }
     }
@@ -558,12 +572,16 @@ mod tests {
         bad[7] = f64::NAN;
         assert!(matches!(
             GmmEm::fit(&bad, 2, &GmmEmParams::new(2)),
-            Err(ClusterError::NonFinite { row: 3, col: 1, .. })
+            Err(ClusterError::Check(CheckError::NonFinite {
+                index: 7,
+                width: 2,
+                ..
+            }))
         ));
         let one = single_gaussian(&x, 2, 1e-6).unwrap();
         assert!(matches!(
             GmmEm::fit(&[1.0, 2.0, 3.0], 1, &GmmEmParams::from_model(one)),
-            Err(ClusterError::Length { .. })
+            Err(ClusterError::Check(CheckError::Length { .. }))
         ));
     }
 }

@@ -2,8 +2,8 @@
 //! covariances (1/n_j, plus the ridge) and fractions.
 
 use crate::error::ClusterError;
-use crate::kmeans::{KMeans, KMeansInit, KMeansParams};
 use crate::mixture::GaussianMixture;
+use terrain_math::kmeans::{KMeans, KMeansInit, KMeansParams};
 
 /// The k-means init; a random k-means init draws from stream `stream` of
 /// `ChaCha8Rng::seed_from_u64(seed)`.

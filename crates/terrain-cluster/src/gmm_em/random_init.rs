@@ -4,10 +4,10 @@
 
 use terrain_dsp::Gaussian;
 
+use super::RandomCovariance;
 use crate::error::{ClusterError, check_matrix};
-use crate::gmm_em::RandomCovariance;
-use crate::kmeans::random_rows;
 use crate::mixture::GaussianMixture;
+use terrain_math::kmeans::random_rows;
 
 /// The random init, rows drawn from stream `stream` of
 /// `ChaCha8Rng::seed_from_u64(seed)`.
