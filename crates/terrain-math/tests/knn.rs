@@ -123,3 +123,27 @@ fn inputs_are_checked() {
     let order: Vec<u32> = s[3..6].iter().map(|&p| knn.order()[p as usize]).collect();
     assert_eq!(order, vec![2, 1, 0]);
 }
+
+/// Model files name the search in snake case; `Auto` resolves by dimension.
+#[test]
+fn search_names_and_resolution() {
+    let names: Vec<String> = SEARCHES
+        .iter()
+        .map(|s| serde_json::to_string(s).unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["\"auto\"", "\"principal_axes\"", "\"scan\"", "\"kd_tree\""]
+    );
+    let back: KnnSearch = serde_json::from_str("\"kd_tree\"").unwrap();
+    assert_eq!(back, KnnSearch::KdTree);
+    assert_eq!(
+        KnnSearch::Auto.resolve(terrain_math::KD_TREE_MAX_DIM),
+        KnnSearch::KdTree
+    );
+    assert_eq!(
+        KnnSearch::Auto.resolve(terrain_math::KD_TREE_MAX_DIM + 1),
+        KnnSearch::PrincipalAxes
+    );
+    assert_eq!(KnnSearch::Scan.resolve(1), KnnSearch::Scan);
+}

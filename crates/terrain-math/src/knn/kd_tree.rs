@@ -52,7 +52,9 @@ impl ExactKnn {
         off[nd.dim] = old;
     }
 
-    fn scan_leaf(&self, start: usize, end: usize, q: &[f64], heap: &mut Best<'_>) {
+    /// Rows `start..end` of the stored order, each with an early exit once its
+    /// partial sum (checked every 4 terms) exceeds the k-th distance.
+    pub(super) fn scan_leaf(&self, start: usize, end: usize, q: &[f64], heap: &mut Best<'_>) {
         let d = self.dim;
         for p in start..end {
             let row = &self.points[p * d..(p + 1) * d];

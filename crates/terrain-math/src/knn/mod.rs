@@ -312,30 +312,9 @@ impl ExactKnn {
     }
 
     /// Every row, exact distance with an early exit once the partial sum
-    /// exceeds the k-th distance (partial sums never decrease, so this is exact).
+    /// exceeds the k-th distance (partial sums never decrease, so this is
+    /// exact): the k-d tree's leaf scan over all rows.
     fn scan(&self, q: &[f64], heap: &mut Best<'_>) {
-        let d = self.dim;
-        for (i, row) in self.points.chunks_exact(d).enumerate() {
-            let bound = if heap.full() {
-                heap.worst()
-            } else {
-                f64::INFINITY
-            };
-            let mut s = 0.0;
-            let mut skip = false;
-            for (cr, cq) in row.chunks(4).zip(q.chunks(4)) {
-                for (a, b) in cr.iter().zip(cq) {
-                    let t = a - b;
-                    s += t * t;
-                }
-                if s > bound {
-                    skip = true;
-                    break;
-                }
-            }
-            if !skip {
-                heap.offer(s, i, &self.index);
-            }
-        }
+        self.scan_leaf(0, self.len(), q, heap);
     }
 }
