@@ -223,6 +223,7 @@ pub(crate) fn largest(score: &[f64], count: usize) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_data::uniforms;
     use terrain_math::CheckError;
 
     #[test]
@@ -288,13 +289,7 @@ mod tests {
     fn keeps_the_informative_columns() {
         // 6 columns; columns 1 and 4 carry three runs, the others are noise.
         let n = 240;
-        let mut s = 7u64;
-        let mut noise = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut noise = uniforms(7);
         let x: Vec<f64> = (0..n)
             .flat_map(|i| {
                 let c = ((i / 20) % 3) as f64;

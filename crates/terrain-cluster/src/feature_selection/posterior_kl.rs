@@ -215,6 +215,7 @@ fn mean_kl(w: &Posteriors, v: &Posteriors) -> f64 {
 mod tests {
     use super::*;
     use crate::feature_selection::pipeline::NeighbourChoice;
+    use crate::test_data::uniforms;
     use terrain_math::CheckError;
 
     #[test]
@@ -253,13 +254,7 @@ mod tests {
     #[test]
     fn drops_the_noise_columns() {
         let n = 200;
-        let mut s = 9u64;
-        let mut noise = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut noise = uniforms(9);
         let x: Vec<f64> = (0..n)
             .flat_map(|i| {
                 let c = ((i / 25) % 2) as f64;

@@ -430,18 +430,14 @@ pub(crate) fn bin_means(das: &[f64], cols: usize, bins: &[Vec<usize>]) -> Vec<f6
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_data::uniforms;
 
     /// n windows of 16 samples (8 DAS bins), two terrains in runs of 20: the
     /// second has energy at bins 4–6.
     fn data(n: usize) -> (Vec<f64>, Vec<f64>) {
         let mut spectrum = terrain_dsp::AmplitudeSpectrum::new(16).unwrap();
-        let mut s = 1u64;
-        let mut noise = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut u = uniforms(1);
+        let mut noise = || u() - 0.5;
         let mut das = Vec::new();
         let mut windows = Vec::new();
         let mut out = [0.0; 8];

@@ -370,6 +370,7 @@ pub fn incoherent_pairs(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_data::uniforms;
 
     #[test]
     fn params_rules() {
@@ -444,13 +445,7 @@ mod tests {
     fn every_criterion_picks_the_structured_column() {
         // Column 2 carries two runs of 30; columns 0, 1, 3 are noise.
         let n = 180;
-        let mut s = 3u64;
-        let mut noise = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut noise = uniforms(3);
         let x: Vec<f64> = (0..n)
             .flat_map(|i| {
                 let c = ((i / 30) % 2) as f64;

@@ -220,6 +220,7 @@ pub(crate) fn fit_gmm(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_data::normals;
 
     #[test]
     fn parameter_count_e39() {
@@ -261,14 +262,7 @@ mod tests {
 
     #[test]
     fn picks_two_separated_blobs() {
-        let mut s = 5u64;
-        let mut u = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
-        let mut normal = || (-2.0 * u().ln()).sqrt() * (2.0 * std::f64::consts::PI * u()).cos();
+        let mut normal = normals(5);
         let x: Vec<f64> = (0..300)
             .flat_map(|i| {
                 let c = if (i / 25) % 2 == 0 { 0.0 } else { 8.0 };

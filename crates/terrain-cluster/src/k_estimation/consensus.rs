@@ -629,6 +629,7 @@ pub fn consensus_indices(labellings: &[&[u32]]) -> Result<(f64, f64), KError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_data::open_uniforms;
     use terrain_eval::metrics::{adjusted_mutual_information, adjusted_rand_index};
 
     /// The oracle of [`Consensus::estimate`]: §9.5 as printed, one candidate
@@ -700,13 +701,7 @@ mod tests {
     /// amplitude j and noise. Returns (DAS, windows).
     fn spectral(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
         const M: usize = 32;
-        let mut s = seed;
-        let mut uniform = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
+        let mut uniform = open_uniforms(seed);
         let mut das_of = terrain_dsp::AmplitudeSpectrum::new(M).unwrap();
         let (mut das, mut windows) = (Vec::new(), Vec::new());
         let mut spectrum = vec![0.0; M / 2];

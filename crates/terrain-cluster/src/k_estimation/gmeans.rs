@@ -234,6 +234,7 @@ fn test_cluster(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_data::normals;
 
     #[test]
     fn anderson_darling_by_hand() {
@@ -286,14 +287,7 @@ mod tests {
     #[test]
     fn finds_three_gaussian_blobs() {
         // Box–Muller normals from a fixed LCG.
-        let mut s = 5u64;
-        let mut u = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
-        let mut normal = || (-2.0 * u().ln()).sqrt() * (2.0 * std::f64::consts::PI * u()).cos();
+        let mut normal = normals(5);
         let x: Vec<f64> = (0..600)
             .flat_map(|i| {
                 let c = (i % 3) as f64;
