@@ -21,7 +21,7 @@ use terrain_dsp::{Gaussian, log_space};
 use terrain_math::CheckError;
 
 use crate::density::Densities;
-use crate::error::{ClusterError, check_matrix, invalid};
+use crate::error::{ClusterError, check_len, check_matrix, invalid};
 use crate::fastmath::{LogSum, exp_in_place};
 use crate::par::CHUNK_ROWS;
 use crate::posteriors::Posteriors;
@@ -48,13 +48,7 @@ impl GaussianMixture {
                 "a mixture needs at least one component",
             ));
         }
-        if weights.len() != components.len() {
-            return Err(ClusterError::Check(CheckError::Length {
-                what: "mixture weights",
-                got: weights.len(),
-                expected: components.len(),
-            }));
-        }
+        check_len("mixture weights", weights.len(), components.len())?;
         let d = components[0].dim();
         if let Some(j) = components.iter().position(|g| g.dim() != d) {
             return Err(ClusterError::Check(CheckError::Length {
@@ -100,13 +94,7 @@ impl GaussianMixture {
             }));
         }
         let d = means.len() / k;
-        if covariances.len() != k * d * d {
-            return Err(ClusterError::Check(CheckError::Length {
-                what: "covariances",
-                got: covariances.len(),
-                expected: k * d * d,
-            }));
-        }
+        check_len("covariances", covariances.len(), k * d * d)?;
         let comps = (0..k)
             .map(|j| {
                 gaussian(
@@ -132,13 +120,7 @@ impl GaussianMixture {
         ridge: f64,
     ) -> Result<Self, ClusterError> {
         let n = check_matrix(x, d)?;
-        if labels.len() != n {
-            return Err(ClusterError::Check(CheckError::Length {
-                what: "labels",
-                got: labels.len(),
-                expected: n,
-            }));
-        }
+        check_len("labels", labels.len(), n)?;
         if let Some(&l) = labels.iter().find(|&&l| l as usize >= k) {
             return Err(invalid("labels", l, "every label must be below k"));
         }
@@ -185,13 +167,7 @@ impl GaussianMixture {
         iteration: usize,
     ) -> Result<Self, ClusterError> {
         let n = check_matrix(x, d)?;
-        if posteriors.len() != n {
-            return Err(ClusterError::Check(CheckError::Length {
-                what: "posterior rows",
-                got: posteriors.len(),
-                expected: n,
-            }));
-        }
+        check_len("posterior rows", posteriors.len(), n)?;
         let (totals, comps) = weighted_gaussians(
             x,
             d,
@@ -206,13 +182,7 @@ impl GaussianMixture {
 
     fn check_data(&self, x: &[f64], d: usize) -> Result<usize, ClusterError> {
         let n = check_matrix(x, d)?;
-        if d != self.dim() {
-            return Err(ClusterError::Check(CheckError::Length {
-                what: "feature row",
-                got: d,
-                expected: self.dim(),
-            }));
-        }
+        check_len("feature row", d, self.dim())?;
         Ok(n)
     }
 }

@@ -25,7 +25,7 @@ pub(crate) use kmeans_init::kmeans_mixture;
 pub(crate) use random_init::random_mixture;
 
 use crate::defaults;
-use crate::error::{ClusterError, check_matrix, invalid};
+use crate::error::{ClusterError, check_len, check_matrix, invalid};
 use crate::mixture::{GaussianMixture, gmm_e_step};
 use crate::posteriors::Posteriors;
 use terrain_math::kmeans::KMeansInit;
@@ -240,13 +240,7 @@ impl GmmEm {
             });
         }
         if let GmmInit::Given(m) = &params.init {
-            if m.dim() != d {
-                return Err(ClusterError::Check(CheckError::Length {
-                    what: "given model dimension",
-                    got: m.dim(),
-                    expected: d,
-                }));
-            }
+            check_len("given model dimension", m.dim(), d)?;
             return run_observed(x, d, m.clone(), params, observe);
         }
         let runs: Vec<Result<GmmEm, ClusterError>> = (0..params.restarts)

@@ -73,6 +73,11 @@ pub(crate) fn check_matrix(x: &[f64], d: usize) -> Result<usize, KError> {
     Ok(terrain_math::check::check_matrix("feature matrix", x, d)?)
 }
 
+/// Checks that buffer `what` has length `expected`.
+pub(crate) fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), KError> {
+    Ok(terrain_math::check::check_len(what, got, expected)?)
+}
+
 /// Checks 1 ≤ k_min ≤ k_max.
 pub(crate) fn check_range(k_min: usize, k_max: usize) -> Result<(), KError> {
     if k_min == 0 {

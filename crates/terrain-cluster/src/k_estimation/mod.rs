@@ -69,11 +69,10 @@ pub use pgmeans::{
 pub use xmeans::{MIN_SPLIT_SIZE, XMeans, XMeansBic, XMeansParams, XMeansRound, spherical_bic};
 
 use terrain_dsp::ZScore;
-use terrain_math::CheckError;
 
 use crate::defaults;
 use crate::feature_selection::SpectralData;
-use error::{check_matrix, invalid};
+use error::{check_len, check_matrix, invalid};
 
 /// The k-estimation methods of Ch. 9.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -293,13 +292,7 @@ pub fn estimate_k_with(input: &KInput<'_>, params: &KParams) -> Result<KEstimate
     let (x, d) = (input.x, input.d);
     let n = check_matrix(x, d)?;
     let sum: usize = input.sequences.iter().sum();
-    if sum != n {
-        return Err(KError::Check(CheckError::Length {
-            what: "sequence lengths (sum)",
-            got: sum,
-            expected: n,
-        }));
-    }
+    check_len("sequence lengths (sum)", sum, n)?;
     let mut z = x.to_vec();
     if params.standardize {
         ZScore::fit(x, d)?.transform(&mut z)?;
@@ -373,6 +366,8 @@ pub fn estimate_k_with(input: &KInput<'_>, params: &KParams) -> Result<KEstimate
 
 #[cfg(test)]
 mod tests {
+    use terrain_math::CheckError;
+
     use super::*;
 
     #[test]

@@ -74,7 +74,7 @@ pub use kernel::{Boundary, NeighbourKernel, NeighbourMixer, neighbour_kernel};
 
 use crate::defaults;
 use crate::density::Densities;
-use crate::error::{ClusterError, check_matrix, check_sequences, invalid};
+use crate::error::{ClusterError, check_len, check_matrix, check_sequences, invalid};
 use crate::fastmath::{LogSum, exp_in_place};
 use crate::gmm_em::{GmmEmParams, StopRule, run_observed as gmm_run};
 use crate::mixture::{GaussianMixture, gaussians_from_sums};
@@ -234,13 +234,7 @@ impl MrfEm {
         let n = check_matrix(x, d)?;
         check_sequences(sequence_lengths, n)?;
         let k = init.k();
-        if init.dim() != d {
-            return Err(ClusterError::Check(CheckError::Length {
-                what: "initial model dimension",
-                got: init.dim(),
-                expected: d,
-            }));
-        }
+        check_len("initial model dimension", init.dim(), d)?;
         if n < k {
             return Err(ClusterError::TooFewWindows {
                 what: "MRF-EM",
