@@ -6,6 +6,13 @@
 //! the usual 2^k range reduction (inlined, so rows of k entries pipeline), and
 //! [`LogSum`] adds logarithms by multiplying mantissas and adding exponents,
 //! one `ln` per chunk of rows. Both agree with `std` to a few ulp (tests).
+//!
+//! terrain-filter's SVM kernel has an `exp_nonpositive` of its own, and the two
+//! stay apart on purpose: that one is a degree-11 minimax polynomial that
+//! clamps below −708 to e^−708, this one a degree-13 Taylor polynomial that
+//! returns 0 there (the 1e−300 floor of §0). They differ in the last bits, and
+//! the SVM probabilities and the EM responsibilities are each pinned to their
+//! own (fixtures, docs/results), so one shared function would move numbers.
 
 /// ln 2 = LN2_HI + LN2_LO, the high part with 20 trailing zero bits (fdlibm).
 const LN2_HI: f64 = 0.693_147_180_369_123_8;

@@ -400,6 +400,12 @@ fn below(r: f64) -> f64 {
 }
 
 /// Points sorted by their first coordinate, for exact max-norm searches.
+///
+/// Not `terrain_math::ExactKnn`: KSG needs the max-norm (the Euclidean search
+/// ranks by Σ(a − b)², which orders neighbours differently), k-th distances
+/// within a label group, and radius *counts* (`distance ≤ nextafter(r, 0)`),
+/// which on sorted 1-D keys are two binary searches; none of that is a
+/// k-nearest query of the Euclidean index.
 struct SortedPoints<'a> {
     data: &'a [f64],
     dims: usize,
