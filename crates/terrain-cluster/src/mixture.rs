@@ -18,9 +18,10 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use terrain_dsp::{Gaussian, log_space};
+use terrain_math::CheckError;
 
 use crate::density::Densities;
-use crate::error::{ClusterError, check_matrix, invalid};
+use crate::error::{ClusterError, check_len, check_matrix, invalid};
 use crate::fastmath::{LogSum, exp_in_place};
 use crate::par::CHUNK_ROWS;
 use crate::posteriors::Posteriors;
@@ -47,20 +48,14 @@ impl GaussianMixture {
                 "a mixture needs at least one component",
             ));
         }
-        if weights.len() != components.len() {
-            return Err(ClusterError::Length {
-                what: "mixture weights",
-                got: weights.len(),
-                expected: components.len(),
-            });
-        }
+        check_len("mixture weights", weights.len(), components.len())?;
         let d = components[0].dim();
         if let Some(j) = components.iter().position(|g| g.dim() != d) {
-            return Err(ClusterError::Length {
+            return Err(ClusterError::Check(CheckError::Length {
                 what: "component mean",
                 got: components[j].dim(),
                 expected: d,
-            });
+            }));
         }
         for g in &components {
             g.validate()?;
@@ -92,20 +87,14 @@ impl GaussianMixture {
     ) -> Result<Self, ClusterError> {
         let k = weights.len();
         if k == 0 || means.is_empty() || !means.len().is_multiple_of(k) {
-            return Err(ClusterError::Length {
+            return Err(ClusterError::Check(CheckError::Length {
                 what: "means",
                 got: means.len(),
                 expected: k.max(1) * (means.len() / k.max(1)).max(1),
-            });
+            }));
         }
         let d = means.len() / k;
-        if covariances.len() != k * d * d {
-            return Err(ClusterError::Length {
-                what: "covariances",
-                got: covariances.len(),
-                expected: k * d * d,
-            });
-        }
+        check_len("covariances", covariances.len(), k * d * d)?;
         let comps = (0..k)
             .map(|j| {
                 gaussian(
@@ -131,13 +120,7 @@ impl GaussianMixture {
         ridge: f64,
     ) -> Result<Self, ClusterError> {
         let n = check_matrix(x, d)?;
-        if labels.len() != n {
-            return Err(ClusterError::Length {
-                what: "labels",
-                got: labels.len(),
-                expected: n,
-            });
-        }
+        check_len("labels", labels.len(), n)?;
         if let Some(&l) = labels.iter().find(|&&l| l as usize >= k) {
             return Err(invalid("labels", l, "every label must be below k"));
         }
@@ -184,13 +167,7 @@ impl GaussianMixture {
         iteration: usize,
     ) -> Result<Self, ClusterError> {
         let n = check_matrix(x, d)?;
-        if posteriors.len() != n {
-            return Err(ClusterError::Length {
-                what: "posterior rows",
-                got: posteriors.len(),
-                expected: n,
-            });
-        }
+        check_len("posterior rows", posteriors.len(), n)?;
         let (totals, comps) = weighted_gaussians(
             x,
             d,
@@ -205,13 +182,7 @@ impl GaussianMixture {
 
     fn check_data(&self, x: &[f64], d: usize) -> Result<usize, ClusterError> {
         let n = check_matrix(x, d)?;
-        if d != self.dim() {
-            return Err(ClusterError::Length {
-                what: "feature row",
-                got: d,
-                expected: self.dim(),
-            });
-        }
+        check_len("feature row", d, self.dim())?;
         Ok(n)
     }
 }

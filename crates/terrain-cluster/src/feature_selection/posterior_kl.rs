@@ -22,7 +22,7 @@
 use rayon::prelude::*;
 use terrain_dsp::{FeatureConfig, Gaussian, log_space};
 
-use super::error::{SelectionError, check_matrix, gather_columns, invalid};
+use super::error::{SelectionError, check_target, gather_columns, invalid};
 use super::mi_backward::{DEFAULT_TARGET, smallest};
 use super::pipeline::{ClusteringPipeline, PipelineParams};
 use super::selected::SelectedFeatures;
@@ -96,14 +96,12 @@ impl PosteriorKl {
         params: &PosteriorKlParams,
     ) -> Result<PosteriorKl, SelectionError> {
         params.validate()?;
-        check_matrix("feature matrix", x, d)?;
-        if params.target > d {
-            return Err(invalid(
-                "target",
-                params.target,
-                "cannot keep more columns than the matrix has",
-            ));
-        }
+        check_target(
+            x,
+            d,
+            params.target,
+            "cannot keep more columns than the matrix has",
+        )?;
         let mut active: Vec<usize> = (0..d).collect();
         let mut steps = Vec::new();
         while active.len() > params.target {
@@ -217,12 +215,14 @@ fn mean_kl(w: &Posteriors, v: &Posteriors) -> f64 {
 mod tests {
     use super::*;
     use crate::feature_selection::pipeline::NeighbourChoice;
+    use crate::test_data::uniforms;
+    use terrain_math::CheckError;
 
     #[test]
     fn params_rules() {
         assert!(PosteriorKlParams::new(2).validate().is_ok());
         let field = |p: PosteriorKlParams| match p.validate() {
-            Err(SelectionError::InvalidParam { field, .. }) => field,
+            Err(SelectionError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(
@@ -254,13 +254,7 @@ mod tests {
     #[test]
     fn drops_the_noise_columns() {
         let n = 200;
-        let mut s = 9u64;
-        let mut noise = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut noise = uniforms(9);
         let x: Vec<f64> = (0..n)
             .flat_map(|i| {
                 let c = ((i / 25) % 2) as f64;

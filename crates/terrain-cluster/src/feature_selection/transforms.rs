@@ -18,6 +18,7 @@
 //! (not z-scored): the pipeline z-scores what it clusters.
 
 use terrain_dsp::{LD_LEN, LogBinning, LowDimensionalDescriptor, LowEnergy, Pca, ZScore};
+use terrain_math::CheckError;
 
 use super::error::{SelectionError, check_len, check_matrix, invalid};
 use super::ksg::KsgParams;
@@ -71,19 +72,19 @@ impl<'a> SpectralData<'a> {
         let width = check_matrix("DAS matrix", self.das, 1)?;
         let rows = self.sequences.iter().sum::<usize>();
         if rows == 0 || !width.is_multiple_of(rows) {
-            return Err(SelectionError::Length {
+            return Err(SelectionError::Check(CheckError::Length {
                 what: "DAS matrix (values; rows = sum of sequence lengths)",
                 got: width,
                 expected: rows.max(1) * self.das_bins,
-            });
+            }));
         }
         let cols = width / rows;
         if !cols.is_multiple_of(self.das_bins) {
-            return Err(SelectionError::Length {
+            return Err(SelectionError::Check(CheckError::Length {
                 what: "DAS columns (a multiple of das_bins)",
                 got: cols,
                 expected: (cols / self.das_bins).max(1) * self.das_bins,
-            });
+            }));
         }
         if let Some(w) = self.windows {
             check_matrix("raw windows", w, 1)?;
@@ -429,18 +430,14 @@ pub(crate) fn bin_means(das: &[f64], cols: usize, bins: &[Vec<usize>]) -> Vec<f6
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_data::uniforms;
 
     /// n windows of 16 samples (8 DAS bins), two terrains in runs of 20: the
     /// second has energy at bins 4–6.
     fn data(n: usize) -> (Vec<f64>, Vec<f64>) {
         let mut spectrum = terrain_dsp::AmplitudeSpectrum::new(16).unwrap();
-        let mut s = 1u64;
-        let mut noise = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut u = uniforms(1);
+        let mut noise = || u() - 0.5;
         let mut das = Vec::new();
         let mut windows = Vec::new();
         let mut out = [0.0; 8];
@@ -463,7 +460,7 @@ mod tests {
     fn params_rules() {
         assert!(TransformParams::new(2).validate().is_ok());
         let field = |p: TransformParams| match p.validate() {
-            Err(SelectionError::InvalidParam { field, .. }) => field,
+            Err(SelectionError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(

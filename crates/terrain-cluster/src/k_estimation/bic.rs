@@ -13,6 +13,7 @@
 //! k.
 
 use rayon::prelude::*;
+use terrain_math::CheckError;
 
 use super::error::{KError, argmax_first, check_matrix, check_range, invalid};
 use crate::feature_selection::{PipelineParams, PreparedFeatures};
@@ -174,11 +175,11 @@ impl Bic {
             None => Err(KError::AllCandidatesFailed {
                 method: "BIC",
                 candidates: ks.len(),
-                first: Box::new(first_err.unwrap_or(KError::TooFewRows {
+                first: Box::new(first_err.unwrap_or(KError::Check(CheckError::TooFewRows {
                     what: "BIC",
                     got: n,
                     needed: k_max,
-                })),
+                }))),
             }),
         }
     }
@@ -219,6 +220,7 @@ pub(crate) fn fit_gmm(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_data::normals;
 
     #[test]
     fn parameter_count_e39() {
@@ -232,7 +234,7 @@ mod tests {
     fn params_rules() {
         assert!(BicParams::default().validate().is_ok());
         let field = |p: BicParams| match p.validate() {
-            Err(KError::InvalidParam { field, .. }) => field,
+            Err(KError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(
@@ -260,14 +262,7 @@ mod tests {
 
     #[test]
     fn picks_two_separated_blobs() {
-        let mut s = 5u64;
-        let mut u = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
-        let mut normal = || (-2.0 * u().ln()).sqrt() * (2.0 * std::f64::consts::PI * u()).cos();
+        let mut normal = normals(5);
         let x: Vec<f64> = (0..300)
             .flat_map(|i| {
                 let c = if (i / 25) % 2 == 0 { 0.0 } else { 8.0 };

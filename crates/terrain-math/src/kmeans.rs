@@ -18,15 +18,29 @@
 //! single-member clusters are skipped, and each empty cluster (in index order)
 //! takes the next row, which changes its label. Such an iteration never counts
 //! as converged. This cannot loop for ever on data with at least k distinct rows,
-//! which [`KMeans::fit`] checks up front ([`ClusterError::DegenerateFeatures`]).
+//! which [`KMeans::fit`] checks up front ([`MathError::Degenerate`]).
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use crate::defaults;
-use crate::error::{ClusterError, check_matrix, invalid};
+use crate::check::{CheckError, check_matrix, check_non_negative, invalid};
+use crate::error::MathError;
 use crate::par::CHUNK_ROWS;
+
+/// Defaults of [`KMeansParams`], in one place.
+pub mod defaults {
+    /// Lloyd k-means iteration cap (ALGORITHMS.md §4.1).
+    pub const MAX_ITER: usize = 300;
+    /// Centre-shift tolerance. 0 means the thesis rule only: stop when the
+    /// assignments stop changing (§4.1). A positive value adds sklearn's rule
+    /// (squared centre shift ≤ tol · mean feature variance).
+    pub const TOL: f64 = 0.0;
+    /// Seed of the random init (STYLE.md §4).
+    pub const SEED: u64 = 0;
+    /// Independent restarts of a randomly initialised run.
+    pub const RESTARTS: usize = 1;
+}
 
 /// How the k initial centres are chosen.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -43,7 +57,7 @@ pub enum KMeansInit {
     Given(Vec<f64>),
 }
 
-/// Parameters of [`KMeans::fit`]. Defaults (from [`crate::defaults`]): random
+/// Parameters of [`KMeans::fit`]. Defaults (from [`defaults`]): random
 /// init, `max_iter` 300, `tol` 0 (stop on stable assignments only), seed 0, one
 /// restart.
 #[derive(Debug, Clone, PartialEq)]
@@ -71,8 +85,8 @@ impl KMeansParams {
         Self {
             k,
             init: KMeansInit::Random,
-            max_iter: defaults::KMEANS_MAX_ITER,
-            tol: defaults::KMEANS_TOL,
+            max_iter: defaults::MAX_ITER,
+            tol: defaults::TOL,
             seed: defaults::SEED,
             restarts: defaults::RESTARTS,
         }
@@ -85,16 +99,14 @@ impl KMeansParams {
     }
 
     /// Checks every field; the error names the first bad one.
-    pub fn validate(&self) -> Result<(), ClusterError> {
+    pub fn validate(&self) -> Result<(), CheckError> {
         if self.k == 0 || u32::try_from(self.k).is_err() {
             return Err(invalid("k", self.k, "must be between 1 and u32::MAX"));
         }
         if self.max_iter == 0 {
             return Err(invalid("max_iter", 0, "must be at least 1"));
         }
-        if !(self.tol.is_finite() && self.tol >= 0.0) {
-            return Err(invalid("tol", self.tol, "must be finite and ≥ 0"));
-        }
+        check_non_negative("tol", self.tol)?;
         if self.restarts == 0 {
             return Err(invalid("restarts", 0, "must be at least 1"));
         }
@@ -149,26 +161,27 @@ impl KMeans {
     /// Clusters the row-major `n × d` matrix `x`.
     ///
     /// Errors: invalid parameters; a matrix that is not `n × d` or holds a
-    /// non-finite value; n < k ([`ClusterError::TooFewWindows`]); fewer than k
-    /// distinct rows ([`ClusterError::DegenerateFeatures`]); given centres of the
+    /// non-finite value; n < k ([`MathError::TooFewRows`]); fewer than k
+    /// distinct rows ([`MathError::Degenerate`]); given centres of the
     /// wrong dimension.
-    pub fn fit(x: &[f64], d: usize, params: &KMeansParams) -> Result<KMeans, ClusterError> {
+    pub fn fit(x: &[f64], d: usize, params: &KMeansParams) -> Result<KMeans, MathError> {
         Self::fit_streams(x, d, params, 0)
     }
 
     /// [`KMeans::fit`] with random restart r drawn from stream `first_stream + r`
-    /// (GMM-EM restarts use their own streams for their k-means inits).
-    pub(crate) fn fit_streams(
+    /// (GMM-EM restarts use their own streams for their k-means inits, so that
+    /// restart r of GMM-EM and restart r of k-means draw different rows).
+    pub fn fit_streams(
         x: &[f64],
         d: usize,
         params: &KMeansParams,
         first_stream: u64,
-    ) -> Result<KMeans, ClusterError> {
+    ) -> Result<KMeans, MathError> {
         params.validate()?;
-        let n = check_matrix(x, d)?;
+        let n = check_matrix("feature matrix", x, d)?;
         let k = params.k;
         if n < k {
-            return Err(ClusterError::TooFewWindows {
+            return Err(MathError::TooFewRows {
                 what: "k-means",
                 got: n,
                 needed: k,
@@ -177,7 +190,7 @@ impl KMeans {
         }
         let distinct = distinct_rows(x, d, k);
         if distinct < k {
-            return Err(ClusterError::DegenerateFeatures {
+            return Err(MathError::Degenerate {
                 what: "feature rows",
                 got: distinct,
                 needed: k,
@@ -192,11 +205,12 @@ impl KMeans {
         match &params.init {
             KMeansInit::Given(c) => {
                 if c.len() != k * d {
-                    return Err(ClusterError::Length {
+                    return Err(CheckError::Length {
                         what: "given centres",
                         got: c.len(),
                         expected: k * d,
-                    });
+                    }
+                    .into());
                 }
                 Ok(run(c.clone()))
             }
@@ -215,7 +229,7 @@ impl KMeans {
                         best = Some(r);
                     }
                 }
-                best.ok_or_else(|| invalid("restarts", 0, "must be at least 1"))
+                best.ok_or_else(|| invalid("restarts", 0, "must be at least 1").into())
             }
         }
     }
@@ -246,13 +260,13 @@ impl KMeans {
 ///
 /// Errors: bad matrix, k = 0, n < k, or fewer than k distinct rows (all
 /// remaining rows coincide with chosen ones).
-pub fn kkz_seeds(x: &[f64], d: usize, k: usize) -> Result<Vec<usize>, ClusterError> {
-    let n = check_matrix(x, d)?;
+pub fn kkz_seeds(x: &[f64], d: usize, k: usize) -> Result<Vec<usize>, MathError> {
+    let n = check_matrix("feature matrix", x, d)?;
     if k == 0 {
-        return Err(invalid("k", 0, "must be at least 1"));
+        return Err(invalid("k", 0, "must be at least 1").into());
     }
     if n < k {
-        return Err(ClusterError::TooFewWindows {
+        return Err(MathError::TooFewRows {
             what: "KKZ seeding",
             got: n,
             needed: k,
@@ -286,7 +300,7 @@ pub fn kkz_seeds(x: &[f64], d: usize, k: usize) -> Result<Vec<usize>, ClusterErr
             }
         }
         if far_d <= 0.0 {
-            return Err(ClusterError::DegenerateFeatures {
+            return Err(MathError::Degenerate {
                 what: "feature rows",
                 got: seeds.len(),
                 needed: k,
@@ -300,21 +314,26 @@ pub fn kkz_seeds(x: &[f64], d: usize, k: usize) -> Result<Vec<usize>, ClusterErr
 
 /// `k` distinct row indices of `0..n`, uniformly, from stream `stream` of
 /// `ChaCha8Rng::seed_from_u64(seed)`. Shared with the random GMM init.
-pub(crate) fn random_rows(n: usize, k: usize, seed: u64, stream: u64) -> Vec<usize> {
+pub fn random_rows(n: usize, k: usize, seed: u64, stream: u64) -> Vec<usize> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(stream);
     rand::seq::index::sample(&mut rng, n, k).into_vec()
 }
 
-/// The rows `idx` of `x`, concatenated.
-pub(crate) fn gather_rows(x: &[f64], d: usize, idx: &[usize]) -> Vec<f64> {
+/// The rows `idx` of the row-major `n × d` matrix `x`, concatenated.
+///
+/// # Panics
+/// If an index is not below n (a caller bug).
+pub fn gather_rows(x: &[f64], d: usize, idx: &[usize]) -> Vec<f64> {
     idx.iter()
         .flat_map(|&i| x[i * d..(i + 1) * d].iter().copied())
         .collect()
 }
 
+/// ‖a − b‖², summed in dimension order (the distance every search and
+/// k-means step of the workspace ranks by).
 #[inline]
-pub(crate) fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
+pub fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(p, q)| (p - q) * (p - q)).sum()
 }
 
@@ -520,6 +539,8 @@ fn label_counts(labels: &[u32], k: usize) -> Vec<usize> {
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
+
     use super::*;
 
     /// Three well-separated 2-D blobs, 10 rows each, in interleaved order.
@@ -538,7 +559,7 @@ mod tests {
     fn params_rules() {
         assert!(KMeansParams::new(3).validate().is_ok());
         let field = |p: KMeansParams| match p.validate() {
-            Err(ClusterError::InvalidParam { field, .. }) => field,
+            Err(CheckError::InvalidParam { field, .. }) => field,
             other => panic!("{other:?}"),
         };
         assert_eq!(field(KMeansParams::new(0)), "k");
@@ -620,7 +641,7 @@ mod tests {
         assert_eq!(kkz_seeds(&x, 2, 1).unwrap(), vec![2]);
         assert!(matches!(
             kkz_seeds(&x, 2, 6),
-            Err(ClusterError::TooFewWindows {
+            Err(MathError::TooFewRows {
                 got: 5,
                 needed: 6,
                 ..
@@ -629,7 +650,7 @@ mod tests {
         let dup = [1.0, 1.0, 1.0, 1.0, 2.0, 2.0];
         assert!(matches!(
             kkz_seeds(&dup, 2, 3),
-            Err(ClusterError::DegenerateFeatures {
+            Err(MathError::Degenerate {
                 got: 2,
                 needed: 3,
                 ..
@@ -675,7 +696,7 @@ mod tests {
         let x = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0];
         assert!(matches!(
             KMeans::fit(&x, 2, &KMeansParams::new(2)),
-            Err(ClusterError::DegenerateFeatures {
+            Err(MathError::Degenerate {
                 got: 1,
                 needed: 2,
                 ..
@@ -683,7 +704,7 @@ mod tests {
         ));
         assert!(matches!(
             KMeans::fit(&x, 2, &KMeansParams::new(4)),
-            Err(ClusterError::TooFewWindows {
+            Err(MathError::TooFewRows {
                 got: 3,
                 needed: 4,
                 ..
@@ -691,12 +712,12 @@ mod tests {
         ));
         assert!(matches!(
             KMeans::fit(&[1.0, f64::INFINITY], 1, &KMeansParams::new(1)),
-            Err(ClusterError::NonFinite { row: 1, .. })
+            Err(MathError::Check(CheckError::NonFinite { index: 1, .. }))
         ));
         let given = KMeansParams::new(2).with_init(KMeansInit::Given(vec![0.0; 6]));
         assert!(matches!(
             KMeans::fit(&blobs(), 2, &given),
-            Err(ClusterError::Length { .. })
+            Err(MathError::Check(CheckError::Length { .. }))
         ));
         // k = 1: the mean, in one step plus the confirming one.
         let km = KMeans::fit(&[1.0, 2.0, 6.0], 1, &KMeansParams::new(1)).unwrap();
