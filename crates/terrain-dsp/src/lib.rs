@@ -8,8 +8,12 @@
 //! [`LowDimensionalDescriptor`] (LD) is computed on the raw window. A
 //! [`FeatureExtractor`] stacks one descriptor over several channels into named
 //! columns (`az.lb0 … az.lb5, ax.lb0 …`); [`FeatureStream`] joins framer and
-//! extractor for the streaming path. [`ZScore`] and [`Pca`] are fitted on
-//! batches and applied per row.
+//! extractor for the streaming path. In front of it, the [`SampleChecker`]
+//! rejects and counts duplicate, backward and non-finite samples;
+//! [`CheckedFeatureStream`] (checks + framer + features) is the front end that
+//! the engine and the batch windowing of data sets share, so that both cut
+//! the same windows. [`ZScore`] and [`Pca`] are fitted on batches and applied
+//! per row.
 //!
 //! Units: time in ns, accelerations in m/s² (gravity included, z up), angular
 //! rates in rad/s, sample rate in Hz. Amplitudes carry the units of the channel
@@ -41,6 +45,7 @@
 
 mod amplitude_spectrum;
 mod channel;
+mod checked_stream;
 mod error;
 mod feature_file;
 mod features;
@@ -52,10 +57,12 @@ mod low_dimensional;
 mod low_energy;
 pub mod oracle;
 mod pca;
+mod sample_checks;
 mod zscore;
 
 pub use amplitude_spectrum::AmplitudeSpectrum;
 pub use channel::{Channel, ImuReading};
+pub use checked_stream::{CheckedFeatureStream, CheckedPush};
 pub use error::DspError;
 pub use features::{FeatureConfig, FeatureExtractor, FeatureKind, FeatureStream};
 pub use framer::{Framer, FramerParams, PushOutcome, ResetReason};
@@ -64,4 +71,8 @@ pub use log_binning::LogBinning;
 pub use low_dimensional::{LD_LEN, LD_NAMES, LowDimensionalDescriptor};
 pub use low_energy::LowEnergy;
 pub use pca::Pca;
+pub use sample_checks::{
+    CheckOptions, CheckParams, DEFAULT_DRIFT_SAMPLES, DEFAULT_DRIFT_TOLERANCE,
+    DEFAULT_RESYNC_AFTER, Fault, RawSample, SampleChecker, SampleCounters, Verdict,
+};
 pub use zscore::ZScore;
