@@ -11,7 +11,11 @@
 //!
 //! A window never spans a discontinuity: a gap longer than the tolerance, a
 //! timestamp that does not increase, or a non-finite value resets the framer,
-//! and [`PushOutcome::reset`] says why.
+//! and [`PushOutcome::reset`] says why. In the engine and the batch windowing
+//! the sample checks run in front ([`CheckedFeatureStream`](crate::CheckedFeatureStream)):
+//! they reject a duplicate or earlier timestamp and a non-finite value before
+//! the framer sees it, so there the framer restarts only for a gap or a new
+//! time base; its own rules keep a bare framer correct.
 
 use crate::channel::{Channel, ImuReading};
 use crate::error::{DspError, invalid};

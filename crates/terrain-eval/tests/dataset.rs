@@ -36,6 +36,11 @@ fn bundled_subset_reads_with_runs_and_classes() {
         windows.resets.iter().all(|&r| r == 0),
         "BorealTC has no gaps"
     );
+    // ...and no sample the checks reject: every sample is framed.
+    for (c, rec) in windows.checks.iter().zip(&data.recordings) {
+        assert_eq!(c.rejected(), 0, "{}: {c:?}", rec.run_id);
+        assert_eq!(c.accepted, rec.samples.len() as u64);
+    }
     // Rows are run-major and every window carries its run's class.
     for (r, rec) in data.recordings.iter().enumerate() {
         let rows = windows.rows_of_run(r as u32);

@@ -1,6 +1,7 @@
-//! One step of the posterior Bayes filter (`PosteriorBayesFilter::step`: input
-//! check, renormalisation, window push, `M·p`, normalisation, MSPRT and the
-//! adaptive window update), steady state, for k = 5 and k = 8 (and k = 16 for
+//! One step of the posterior Bayes filter (`PosteriorBayesFilter::step`:
+//! renormalisation, window push, `M·p`, normalisation, MSPRT and the adaptive
+//! window update; the input is a `Posterior` checked once beforehand, as the
+//! engine checks it once after the classifier), steady state, for k = 5 and k = 8 (and k = 16 for
 //! reference) with each transition scheme: static, constant windows w = 8 and
 //! w = 32, adaptive. Target: ≤ 200 ns per step for k ≤ 8 (issue 4).
 //!
@@ -30,7 +31,9 @@ use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use terrain_filter::bayes_filter::{BayesFilterParams, PosteriorBayesFilter, TransitionScheme};
+use terrain_filter::bayes_filter::{
+    BayesFilterParams, DEFAULT_SUM_TOLERANCE, PosteriorBayesFilter, Posteriors, TransitionScheme,
+};
 
 const CYCLE: usize = 4096;
 
@@ -109,7 +112,7 @@ fn steps<M: Measurement>(c: &mut Criterion<M>, name: &str, mode: SamplingMode) {
     let mut group = c.benchmark_group(name);
     group.sampling_mode(mode);
     for k in [5, 8, 16] {
-        let input = posteriors(k, 42);
+        let input = Posteriors::new(posteriors(k, 42), k, DEFAULT_SUM_TOLERANCE).unwrap();
         for scheme in [
             TransitionScheme::Static,
             TransitionScheme::ConstantWindow(8),
@@ -120,10 +123,10 @@ fn steps<M: Measurement>(c: &mut Criterion<M>, name: &str, mode: SamplingMode) {
                 .with_scheme(scheme)
                 .with_threshold(0.76);
             let mut filter = PosteriorBayesFilter::new(params).unwrap();
-            for row in input.chunks_exact(k) {
-                filter.step(row).unwrap();
+            for i in 0..input.len() {
+                filter.step(input.get(i).unwrap()).unwrap();
             }
-            let mut rows = input.chunks_exact(k).cycle();
+            let mut rows = (0..input.len()).cycle().map(|i| input.get(i).unwrap());
             group.bench_function(format!("k={k}/{scheme}"), |b| {
                 b.iter(|| {
                     let row = rows.next().unwrap();

@@ -1,37 +1,55 @@
-//! The engine: one type that turns IMU readings into terrain estimates,
-//! framer → features → z-score → classifier posterior → Bayes filter + MSPRT.
+//! The engine: one type that turns IMU samples into terrain estimates,
+//! sample checks → framer → features → z-score → classifier posterior →
+//! Bayes filter + MSPRT.
 //!
-//! The live daemon, `--replay`, training's threshold selection and `eval` all
-//! run this same type, so a replay of a recorded drive reproduces the live
-//! estimates exactly (DESIGN.md). After construction, [`Engine::push`] does not
-//! allocate and takes no lock.
+//! The stages are the shared ones: the front end is terrain-dsp's
+//! [`CheckedFeatureStream`] (the sample checks and the framer that the batch
+//! windowing of data sets runs too, so `terraind features` and `train` cut
+//! the windows a replay cuts), and the back end is the [`FilterStage`] that
+//! training's filter selection and the filter experiment run over batches of
+//! posteriors. The live daemon and `--replay` run this type, so a replay of
+//! a recorded drive reproduces the live estimates exactly (DESIGN.md). After
+//! construction, [`Engine::push`] does not allocate and takes no lock.
 //!
-//! Discontinuities: a gap, a time regression or a non-finite sample resets the
-//! framer (a window never spans one), and the first estimate after it is marked
-//! `degraded`. A gap longer than [`EngineParams::filter_reset_after_ns`] or a
-//! time regression also resets the Bayes filter, because the terrain may have
-//! changed while no data came; a short gap keeps the filter's memory.
+//! The posterior the classifier writes is checked once, into a
+//! [`Posterior`]; a calibration stage (a later issue) will sit between it
+//! and the filter, inside [`FilterStage::step`].
+//!
+//! Discontinuities: a rejected sample (duplicate time, time going backwards,
+//! a NaN, an invalid flag) never reaches the framer; a gap or a new time base
+//! resets the framer (a window never spans one). Either marks the first
+//! estimate after it `degraded`. A gap longer than
+//! [`EngineParams::filter_reset_after_ns`] or a new time base also resets the
+//! Bayes filter, because the terrain may have changed while no data came; a
+//! short gap keeps the filter's memory.
 
 use std::sync::Arc;
 
-use terrain_dsp::{DspError, FeatureConfig, FeatureStream, ImuReading, ResetReason, ZScore};
+use terrain_dsp::{
+    CheckOptions, CheckedFeatureStream, DspError, Fault, FeatureConfig, RawSample, ResetReason,
+    SampleCounters, Verdict, ZScore,
+};
 use thiserror::Error;
 
-use crate::bayes_filter::{BayesFilterParams, FilterError, MAX_CLASSES, PosteriorBayesFilter};
+use crate::bayes_filter::{BayesFilterParams, FilterError, MAX_CLASSES, Posterior};
 use crate::classifier::PosteriorClassifier;
 use crate::error::ClassifierError;
+use crate::filter_stage::FilterStage;
 
 /// Engine options beyond the model; see [`EngineParams::default`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EngineParams {
     /// A gap longer than this (ns) also resets the Bayes filter (default 5 s).
     pub filter_reset_after_ns: u64,
+    /// The sample checks' options (defaults of [`CheckOptions`]).
+    pub checks: CheckOptions,
 }
 
 impl Default for EngineParams {
     fn default() -> Self {
         EngineParams {
             filter_reset_after_ns: 5_000_000_000,
+            checks: CheckOptions::default(),
         }
     }
 }
@@ -85,7 +103,8 @@ pub struct Estimate {
     pub window_size: usize,
     /// Whether the MSPRT accepted a change at this window.
     pub msprt_switched: bool,
-    /// Whether the input was discontinuous just before this window.
+    /// Whether the input was discontinuous or faulty since the previous
+    /// estimate (a gap, a new time base, a rejected sample, rate drift).
     pub degraded: bool,
 }
 
@@ -101,18 +120,44 @@ impl Estimate {
     }
 }
 
-/// Counters of what the engine has seen.
+/// What one [`Engine::push`] did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+// Boxing the estimate would allocate once per window; it is moved, not stored.
+#[allow(clippy::large_enum_variant)]
+pub enum EngineStep {
+    /// The sample checks rejected the sample (counted in
+    /// [`Engine::check_counters`]); it went no further.
+    Rejected(Fault),
+    /// Accepted and framed; no window completed.
+    Accepted,
+    /// Accepted and completed a window: its estimate.
+    Window(Estimate),
+}
+
+impl EngineStep {
+    /// The estimate, if a window completed.
+    pub fn estimate(self) -> Option<Estimate> {
+        match self {
+            EngineStep::Window(e) => Some(e),
+            EngineStep::Rejected(_) | EngineStep::Accepted => None,
+        }
+    }
+}
+
+/// Counters of what the engine has seen after the sample checks (theirs are
+/// [`Engine::check_counters`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct EngineCounters {
-    /// Readings pushed.
+    /// Readings accepted by the checks and framed.
     pub samples: u64,
     /// Estimates produced.
     pub windows: u64,
     /// Framer resets by a gap.
     pub gaps: u64,
-    /// Framer resets by a time that did not increase.
+    /// Framer resets by a time that did not increase (a new time base).
     pub time_regressions: u64,
-    /// Readings dropped for a non-finite framed value.
+    /// Framer resets for a non-finite framed value (the checks reject those
+    /// first, so this stays 0).
     pub non_finite: u64,
     /// Bayes-filter resets.
     pub filter_resets: u64,
@@ -122,10 +167,10 @@ pub struct EngineCounters {
 
 /// Samples in, estimates out. See the module docs.
 pub struct Engine {
-    stream: FeatureStream,
+    front: CheckedFeatureStream,
     zscore: ZScore,
     classifier: Arc<dyn PosteriorClassifier>,
-    filter: PosteriorBayesFilter,
+    filter: FilterStage,
     params: EngineParams,
     row: Vec<f64>,
     scratch: Vec<f64>,
@@ -138,8 +183,9 @@ pub struct Engine {
 impl std::fmt::Debug for Engine {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Engine")
-            .field("features", self.stream.config())
+            .field("features", self.front.config())
             .field("n_classes", &self.classifier.n_classes())
+            .field("checks", &self.front.counters())
             .field("counters", &self.counters)
             .finish()
     }
@@ -154,8 +200,8 @@ impl Engine {
         filter: BayesFilterParams,
         params: EngineParams,
     ) -> Result<Self, EngineError> {
-        let stream = FeatureStream::new(features)?;
-        let dim = stream.config().dim();
+        let front = CheckedFeatureStream::new(features, &params.checks)?;
+        let dim = front.config().dim();
         let mismatch = |what, got, expected| {
             if got == expected {
                 Ok(())
@@ -171,12 +217,12 @@ impl Engine {
         mismatch("normaliser dimension", zscore.dim(), dim)?;
         mismatch("classifier dimension", classifier.dim(), dim)?;
         mismatch("filter classes", filter.n_classes, classifier.n_classes())?;
-        let filter = PosteriorBayesFilter::new(filter)?;
+        let filter = FilterStage::new(filter)?;
         Ok(Engine {
             row: vec![0.0; dim],
             scratch: vec![0.0; classifier.scratch_len()],
             posterior: vec![0.0; classifier.n_classes()],
-            stream,
+            front,
             zscore,
             classifier,
             filter,
@@ -187,28 +233,44 @@ impl Engine {
         })
     }
 
-    /// Adds one reading; returns the estimate of the window it completes.
-    pub fn push(&mut self, r: &ImuReading) -> Result<Option<Estimate>, EngineError> {
+    /// Checks one sample and, if it is accepted, frames it; returns the
+    /// estimate of the window it completes.
+    ///
+    /// # Errors
+    ///
+    /// A stage that failed on this window ([`EngineError`]); the stream may
+    /// go on with the next sample.
+    #[inline]
+    pub fn push(&mut self, s: &RawSample) -> Result<EngineStep, EngineError> {
+        let out = self.front.push(s)?;
+        if let Verdict::Reject(fault) = out.verdict {
+            return Ok(EngineStep::Rejected(fault));
+        }
         self.counters.samples += 1;
-        let out = self.stream.push(r)?;
         if let Some(reason) = out.reset {
             self.on_reset(reason);
         }
         if !out.window_ready {
-            return Ok(None);
+            return Ok(EngineStep::Accepted);
         }
-        self.row.copy_from_slice(self.stream.features());
+        self.row.copy_from_slice(self.front.features());
         self.zscore.transform_row(&mut self.row)?;
         self.classifier
             .posterior(&self.row, &mut self.scratch, &mut self.posterior)?;
-        let step = self.filter.step(&self.posterior)?;
-        let f = self.stream.framer();
+        let tolerance = self.filter.params().sum_tolerance;
+        let checked = Posterior::new(&self.posterior, self.posterior.len(), tolerance)?;
+        let step = self.filter.step(checked)?;
         let mut posterior = [0.0; MAX_CLASSES];
         posterior[..self.posterior.len()].copy_from_slice(&self.posterior);
-        let degraded = std::mem::take(&mut self.degraded_next);
+        // Both marks are taken only for a window that is produced, so a
+        // failed window passes them on to the next one.
+        let framer_degraded = std::mem::take(&mut self.degraded_next);
+        let input_degraded = self.front.checker_mut().take_degraded();
+        let degraded = framer_degraded || input_degraded;
+        let f = self.front.framer();
         self.counters.windows += 1;
         self.counters.degraded += u64::from(degraded);
-        Ok(Some(Estimate {
+        Ok(EngineStep::Window(Estimate {
             window_start_ns: f.window_start_ns(),
             window_end_ns: f.window_end_ns(),
             n_classes: step.n_classes,
@@ -247,10 +309,10 @@ impl Engine {
         }
     }
 
-    /// Drops the partial window and the filter's memory (a new source, a
-    /// replayed file's start).
+    /// Drops the partial window, the checks' clock and the filter's memory
+    /// (a new source, a replayed file's start).
     pub fn reset(&mut self) {
-        self.stream.framer_mut().reset();
+        self.front.reset();
         self.filter.reset();
         self.degraded_next = false;
     }
@@ -265,14 +327,25 @@ impl Engine {
         self.counters
     }
 
+    /// The sample checks' counters.
+    pub fn check_counters(&self) -> SampleCounters {
+        self.front.counters()
+    }
+
+    /// Whether the input is degraded right now: a rejected sample or rate
+    /// drift since the last estimate.
+    pub fn input_degraded(&self) -> bool {
+        self.front.checker().degraded()
+    }
+
     /// The feature configuration.
     pub fn features(&self) -> &FeatureConfig {
-        self.stream.config()
+        self.front.config()
     }
 
     /// Features of the latest window (before normalisation).
     pub fn window_features(&self) -> &[f64] {
-        self.stream.features()
+        self.front.features()
     }
 
     /// Number of classes.

@@ -1,7 +1,9 @@
 //! Training a model from labelled windows, without leakage: grouped CV grid
 //! search (groups are runs, or contiguous blocks when there are too few runs),
-//! the §3.4 filter selection on a 2/3 : 1/3 split by runs, and the final fit on
-//! every labelled window. Used by `terraind train` and by the reports.
+//! the §3.4 filter selection on a 2/3 : 1/3 split by runs ([`choose_filter`],
+//! which is also the per-fold protocol of the filter experiment, so that the
+//! protocol exists once), and the final fit on every labelled window. Used by
+//! `terraind train` and by the reports.
 //!
 //! The z-score normaliser is fitted inside every fold on that fold's training
 //! rows only (ALGORITHMS.md §1.7: fit on the training data).
@@ -164,6 +166,56 @@ fn zscore_error(e: terrain_dsp::DspError) -> ClassifierError {
     }
 }
 
+/// The §3.4 filter selection inside the training rows `train` of `data`
+/// (the evaluation protocol of training and of the filter experiment, in one
+/// place): the rows are split 2/3 : 1/3 per class by runs
+/// ([`threshold_split`]; `runs[i]` is the run of row `i` of `data`), the
+/// normaliser and the classifier `params` are fitted on the 2/3, their
+/// posteriors of the 1/3 are checked once, and [`select_filter`] chooses the
+/// scheme and threshold on estimation paths over them. `seed` seeds the
+/// split, the fit and the paths; every other option is at its default
+/// ([`ThresholdSplitParams`], [`SelectionParams`]). The chosen filter is
+/// [`FilterChoice::params`]; each scheme's best threshold,
+/// [`FilterChoice::params_for`].
+///
+/// # Errors
+///
+/// [`TrainError::Filter`] for a split or selection that fails (too few
+/// windows or runs per class), [`TrainError::Classifier`] for a fit.
+pub fn choose_filter(
+    data: &LabelledRows<'_>,
+    runs: &[u32],
+    train: &[usize],
+    params: &ClassifierParams,
+    seed: u64,
+) -> Result<FilterChoice, TrainError> {
+    let tr_labels: Vec<u32> = train.iter().map(|&i| data.labels[i]).collect();
+    let tr_runs: Vec<u32> = train.iter().map(|&i| runs[i]).collect();
+    let split = threshold_split(
+        &tr_labels,
+        &tr_runs,
+        &ThresholdSplitParams {
+            seed,
+            ..ThresholdSplitParams::default()
+        },
+    )?;
+    let fit_rows: Vec<usize> = split.training().iter().map(|&i| train[i]).collect();
+    let est_rows: Vec<usize> = split.estimation().iter().map(|&i| train[i]).collect();
+    let (z, model) = data.fit(&fit_rows, params, seed)?;
+    let posteriors = data.predict(&est_rows, &z, &model)?;
+    let est_labels: Vec<u32> = est_rows.iter().map(|&i| data.labels[i]).collect();
+    Ok(select_filter(
+        &posteriors,
+        data.n_classes,
+        &est_labels,
+        split.estimation_groups(),
+        &SelectionParams {
+            seed,
+            ..SelectionParams::default()
+        },
+    )?)
+}
+
 /// Trains a model on the labelled windows of `set`. `progress(done, total)`
 /// reports the grid search.
 pub fn train(
@@ -239,28 +291,8 @@ pub fn train(
 
     // §3.4: fit on 2/3 of each class's runs, choose the filter on the rest.
     let (filter, filter_choice) = if opts.select_filter {
-        let split = threshold_split(
-            &labels,
-            &runs,
-            &ThresholdSplitParams {
-                seed: opts.seed,
-                ..ThresholdSplitParams::default()
-            },
-        )?;
-        let (z, model) = data.fit(split.training(), &params, opts.seed)?;
-        let est = split.estimation();
-        let posteriors = data.predict(est, &z, &model)?;
-        let est_labels: Vec<u32> = est.iter().map(|&i| labels[i]).collect();
-        let choice = select_filter(
-            &posteriors,
-            k,
-            &est_labels,
-            split.estimation_groups(),
-            &SelectionParams {
-                seed: opts.seed,
-                ..SelectionParams::default()
-            },
-        )?;
+        let all: Vec<usize> = (0..labels.len()).collect();
+        let choice = choose_filter(&data, &runs, &all, &params, opts.seed)?;
         (choice.params(), Some(choice))
     } else {
         (BayesFilterParams::new(k), None)

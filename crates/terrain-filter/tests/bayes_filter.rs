@@ -20,9 +20,9 @@ use rand_chacha::ChaCha8Rng;
 use terrain_eval::metrics::average_tpr;
 use terrain_eval::paths::{ArtificialPathParams, WindowPool, artificial_path, rerun_seeds};
 use terrain_filter::bayes_filter::{
-    BayesFilterParams, EstimationPaths, FilterChoice, FilterError, FilterStep, MsprtDecision,
-    MsprtScope, PosteriorBayesFilter, SelectionParams, ThresholdTie, TransitionScheme,
-    WindowReading, select_filter, threshold_grid,
+    BayesFilterParams, DEFAULT_SUM_TOLERANCE, EstimationPaths, FilterChoice, FilterError,
+    FilterStep, MsprtDecision, MsprtScope, Posterior, PosteriorBayesFilter, SelectionParams,
+    ThresholdTie, TransitionScheme, WindowReading, select_filter, threshold_grid,
 };
 
 // ---------------------------------------------------------------------------
@@ -170,9 +170,17 @@ fn branch_name(d: MsprtDecision) -> &'static str {
     }
 }
 
+/// A posterior checked as the engine checks the classifier's.
+fn post(p: &[f64]) -> Posterior<'_> {
+    Posterior::new(p, p.len(), DEFAULT_SUM_TOLERANCE).unwrap()
+}
+
 fn run(params: BayesFilterParams, posteriors: &[Vec<f64>]) -> Vec<FilterStep> {
     let mut f = PosteriorBayesFilter::new(params).unwrap();
-    posteriors.iter().map(|p| f.step(p).unwrap()).collect()
+    posteriors
+        .iter()
+        .map(|p| f.step(post(p)).unwrap())
+        .collect()
 }
 
 fn normalised(mut row: Vec<f64>) -> Vec<f64> {
@@ -693,7 +701,7 @@ fn non_finite_or_unnormalised_input_is_an_error_not_a_nan() {
     for scheme in schemes() {
         let mut f =
             PosteriorBayesFilter::new(BayesFilterParams::new(3).with_scheme(scheme)).unwrap();
-        f.step(&[0.2, 0.3, 0.5]).unwrap();
+        f.step(post(&[0.2, 0.3, 0.5])).unwrap();
         for bad in [
             [f64::NAN, 0.5, 0.5],
             [0.5, f64::NEG_INFINITY, 0.5],
@@ -701,13 +709,17 @@ fn non_finite_or_unnormalised_input_is_an_error_not_a_nan() {
             [1.1, -0.1, 0.0],
             [0.0, 0.0, 0.0],
         ] {
-            assert!(f.step(&bad).is_err(), "{scheme:?}: {bad:?}");
+            // Refused where the posterior is made, before any filter sees it.
+            assert!(
+                Posterior::new(&bad, 3, DEFAULT_SUM_TOLERANCE).is_err(),
+                "{scheme:?}: {bad:?}"
+            );
         }
         assert!(matches!(
-            f.step(&[0.5, 0.5]),
+            f.step(post(&[0.5, 0.5])),
             Err(FilterError::PosteriorLength { .. })
         ));
-        let s = f.step(&[0.1, 0.1, 0.8]).unwrap();
+        let s = f.step(post(&[0.1, 0.1, 0.8])).unwrap();
         assert!(s.filtered().iter().all(|p| p.is_finite()));
     }
 }
@@ -726,10 +738,10 @@ fn the_filter_is_deterministic() {
         // A reset filter replays a sequence bit for bit.
         let mut f = PosteriorBayesFilter::new(params).unwrap();
         for p in &seq[..100] {
-            f.step(p).unwrap();
+            f.step(post(p)).unwrap();
         }
         f.reset();
-        let c: Vec<FilterStep> = seq.iter().map(|p| f.step(p).unwrap()).collect();
+        let c: Vec<FilterStep> = seq.iter().map(|p| f.step(post(p)).unwrap()).collect();
         assert_eq!(a, c, "{scheme:?} after reset");
     }
 }
@@ -829,7 +841,7 @@ fn brute_force_scores(data: &Synthetic, params: &SelectionParams) -> Vec<f64> {
                     .windows()
                     .iter()
                     .map(|&w| {
-                        f.step(&data.posteriors[w * k..(w + 1) * k])
+                        f.step(post(&data.posteriors[w * k..(w + 1) * k]))
                             .unwrap()
                             .filtered_class as u32
                     })

@@ -7,9 +7,11 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use terrain_dsp::{Channel, FeatureConfig, ImuReading, ZScore};
+use terrain_dsp::{Channel, FeatureConfig, ImuReading, RawSample, ZScore};
 use terrain_eval::dataset::{Dataset, extract_windows, open};
-use terrain_filter::bayes_filter::{BayesFilterParams, PosteriorBayesFilter, TransitionScheme};
+use terrain_filter::bayes_filter::{
+    BayesFilterParams, DEFAULT_SUM_TOLERANCE, Posterior, PosteriorBayesFilter, TransitionScheme,
+};
 use terrain_filter::classifiers::gmm::{GmmClassifier, GmmParams};
 use terrain_filter::{Engine, EngineParams, Fit, PosteriorClassifier, TrainingSet};
 
@@ -72,11 +74,12 @@ fn streaming_equals_batch_on_held_out_runs() {
             let mut p = vec![0.0; k];
             let mut scratch = vec![0.0; gmm.scratch_len()];
             gmm.posterior(&x, &mut scratch, &mut p).unwrap();
-            expected.push((p.clone(), filter.step(&p).unwrap()));
+            let checked = Posterior::new(&p, k, DEFAULT_SUM_TOLERANCE).unwrap();
+            expected.push((p.clone(), filter.step(checked).unwrap()));
         }
         let mut got = vec![];
         for s in &data.recordings[r].samples {
-            if let Some(e) = engine.push(s).unwrap() {
+            if let Some(e) = engine.push(&RawSample::from(*s)).unwrap().estimate() {
                 got.push(e);
             }
         }
@@ -111,12 +114,15 @@ fn gaps_and_bad_samples_degrade_and_never_fail() {
             // A 20 s gap: the framer and the filter both reset.
             s.timestamp_ns += 20_000_000_000;
         }
-        if let Some(e) = engine.push(&s).unwrap() {
+        if let Some(e) = engine.push(&RawSample::from(s)).unwrap().estimate() {
             estimates.push(e);
         }
     }
+    // The NaN is rejected by the sample checks and never framed; the step
+    // over it (two periods) is a gap, a short one that keeps the filter.
+    assert_eq!(engine.check_counters().non_finite, 1);
     let c = engine.counters();
-    assert_eq!((c.non_finite, c.gaps, c.filter_resets), (1, 1, 1));
+    assert_eq!((c.non_finite, c.gaps, c.filter_resets), (0, 2, 1));
     assert_eq!(c.degraded, 2);
     assert_eq!(estimates.iter().filter(|e| e.degraded).count(), 2);
     // The first window after each discontinuity is the degraded one.

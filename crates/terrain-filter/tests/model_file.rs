@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use terrain_dsp::{Channel, FeatureConfig, ImuReading};
+use terrain_dsp::{Channel, FeatureConfig, ImuReading, RawSample};
 use terrain_eval::dataset::{extract_windows, open};
 use terrain_filter::EngineParams;
 use terrain_filter::model::{
@@ -53,7 +53,7 @@ fn estimates(model: &Model, samples: &[ImuReading]) -> Vec<(Vec<f64>, Vec<f64>, 
     let mut engine = model.engine(EngineParams::default()).unwrap();
     samples
         .iter()
-        .filter_map(|s| engine.push(s).unwrap())
+        .filter_map(|s| engine.push(&RawSample::from(*s)).unwrap().estimate())
         .map(|e| {
             (
                 e.posterior().to_vec(),

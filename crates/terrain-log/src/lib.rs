@@ -1,5 +1,7 @@
 //! MCAP logs of the terrain daemon, shared by `terraind` (recording, replay)
-//! and `terrain-cluster` (reading drives).
+//! and the `terrain-cluster` command of `terrain-cluster-cli` (reading drives,
+//! writing cluster labels); the clustering library `terrain-cluster` itself
+//! does not read files.
 //!
 //! **Channels we write** (profile `ros2`, zstd chunks, message and chunk
 //! indexes, statistics, summary):

@@ -11,8 +11,9 @@
 //!
 //! - [`config`]: `terraind.toml` ([`Config`]), validated with errors that name the field.
 //! - [`ingest`]: [`SampleChecker`], the per-sample checks of DESIGN.md (NaN/Inf,
-//!   time backwards, duplicates, gaps, rate drift, flags) and their fault counters.
-//! - [`pipeline`]: [`Pipeline`], checks + `terrain_filter::Engine`, producing
+//!   time backwards, duplicates, gaps, rate drift, flags) and their fault
+//!   counters, re-exported from `terrain_dsp` (the batch tools run them too).
+//! - [`pipeline`]: [`Pipeline`], `terrain_filter::Engine` (checks included), producing
 //!   `terrain_msgs::TerrainEstimate`s; the daemon and replay run this one type,
 //!   so a replay of a live recording reproduces the live estimates exactly.
 //! - [`services`]: the iceoryx2 services with deliberate limits, and small

@@ -1,18 +1,19 @@
-//! [`Pipeline`]: sample checks, then the engine, producing one
-//! `TerrainEstimate` per window. The live daemon and `--replay` both run it,
-//! which is what makes a replay of a live recording reproduce the live
-//! estimates exactly. [`Pipeline::push`] does not allocate.
+//! [`Pipeline`]: the engine (sample checks included) behind the daemon's
+//! message types, producing one `TerrainEstimate` per window. The live
+//! daemon and `--replay` both run it, which is what makes a replay of a live
+//! recording reproduce the live estimates exactly; the batch tools run the
+//! same checks and framer ([`terrain_dsp::CheckedFeatureStream`]), so they
+//! cut the same windows. [`Pipeline::push`] does not allocate.
 
 use std::path::Path;
 
-use terrain_dsp::ImuReading;
 use terrain_filter::model::Model;
-use terrain_filter::{Engine, EngineError, EngineParams, Estimate};
+use terrain_filter::{Engine, EngineError, EngineParams, EngineStep, Estimate};
 use terrain_msgs::{ImuSample, MAX_CLASSES, TerrainEstimate};
 
 use crate::config::IngestConfig;
 use crate::error::Error;
-use crate::ingest::{CheckParams, Fault, IngestCounters, SampleChecker, Verdict};
+use crate::ingest::{Fault, IngestCounters, check_options, raw_sample};
 
 /// What one sample did.
 #[derive(Debug)]
@@ -31,9 +32,8 @@ pub enum Step {
     EngineFailed(Box<EngineError>),
 }
 
-/// Checks + engine; see the module docs.
+/// The engine with the daemon's message types; see the module docs.
 pub struct Pipeline {
-    checker: SampleChecker,
     engine: Engine,
     model_id: u64,
     seq: u64,
@@ -44,7 +44,6 @@ impl std::fmt::Debug for Pipeline {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Pipeline")
             .field("model_id", &format_args!("{:016x}", self.model_id))
-            .field("counters", &self.checker.counters())
             .field("engine", &self.engine)
             .finish()
     }
@@ -64,13 +63,13 @@ impl Pipeline {
         }
         let params = EngineParams {
             filter_reset_after_ns: (ingest.filter_reset_after_s * 1e9) as u64,
+            checks: check_options(ingest),
         };
         let engine = model.engine(params).map_err(|e| Error::Engine {
             path: path.to_path_buf(),
             detail: e.to_string(),
         })?;
         Ok(Pipeline {
-            checker: SampleChecker::new(CheckParams::new(&model.features, ingest)),
             engine,
             model_id: model.id(),
             seq: 0,
@@ -81,19 +80,11 @@ impl Pipeline {
     /// Checks one sample and feeds it to the engine.
     #[inline]
     pub fn push(&mut self, s: &ImuSample) -> Step {
-        if let Verdict::Reject(fault) = self.checker.check(s) {
-            return Step::Rejected(fault);
-        }
-        let r = ImuReading {
-            timestamp_ns: s.timestamp_ns,
-            accel: s.accel,
-            gyro: s.gyro,
-        };
-        match self.engine.push(&r) {
-            Ok(None) => Step::Accepted,
-            Ok(Some(e)) => {
-                let degraded = self.checker.take_degraded();
-                let out = to_message(&e, self.seq, self.model_id, degraded);
+        match self.engine.push(&raw_sample(s)) {
+            Ok(EngineStep::Rejected(fault)) => Step::Rejected(fault),
+            Ok(EngineStep::Accepted) => Step::Accepted,
+            Ok(EngineStep::Window(e)) => {
+                let out = to_message(&e, self.seq, self.model_id);
                 self.seq += 1;
                 Step::Window(out)
             }
@@ -112,12 +103,12 @@ impl Pipeline {
 
     /// The checks' counters.
     pub fn counters(&self) -> IngestCounters {
-        self.checker.counters()
+        self.engine.check_counters()
     }
 
     /// Whether the input is degraded right now (faults since the last estimate).
     pub fn degraded_now(&self) -> bool {
-        self.checker.degraded()
+        self.engine.input_degraded()
     }
 
     /// Engine failures so far.
@@ -142,7 +133,7 @@ impl Pipeline {
 }
 
 /// The shared-memory message of an engine estimate.
-pub fn to_message(e: &Estimate, seq: u64, model_id: u64, degraded: bool) -> TerrainEstimate {
+pub fn to_message(e: &Estimate, seq: u64, model_id: u64) -> TerrainEstimate {
     let k = e.n_classes.min(MAX_CLASSES);
     let mut m = TerrainEstimate {
         window_start_ns: e.window_start_ns,
@@ -165,7 +156,7 @@ pub fn to_message(e: &Estimate, seq: u64, model_id: u64, degraded: bool) -> Terr
     if e.msprt_switched {
         m.flags |= TerrainEstimate::MSPRT_SWITCHED;
     }
-    if e.degraded || degraded {
+    if e.degraded {
         m.flags |= TerrainEstimate::DEGRADED;
     }
     m

@@ -4,8 +4,14 @@
 //! `timestamp`; accelerations `ax, ay, az` (m/s²); angular rates `gx, gy, gz` or
 //! `wx, wy, wz` (rad/s, optional); an optional label column `terrain` or `label`
 //! (empty cells are unlabelled). Names are matched case-insensitively; other
-//! columns are ignored. Every value must be a finite number and time must
-//! strictly increase; otherwise the error names file, line, column and value.
+//! columns are ignored. Every cell must be a number and time must be finite and
+//! at least 0; otherwise the error names file, line, column and value.
+//!
+//! A non-finite value (`nan`, `inf`) or a time that does not increase is read
+//! as it is, like a faulty sample of a live source: the sample checks in front
+//! of the framer (`terrain_dsp::SampleChecker`) reject and count it, the same
+//! way in `--replay`, `features`, `train` and the daemon, so every tool cuts
+//! the same windows from the file.
 
 use std::path::Path;
 
@@ -19,7 +25,8 @@ const LABEL_NAMES: [&str; 2] = ["terrain", "label"];
 /// One parsed CSV file before class names are resolved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImuCsv {
-    /// The samples, time strictly increasing.
+    /// The samples in file order (non-finite values and non-increasing times
+    /// included, for the sample checks).
     pub samples: Vec<ImuReading>,
     /// Whether angular-rate columns were present (else gyro values are NaN).
     pub has_gyro: bool,
@@ -93,30 +100,22 @@ pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
     let mut samples = Vec::new();
     let mut labels = cols.label.map(|_| Vec::new());
     let mut record = csv::ByteRecord::new();
-    let mut previous: Option<(f64, u64)> = None;
     while reader.read_byte_record(&mut record).map_err(csv_err)? {
         let line = record.position().map_or(0, |p| p.line());
-        let cell = |i: usize| -> Result<f64, DataError> {
+        let number = |i: usize| -> Result<f64, DataError> {
             let raw = record.get(i).unwrap_or_default();
-            let bad = |reason| DataError::BadValue {
+            // fast-float2 parses the shortest-round-trip decimals of IMU logs
+            // about 1.5× faster than `str::parse`, and the float parsing is most
+            // of the time spent reading a data set.
+            fast_float2::parse(raw.trim_ascii()).map_err(|_| DataError::BadValue {
                 path: path.to_path_buf(),
                 line,
                 column: cols.names[i].clone(),
                 value: String::from_utf8_lossy(raw).into_owned(),
-                reason,
-            };
-            // fast-float2 parses the shortest-round-trip decimals of IMU logs
-            // about 1.5× faster than `str::parse`, and the float parsing is most
-            // of the time spent reading a data set.
-            let v: f64 =
-                fast_float2::parse(raw.trim_ascii()).map_err(|_| bad("is not a number"))?;
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(bad("is not finite"))
-            }
+                reason: "is not a number",
+            })
         };
-        let t = cell(cols.time)?;
+        let t = number(cols.time)?;
         let bad_time = |reason| DataError::BadValue {
             path: path.to_path_buf(),
             line,
@@ -124,6 +123,9 @@ pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
             value: t.to_string(),
             reason,
         };
+        if !t.is_finite() {
+            return Err(bad_time("is not finite"));
+        }
         if t < 0.0 {
             return Err(bad_time(
                 "is negative (time is in seconds from a start ≥ 0)",
@@ -134,25 +136,13 @@ pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
             return Err(bad_time("is too large for nanoseconds in u64"));
         }
         let t_ns = (t * 1e9).round() as u64;
-        if let Some((prev_s, prev_ns)) = previous
-            && t_ns <= prev_ns
-        {
-            return Err(DataError::TimeNotIncreasing {
-                path: path.to_path_buf(),
-                line,
-                column: cols.time_name.clone(),
-                value: t,
-                previous: prev_s,
-            });
-        }
-        previous = Some((t, t_ns));
         let accel = [
-            cell(cols.accel[0])?,
-            cell(cols.accel[1])?,
-            cell(cols.accel[2])?,
+            number(cols.accel[0])?,
+            number(cols.accel[1])?,
+            number(cols.accel[2])?,
         ];
         let gyro = match cols.gyro {
-            Some([x, y, z]) => [cell(x)?, cell(y)?, cell(z)?],
+            Some([x, y, z]) => [number(x)?, number(y)?, number(z)?],
             None => [f64::NAN; 3],
         };
         samples.push(ImuReading {
@@ -227,6 +217,21 @@ mod tests {
     }
 
     #[test]
+    fn faulty_samples_are_read_for_the_checks() {
+        // A NaN, an infinity, time going back and a duplicate time: data for
+        // the sample checks, read as they are.
+        let p = temp_csv(
+            "faulty.csv",
+            "time,ax,ay,az\n0,1,2,NaN\n0.02,inf,2,3\n0.01,1,2,3\n0.01,1,2,3\n",
+        );
+        let c = read_imu_csv(&p).unwrap();
+        let t: Vec<u64> = c.samples.iter().map(|s| s.timestamp_ns).collect();
+        assert_eq!(t, [0, 20_000_000, 10_000_000, 10_000_000]);
+        assert!(c.samples[0].accel[2].is_nan());
+        assert_eq!(c.samples[1].accel[0], f64::INFINITY);
+    }
+
+    #[test]
     fn errors_name_file_line_column_value() {
         let e = err("nocol.csv", "time,ax,ay\n0,1,2\n");
         assert!(e.contains("nocol.csv") && e.contains("no column az"), "{e}");
@@ -235,23 +240,11 @@ mod tests {
             e.contains("notnum.csv:3") && e.contains("column ay") && e.contains("\"x2\""),
             "{e}"
         );
-        let e = err("nan.csv", "time,ax,ay,az\n0,1,2,NaN\n");
+        let e = err("nantime.csv", "time,ax,ay,az\n0,1,2,3\nNaN,1,2,3\n");
         assert!(
-            e.contains(":2") && e.contains("az") && e.contains("not finite"),
+            e.contains(":3") && e.contains("time") && e.contains("not finite"),
             "{e}"
         );
-        let e = err("inf.csv", "time,ax,ay,az\n0,inf,2,3\n");
-        assert!(e.contains("ax") && e.contains("not finite"), "{e}");
-        let e = err(
-            "back.csv",
-            "time,ax,ay,az\n0,1,2,3\n0.02,1,2,3\n0.01,1,2,3\n",
-        );
-        assert!(
-            e.contains("back.csv:4") && e.contains("0.01") && e.contains("previous row: 0.02"),
-            "{e}"
-        );
-        let e = err("dup.csv", "t,ax,ay,az\n0.5,1,2,3\n0.5,1,2,3\n");
-        assert!(e.contains("does not increase"), "{e}");
         let e = err("neg.csv", "t,ax,ay,az\n-1,1,2,3\n");
         assert!(e.contains("negative"), "{e}");
         let e = err("empty.csv", "t,ax,ay,az\n");

@@ -17,7 +17,9 @@ pub enum Labels {
 }
 
 /// One contiguous recording: one run of the BorealTC layout, or one CSV file.
-/// Its samples are in strictly increasing time order.
+/// Its samples are in file order, as a source would send them; faulty ones
+/// (a non-finite value, a time that does not increase) are kept for the
+/// sample checks of the windowing to reject and count.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recording {
     /// Run id, the group of grouped splits (BorealTC `run_id`, or the CSV file stem).
@@ -48,15 +50,32 @@ impl Recording {
     /// Unlabelled samples do not vote, but more than half of the window must be
     /// labelled, else the window is unlabelled.
     pub fn majority_label(&self, range: std::ops::Range<usize>, n_classes: usize) -> Option<u32> {
+        self.majority(range, n_classes)
+    }
+
+    /// [`majority_label`](Self::majority_label) of the samples with indices
+    /// `samples` (a window that the sample checks kept some samples out of).
+    pub fn majority_label_of(&self, samples: &[usize], n_classes: usize) -> Option<u32> {
+        self.majority(samples.iter().copied(), n_classes)
+    }
+
+    fn majority(
+        &self,
+        samples: impl ExactSizeIterator<Item = usize>,
+        n_classes: usize,
+    ) -> Option<u32> {
         match &self.labels {
             Labels::None => None,
             Labels::Constant(c) => Some(*c),
             Labels::PerSample(v) => {
-                let len = range.len();
+                let len = samples.len();
                 let mut counts = vec![0usize; n_classes];
                 let mut labelled = 0;
-                for l in v.get(range)?.iter().flatten() {
-                    if let Some(c) = counts.get_mut(*l as usize) {
+                for i in samples {
+                    // A sample past the end makes the window unlabelled.
+                    if let Some(l) = v.get(i)?
+                        && let Some(c) = counts.get_mut(*l as usize)
+                    {
                         *c += 1;
                         labelled += 1;
                     }
@@ -126,5 +145,10 @@ mod tests {
         assert_eq!(r.majority_label(4..9, 3), None, "out of range");
         assert_eq!(rec(Labels::Constant(4), 3).majority_label(0..3, 5), Some(4));
         assert_eq!(rec(Labels::None, 3).majority_label(0..3, 5), None);
+        // Indices: the window without sample 2 (a rejected one).
+        assert_eq!(r.majority_label_of(&[0, 1, 3], 3), Some(2), "2:1");
+        assert_eq!(r.majority_label_of(&[1, 4, 5], 3), Some(0), "tie 1:1");
+        assert_eq!(r.majority_label_of(&[4, 5], 3), None, "only half labelled");
+        assert_eq!(r.majority_label_of(&[0, 9], 3), None, "out of range");
     }
 }

@@ -2,13 +2,22 @@
 //! clustering and evaluation works on.
 //!
 //! Each recording is framed on its own (windows never cross a file or run
-//! boundary) with the same [`FeatureStream`] the daemon runs, in parallel over
-//! recordings; the rows are then laid out run-major in time order, so that two
-//! windows are consecutive in time iff they have the same run and adjacent row
-//! indices (what path generation and the MRF rely on).
+//! boundary) with the same front end the daemon's engine runs, the sample
+//! checks and the framer of [`CheckedFeatureStream`] (default
+//! [`CheckOptions`]; sample `i` carries sequence number `i`, the
+//! accelerations are valid, the angular rates are valid iff the file has
+//! them, as `terraind --replay` reads a CSV file), so a file gives the
+//! windows a replay of it gives: duplicate, backward and non-finite samples
+//! are rejected and counted ([`WindowSet::checks`]), gaps restart the window.
+//! Recordings are framed in parallel; the rows are then laid out run-major in
+//! time order, so that two windows are consecutive in time iff they have the
+//! same run and adjacent row indices (what path generation and the MRF rely
+//! on).
 
 use rayon::prelude::*;
-use terrain_dsp::{Channel, FeatureConfig, FeatureStream};
+use terrain_dsp::{
+    Channel, CheckOptions, CheckedFeatureStream, FeatureConfig, RawSample, SampleCounters, Verdict,
+};
 
 use super::error::DataError;
 use super::recording::{Dataset, Recording};
@@ -34,8 +43,10 @@ pub struct WindowSet {
     pub run_ids: Vec<String>,
     /// Class names of the data set.
     pub class_names: Vec<String>,
-    /// Framer resets per run (gaps, time regressions, non-finite samples).
+    /// Framer resets per run (gaps, new time bases).
     pub resets: Vec<u64>,
+    /// Sample-check counters per run (rejected samples and their reasons).
+    pub checks: Vec<SampleCounters>,
 }
 
 impl WindowSet {
@@ -95,6 +106,7 @@ struct RunWindows {
     end_ns: Vec<u64>,
     label: Vec<Option<u32>>,
     resets: u64,
+    checks: SampleCounters,
 }
 
 fn frame_recording(
@@ -118,7 +130,7 @@ fn frame_recording(
             }
         }
     }
-    let mut stream = FeatureStream::new(config.clone())?;
+    let mut stream = CheckedFeatureStream::new(config.clone(), &CheckOptions::default())?;
     let expect = (rec.samples.len() / config.hop.max(1)) + 1;
     let mut out = RunWindows {
         features: Vec::with_capacity(expect * config.dim()),
@@ -126,19 +138,36 @@ fn frame_recording(
         end_ns: Vec::with_capacity(expect),
         label: Vec::with_capacity(expect),
         resets: 0,
+        checks: SampleCounters::default(),
     };
-    for s in &rec.samples {
-        if stream.push(s)?.window_ready {
+    // The recording index of every accepted sample: the framer counts only
+    // those, and a window's label is the majority of its own samples.
+    let mut accepted: Vec<usize> = Vec::with_capacity(rec.samples.len());
+    for (i, s) in rec.samples.iter().enumerate() {
+        let raw = RawSample {
+            reading: *s,
+            seq: Some(i as u64),
+            accel_valid: true,
+            gyro_valid: rec.has_gyro,
+        };
+        let pushed = stream.push(&raw)?;
+        if pushed.verdict == Verdict::Accept {
+            accepted.push(i);
+        }
+        if pushed.window_ready {
             let f = stream.framer();
             out.features.extend_from_slice(stream.features());
             out.start_ns.push(f.window_start_ns());
             out.end_ns.push(f.window_end_ns());
             let first = f.window_first_push() as usize;
-            out.label
-                .push(rec.majority_label(first..first + config.window, n_classes));
+            let samples = accepted
+                .get(first..first + config.window)
+                .unwrap_or_default();
+            out.label.push(rec.majority_label_of(samples, n_classes));
         }
     }
     out.resets = stream.framer().resets();
+    out.checks = stream.counters();
     Ok(out)
 }
 
@@ -163,6 +192,7 @@ pub fn extract_windows(data: &Dataset, config: &FeatureConfig) -> Result<WindowS
         run_ids: data.recordings.iter().map(|r| r.run_id.clone()).collect(),
         class_names: data.class_names.clone(),
         resets: Vec::with_capacity(per_run.len()),
+        checks: Vec::with_capacity(per_run.len()),
     };
     for (i, r) in per_run.into_iter().enumerate() {
         set.run
@@ -172,6 +202,7 @@ pub fn extract_windows(data: &Dataset, config: &FeatureConfig) -> Result<WindowS
         set.end_ns.extend(r.end_ns);
         set.label.extend(r.label);
         set.resets.push(r.resets);
+        set.checks.push(r.checks);
     }
     Ok(set)
 }

@@ -5,6 +5,7 @@ use terrain_dsp::log_space::{argmax, normalize};
 
 use super::msprt::{Msprt, MsprtDecision, WindowAction};
 use super::params::{MAX_CLASSES, MsprtScope, WindowReading};
+use super::posterior::Posterior;
 use super::transition::predict;
 use super::window::PredictionWindow;
 use super::{BayesFilterParams, FilterError, TransitionScheme};
@@ -82,10 +83,24 @@ pub fn check_posterior(
     Ok(())
 }
 
+/// The values of `posterior`, checked again only if its tolerance is looser
+/// than `tolerance`.
+#[inline]
+fn posterior_within<'a>(
+    posterior: Posterior<'a>,
+    k: usize,
+    tolerance: f64,
+) -> Result<&'a [f64], FilterError> {
+    if posterior.tolerance() > tolerance {
+        check_posterior(posterior.values(), k, tolerance)?;
+    }
+    Ok(posterior.values())
+}
+
 /// The posterior-based Bayes filter with the MSPRT hold (dissertation Ch. 4).
 ///
-/// Streaming: [`step`](Self::step) takes the classifier posterior `P_t` of one
-/// window and returns a [`FilterStep`]. All memory (the window ring of
+/// Streaming: [`step`](Self::step) takes the checked classifier posterior
+/// `P_t` ([`Posterior`]) of one window and returns a [`FilterStep`]. All memory (the window ring of
 /// `max_window` or `w` predictions) is allocated in [`new`](Self::new); a step
 /// allocates nothing and costs O(k) plus amortised O(1) window trimming.
 ///
@@ -189,17 +204,28 @@ impl PosteriorBayesFilter {
     /// Filters the classifier posterior `posterior` (k entries) of the next
     /// window.
     ///
-    /// The posterior must be finite, non-negative and sum to 1 within
-    /// `sum_tolerance`; it is renormalised. On an input error the filter state is
-    /// unchanged.
+    /// The [`Posterior`] was checked where it was made (finite, non-negative,
+    /// sums to 1 within its tolerance), so a step only compares its length
+    /// with k; one checked with a looser tolerance than this filter's
+    /// `sum_tolerance` is checked again against that. It is renormalised. On
+    /// an input error the filter state is unchanged.
     ///
     /// # Errors
     ///
-    /// As [`check_posterior`]; [`FilterError::Degenerate`] (which valid input
-    /// cannot produce) after resetting the filter.
-    pub fn step(&mut self, posterior: &[f64]) -> Result<FilterStep, FilterError> {
+    /// [`FilterError::PosteriorLength`] for a posterior of another k; as
+    /// [`check_posterior`] for a looser-checked one that fails this filter's
+    /// tolerance; [`FilterError::Degenerate`] (which valid input cannot
+    /// produce) after resetting the filter.
+    #[inline]
+    pub fn step(&mut self, posterior: Posterior<'_>) -> Result<FilterStep, FilterError> {
         let k = self.params.n_classes;
-        check_posterior(posterior, k, self.params.sum_tolerance)?;
+        if posterior.n_classes() != k {
+            return Err(FilterError::PosteriorLength {
+                got: posterior.n_classes(),
+                expected: k,
+            });
+        }
+        let posterior = posterior_within(posterior, k, self.params.sum_tolerance)?;
         let scheme = self.params.scheme;
         let mut observed = [0.0; MAX_CLASSES];
         observed[..k].copy_from_slice(posterior);
@@ -306,7 +332,12 @@ impl PosteriorBayesFilter {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bayes_filter::DEFAULT_SUM_TOLERANCE;
     use crate::bayes_filter::MsprtDecision::*;
+
+    fn p(values: &[f64]) -> Posterior<'_> {
+        Posterior::new(values, values.len(), DEFAULT_SUM_TOLERANCE).unwrap()
+    }
 
     fn adaptive(k: usize, t: f64) -> PosteriorBayesFilter {
         PosteriorBayesFilter::new(BayesFilterParams::new(k).with_threshold(t)).unwrap()
@@ -316,7 +347,7 @@ mod tests {
     fn first_window_is_the_classifier_posterior() {
         let mut f = adaptive(3, 0.6);
         assert_eq!(f.filtered(), None);
-        let s = f.step(&[0.2, 0.5, 0.3]).unwrap();
+        let s = f.step(p(&[0.2, 0.5, 0.3])).unwrap();
         assert_eq!(s.filtered(), &[0.2, 0.5, 0.3]);
         assert_eq!((s.filtered_class, s.single_class, s.max_class), (1, 1, 1));
         assert_eq!(
@@ -331,33 +362,23 @@ mod tests {
     #[test]
     fn bad_input_is_an_error_and_leaves_the_state() {
         let mut f = adaptive(3, 0.6);
-        f.step(&[0.8, 0.1, 0.1]).unwrap();
+        f.step(p(&[0.8, 0.1, 0.1])).unwrap();
         let before = f.clone();
         assert!(matches!(
-            f.step(&[0.5, 0.5]),
+            f.step(p(&[0.5, 0.5])),
             Err(FilterError::PosteriorLength {
                 got: 2,
                 expected: 3
             })
         ));
-        assert!(matches!(
-            f.step(&[f64::NAN, 0.5, 0.5]),
-            Err(FilterError::NonFinitePosterior { index: 0, .. })
-        ));
-        assert!(matches!(
-            f.step(&[0.5, f64::INFINITY, 0.5]),
-            Err(FilterError::NonFinitePosterior { index: 1, .. })
-        ));
-        assert!(matches!(
-            f.step(&[1.2, -0.2, 0.0]),
-            Err(FilterError::NegativePosterior { index: 1, .. })
-        ));
-        let err = f.step(&[0.5, 0.5, 0.5]).unwrap_err();
-        assert!(matches!(err, FilterError::NotNormalised { sum, .. } if sum == 1.5));
+        // Checked with a looser tolerance than the filter's: checked again.
+        let loose = Posterior::new(&[0.5, 0.5, 0.01], 3, 0.1).unwrap();
+        let err = f.step(loose).unwrap_err();
+        assert!(matches!(err, FilterError::NotNormalised { sum, .. } if sum == 1.01));
         assert_eq!(f.filtered(), before.filtered());
         assert_eq!(f.window_len(), before.window_len());
         // Within the tolerance, the input is renormalised.
-        let s = f.step(&[0.8, 0.1, 0.1 + 5e-7]).unwrap();
+        let s = f.step(p(&[0.8, 0.1, 0.1 + 5e-7])).unwrap();
         assert!((s.filtered().iter().sum::<f64>() - 1.0).abs() < 1e-15);
     }
 
@@ -367,16 +388,16 @@ mod tests {
             .with_scheme(TransitionScheme::Static)
             .with_threshold(0.7);
         let mut f = PosteriorBayesFilter::new(params).unwrap();
-        let s = f.step(&[0.8, 0.1, 0.1]).unwrap();
+        let s = f.step(p(&[0.8, 0.1, 0.1])).unwrap();
         assert_eq!((s.window_size, s.decision), (0, Initial));
         // p_t = P_t, but 0.6 ≤ T holds class 0.
-        let s = f.step(&[0.2, 0.6, 0.2]).unwrap();
+        let s = f.step(p(&[0.2, 0.6, 0.2])).unwrap();
         assert_eq!(s.filtered(), &[0.2, 0.6, 0.2]);
         assert_eq!(
             (s.max_class, s.filtered_class, s.decision),
             (1, 0, HoldRejected)
         );
-        let s = f.step(&[0.1, 0.75, 0.15]).unwrap();
+        let s = f.step(p(&[0.1, 0.75, 0.15])).unwrap();
         assert_eq!((s.filtered_class, s.decision), (1, Switch));
         assert!(s.msprt_switched);
         assert_eq!(f.window_len(), 0);
@@ -389,14 +410,14 @@ mod tests {
             .with_threshold(0.99);
         params.msprt_scope = MsprtScope::AdaptiveOnly;
         let mut f = PosteriorBayesFilter::new(params).unwrap();
-        f.step(&[0.8, 0.1, 0.1]).unwrap();
-        let s = f.step(&[0.3, 0.4, 0.3]).unwrap();
+        f.step(p(&[0.8, 0.1, 0.1])).unwrap();
+        let s = f.step(p(&[0.3, 0.4, 0.3])).unwrap();
         assert_eq!((s.filtered_class, s.decision), (1, Switch));
         // The adaptive scheme keeps its hold under AdaptiveOnly.
         params.scheme = TransitionScheme::AdaptiveWindow;
         let mut f = PosteriorBayesFilter::new(params).unwrap();
-        f.step(&[0.8, 0.1, 0.1]).unwrap();
-        let s = f.step(&[0.01, 0.98, 0.01]).unwrap();
+        f.step(p(&[0.8, 0.1, 0.1])).unwrap();
+        let s = f.step(p(&[0.01, 0.98, 0.01])).unwrap();
         assert!(s.filtered[1] > 0.97 && s.filtered[1] <= 0.99);
         assert_eq!((s.filtered_class, s.decision), (0, HoldRejected));
     }
@@ -406,11 +427,11 @@ mod tests {
         let params = BayesFilterParams::new(3).with_scheme(TransitionScheme::ConstantWindow(3));
         let mut f = PosteriorBayesFilter::new(params).unwrap();
         let sizes: Vec<usize> = (0..6)
-            .map(|_| f.step(&[0.6, 0.3, 0.1]).unwrap().window_size)
+            .map(|_| f.step(p(&[0.6, 0.3, 0.1])).unwrap().window_size)
             .collect();
         assert_eq!(sizes, [1, 2, 3, 3, 3, 3]);
         assert_eq!(f.window.to_vec(), vec![0, 0, 0]);
-        f.step(&[0.1, 0.3, 0.6]).unwrap();
+        f.step(p(&[0.1, 0.3, 0.6])).unwrap();
         assert_eq!(f.window.to_vec(), vec![0, 0, 2]);
     }
 
@@ -422,7 +443,7 @@ mod tests {
             params.window_reading = reading;
             let mut f = PosteriorBayesFilter::new(params).unwrap();
             let sizes: Vec<usize> = (0..8)
-                .map(|_| f.step(&[0.9, 0.1]).unwrap().window_size)
+                .map(|_| f.step(p(&[0.9, 0.1])).unwrap().window_size)
                 .collect();
             let expected: &[usize] = match reading {
                 WindowReading::Deque => &[1, 2, 3, 4, 4, 4, 4, 4],
@@ -436,7 +457,7 @@ mod tests {
     fn reset_restarts_at_the_first_window() {
         let mut f = adaptive(3, 0.6);
         for _ in 0..5 {
-            f.step(&[0.8, 0.1, 0.1]).unwrap();
+            f.step(p(&[0.8, 0.1, 0.1])).unwrap();
         }
         assert_eq!(f.window_len(), 5);
         f.reset();
@@ -444,7 +465,7 @@ mod tests {
             (f.filtered(), f.filtered_class(), f.window_len()),
             (None, None, 0)
         );
-        let s = f.step(&[0.1, 0.2, 0.7]).unwrap();
+        let s = f.step(p(&[0.1, 0.2, 0.7])).unwrap();
         assert_eq!(s.filtered(), &[0.1, 0.2, 0.7]);
         assert_eq!(
             (s.filtered_class, s.decision, s.window_size),
@@ -452,11 +473,11 @@ mod tests {
         );
         // The same as a fresh filter.
         let mut fresh = adaptive(3, 0.6);
-        let a = fresh.step(&[0.1, 0.2, 0.7]).unwrap();
+        let a = fresh.step(p(&[0.1, 0.2, 0.7])).unwrap();
         assert_eq!(a, s);
         let (x, y) = (
-            f.step(&[0.3, 0.3, 0.4]).unwrap(),
-            fresh.step(&[0.3, 0.3, 0.4]).unwrap(),
+            f.step(p(&[0.3, 0.3, 0.4])).unwrap(),
+            fresh.step(p(&[0.3, 0.3, 0.4])).unwrap(),
         );
         assert_eq!(x, y);
     }

@@ -13,7 +13,8 @@
 //!
 //! - [`PosteriorBayesFilter`] (`filter.rs`): the streaming filter; one
 //!   [`FilterStep`] per window, no allocation after construction, [`reset`](PosteriorBayesFilter::reset)
-//!   for gaps. Parameters: [`BayesFilterParams`] (`params.rs`), with the A24
+//!   for gaps. It takes a [`Posterior`] (`posterior.rs`), a posterior checked
+//!   once where it is made; [`Posteriors`] checks a whole matrix once. Parameters: [`BayesFilterParams`] (`params.rs`), with the A24
 //!   and A25 options [`WindowReading`] and [`MsprtScope`].
 //! - [`TransitionScheme`] (`transition.rs`): static (1/k), constant window w,
 //!   adaptive window; [`predict`] computes `M·p` in O(k).
@@ -30,22 +31,26 @@
 //!
 //! ```
 //! use terrain_filter::bayes_filter::{
-//!     BayesFilterParams, MsprtDecision, PosteriorBayesFilter, TransitionScheme,
+//!     BayesFilterParams, DEFAULT_SUM_TOLERANCE, MsprtDecision, Posterior, PosteriorBayesFilter,
+//!     TransitionScheme,
 //! };
 //!
 //! let params = BayesFilterParams::new(3)
 //!     .with_scheme(TransitionScheme::AdaptiveWindow)
 //!     .with_threshold(0.9);
 //! let mut filter = PosteriorBayesFilter::new(params)?;
+//! // Checked once, where the classifier wrote it.
+//! let road = Posterior::new(&[0.8, 0.1, 0.1], 3, DEFAULT_SUM_TOLERANCE)?;
+//! let grass = Posterior::new(&[0.05, 0.9, 0.05], 3, DEFAULT_SUM_TOLERANCE)?;
 //! for _ in 0..4 {
-//!     filter.step(&[0.8, 0.1, 0.1])?;
+//!     filter.step(road)?;
 //! }
 //! // An isolated, confident misclassification is held...
-//! let step = filter.step(&[0.05, 0.9, 0.05])?;
+//! let step = filter.step(grass)?;
 //! assert_eq!((step.single_class, step.filtered_class), (1, 0));
 //! assert_eq!(step.decision, MsprtDecision::HoldRejected);
 //! // ...and a real change comes through one window later.
-//! let step = filter.step(&[0.05, 0.9, 0.05])?;
+//! let step = filter.step(grass)?;
 //! assert_eq!(step.filtered_class, 1);
 //! assert!(step.msprt_switched);
 //! assert!((step.filtered().iter().sum::<f64>() - 1.0).abs() < 1e-12);
@@ -56,6 +61,7 @@ mod error;
 mod filter;
 mod msprt;
 mod params;
+mod posterior;
 mod selection;
 mod split;
 mod transition;
@@ -68,6 +74,7 @@ pub use params::{
     BayesFilterParams, DEFAULT_MAX_WINDOW, DEFAULT_SUM_TOLERANCE, DEFAULT_THRESHOLD, MAX_CLASSES,
     MAX_WINDOW_LIMIT, MsprtScope, WindowReading,
 };
+pub use posterior::{Posterior, Posteriors};
 pub use selection::{
     CandidateScore, ClassScore, DEFAULT_PATCH_LENS, DEFAULT_PATHS_PER_PATCH_LEN,
     DEFAULT_SELECTION_SEED, EstimationPaths, FilterChoice, SelectionParams, ThresholdTie,

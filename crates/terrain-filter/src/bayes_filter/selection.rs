@@ -36,15 +36,14 @@ use terrain_eval::paths::{
     ArtificialPathParams, Construction, PathError, WindowPool, artificial_path, rerun_seeds,
 };
 
-use super::filter::check_posterior;
 use super::params::{
     DEFAULT_MAX_WINDOW, DEFAULT_SUM_TOLERANCE, check_max_window, check_n_classes, check_scheme,
     check_sum_tolerance, check_threshold,
 };
 use super::{
-    BayesFilterParams, FilterError, MsprtScope, PosteriorBayesFilter, TransitionScheme,
-    WindowReading,
+    BayesFilterParams, FilterError, MsprtScope, Posteriors, TransitionScheme, WindowReading,
 };
+use crate::filter_stage::FilterStage;
 
 /// Default patch lengths of the estimation paths, in windows.
 pub const DEFAULT_PATCH_LENS: [usize; 5] = [2, 4, 8, 16, 32];
@@ -284,6 +283,34 @@ impl FilterChoice {
         }
     }
 
+    /// The best threshold of `scheme` on the estimation paths: that of its
+    /// highest-scoring entry of [`grid`](Self::grid), ties to the first in
+    /// grid order (the smallest T for the ascending default thresholds, A26);
+    /// `None` if the grid has no entry for it with a comparable score.
+    pub fn best_threshold(&self, scheme: TransitionScheme) -> Option<f64> {
+        let mut best: Option<(f64, f64)> = None;
+        for c in self.grid.iter().filter(|c| c.scheme == scheme) {
+            if c.score > best.map_or(f64::NEG_INFINITY, |b| b.0) {
+                best = Some((c.score, c.threshold));
+            }
+        }
+        best.map(|b| b.1)
+    }
+
+    /// The filter of `scheme` at its [best threshold](Self::best_threshold)
+    /// (the per-scheme comparison of Tables 4.3/4.4), options as in
+    /// [`params`](Self::params); the default threshold
+    /// [`DEFAULT_THRESHOLD`](super::DEFAULT_THRESHOLD) if the grid has none
+    /// for it.
+    pub fn params_for(&self, scheme: TransitionScheme) -> BayesFilterParams {
+        let defaults = BayesFilterParams::new(self.n_classes);
+        BayesFilterParams {
+            scheme,
+            threshold: self.best_threshold(scheme).unwrap_or(defaults.threshold),
+            ..self.params()
+        }
+    }
+
     /// Checks that the stored choice describes a valid filter (for a model file
     /// read from disk).
     ///
@@ -362,9 +389,8 @@ pub fn select_filter(
             });
         }
     }
-    for (window, row) in posteriors.chunks_exact(k).enumerate() {
-        check_posterior(row, k, params.sum_tolerance).map_err(|e| e.at_window(window))?;
-    }
+    // Checked once here; the candidates' filters take the rows as they are.
+    let checked = Posteriors::new(posteriors, k, params.sum_tolerance)?;
 
     let PathSet {
         paths,
@@ -388,7 +414,7 @@ pub fn select_filter(
         .collect();
     let evaluations: Vec<Evaluation> = candidates
         .par_iter()
-        .map(|&(s, t)| evaluate(filter_params(s, t), posteriors, &paths, false))
+        .map(|&(s, t)| evaluate(filter_params(s, t), &checked, &paths, false))
         .collect::<Result<_, _>>()?;
 
     let mut best = 0;
@@ -406,7 +432,7 @@ pub fn select_filter(
     let (scheme, threshold) = candidates[best];
     // Runs the winner once more for its per-class TPRs (deterministic: the same
     // score and window sizes).
-    let chosen = evaluate(filter_params(scheme, threshold), posteriors, &paths, true)?;
+    let chosen = evaluate(filter_params(scheme, threshold), &checked, &paths, true)?;
 
     let mut single_sum = 0.0;
     let mut single = Vec::new();
@@ -526,29 +552,26 @@ fn build_paths(
     })
 }
 
-/// Runs one candidate filter over every path.
+/// Runs one candidate filter over every path, through the engine's
+/// [`FilterStage`].
 fn evaluate(
     params: BayesFilterParams,
-    posteriors: &[f64],
+    posteriors: &Posteriors<&[f64]>,
     paths: &[ScoringPath],
     with_per_class: bool,
 ) -> Result<Evaluation, FilterError> {
     let k = params.n_classes;
-    let mut filter = PosteriorBayesFilter::new(params)?;
+    let mut stage = FilterStage::new(params)?;
     let mut predictions: Vec<u32> = Vec::new();
     let mut tpr_sum = 0.0;
     let mut per_class: Vec<(u32, f64, usize)> = (0..k as u32).map(|c| (c, 0.0, 0)).collect();
     let (mut window_sum, mut windows) = (0, 0);
     for path in paths {
-        filter.reset();
         predictions.clear();
-        for &w in &path.windows {
-            let step = filter
-                .step(&posteriors[w * k..(w + 1) * k])
-                .map_err(|e| e.at_window(w))?;
+        stage.run_path(posteriors, &path.windows, |step| {
             predictions.push(step.filtered_class as u32);
             window_sum += step.window_size;
-        }
+        })?;
         windows += path.windows.len();
         tpr_sum += average_tpr(&path.labels, &predictions)?;
         if with_per_class {
@@ -666,6 +689,49 @@ mod tests {
             (EstimationPaths::AsGiven, ThresholdTie::Largest)
         );
         assert!(serde_json::from_str::<SelectionParams>(r#"{"seeed": 1}"#).is_err());
+    }
+
+    #[test]
+    fn per_scheme_thresholds_take_the_first_best() {
+        let entry = |scheme, threshold, score| CandidateScore {
+            scheme,
+            threshold,
+            score,
+        };
+        let (s, a) = (TransitionScheme::Static, TransitionScheme::AdaptiveWindow);
+        let choice = FilterChoice {
+            n_classes: 3,
+            scheme: a,
+            threshold: 0.61,
+            score: 0.9,
+            single_observation_score: 0.8,
+            per_class: vec![],
+            mean_window_size: 4.0,
+            window_reading: WindowReading::BareInteger,
+            msprt_scope: MsprtScope::default(),
+            max_window: 64,
+            n_paths: 1,
+            patch_lens: vec![2],
+            skipped_patch_lens: vec![],
+            grid: vec![
+                entry(s, 0.51, 0.7),
+                entry(s, 0.56, 0.8),
+                entry(s, 0.61, 0.8),
+                entry(a, 0.51, f64::NAN),
+                entry(a, 0.61, 0.9),
+            ],
+        };
+        assert_eq!(choice.best_threshold(s), Some(0.56));
+        assert_eq!(choice.best_threshold(a), Some(0.61));
+        assert_eq!(
+            choice.best_threshold(TransitionScheme::ConstantWindow(4)),
+            None
+        );
+        let p = choice.params_for(s);
+        assert_eq!((p.scheme, p.threshold, p.max_window), (s, 0.56, 64));
+        assert_eq!(p.window_reading, WindowReading::BareInteger);
+        let none = choice.params_for(TransitionScheme::ConstantWindow(4));
+        assert_eq!(none.threshold, crate::bayes_filter::DEFAULT_THRESHOLD);
     }
 
     #[test]

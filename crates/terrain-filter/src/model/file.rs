@@ -371,7 +371,9 @@ impl Model {
         u64::from_le_bytes(b)
     }
 
-    /// An engine running this model.
+    /// An engine running this model: sample checks and framer of its
+    /// features, its normaliser and classifier, its filter (the engine of the
+    /// daemon and `--replay`).
     pub fn engine(&self, params: EngineParams) -> Result<Engine, EngineError> {
         Engine::new(
             self.features.clone(),

@@ -6,11 +6,13 @@
 //! chapter 4 holds.
 //!
 //! Protocol, per classifier: grouped k-fold by run. In each fold the training
-//! runs are split 2/3 : 1/3 per class by runs (§3.4); the classifier fitted on
-//! the 2/3 gives posteriors on the 1/3, on which every scheme's MSPRT threshold
-//! is chosen; the classifier fitted on all training runs then gives the
-//! posteriors of the held-out runs, and the evaluation paths are built from
-//! those held-out runs only. Nothing of a held-out run is seen in training or
+//! runs go through training's own filter selection
+//! ([`choose_filter`]: split 2/3 : 1/3 per class by runs (§3.4), the
+//! classifier fitted on the 2/3 gives posteriors on the 1/3, on which every
+//! scheme's MSPRT threshold is chosen); the classifier fitted on all training
+//! runs then gives the posteriors of the held-out runs, and the evaluation
+//! paths are built from those held-out runs only, each filtered by the
+//! engine's [`FilterStage`]. Nothing of a held-out run is seen in training or
 //! threshold choice.
 
 use std::fmt::Write as _;
@@ -25,13 +27,13 @@ use terrain_eval::paths::{
     ArtificialPathParams, Construction, Dwell, MixedTimeline, NaturalPathParams, Path as EvalPath,
     VarPathParams, WindowPool, artificial_path, natural_path, reruns, var_path,
 };
+use terrain_filter::FilterStage;
 use terrain_filter::bayes_filter::{
-    BayesFilterParams, PosteriorBayesFilter, SelectionParams, ThresholdSplitParams,
-    TransitionScheme, select_filter, threshold_split,
+    BayesFilterParams, DEFAULT_SUM_TOLERANCE, Posteriors, TransitionScheme,
 };
 use terrain_filter::model::ClassifierKind;
 use terrain_filter::model_selection::grouped_k_fold;
-use terrain_filter::training::LabelledRows;
+use terrain_filter::training::{LabelledRows, choose_filter};
 
 use crate::plots::{Series, class_timeline, line_chart};
 use crate::progress::Progress;
@@ -53,8 +55,10 @@ pub enum Paths {
 
 struct Fold {
     test: Vec<usize>,
-    posteriors: Vec<f64>,
-    thresholds: Vec<f64>,
+    /// Held-out posteriors, row `j` for window `test[j]`, checked once.
+    posteriors: Posteriors,
+    /// Each scheme of `TransitionScheme::CANDIDATES` at its best threshold.
+    filters: Vec<BayesFilterParams>,
 }
 
 /// Mean results of one path setting for one classifier.
@@ -102,56 +106,17 @@ fn folds_for(
     let params = kind.default_params();
     let mut out = vec![];
     for f in grouped_k_fold(&set.run, &labels, &set.run, n_folds, seed)? {
-        let tr_labels: Vec<u32> = f.train.iter().map(|&i| labels[i]).collect();
-        let tr_runs: Vec<u32> = f.train.iter().map(|&i| set.run[i]).collect();
-        let split = threshold_split(
-            &tr_labels,
-            &tr_runs,
-            &ThresholdSplitParams {
-                seed,
-                ..ThresholdSplitParams::default()
-            },
-        )?;
-        let fit_rows: Vec<usize> = split.training().iter().map(|&i| f.train[i]).collect();
-        let est_rows: Vec<usize> = split.estimation().iter().map(|&i| f.train[i]).collect();
-        let (z, m) = rows.fit(&fit_rows, &params, seed)?;
-        let est_post = rows.predict(&est_rows, &z, &m)?;
-        let est_labels: Vec<u32> = est_rows.iter().map(|&i| labels[i]).collect();
-        let choice = select_filter(
-            &est_post,
-            k,
-            &est_labels,
-            split.estimation_groups(),
-            &SelectionParams {
-                schemes: TransitionScheme::CANDIDATES.to_vec(),
-                seed,
-                ..SelectionParams::default()
-            },
-        )?;
-        // Each scheme's best threshold on the estimation paths (ties: lowest T).
-        let thresholds = TransitionScheme::CANDIDATES
+        let choice = choose_filter(&rows, &set.run, &f.train, &params, seed)?;
+        let filters = TransitionScheme::CANDIDATES
             .iter()
-            .map(|s| {
-                choice
-                    .grid
-                    .iter()
-                    .filter(|c| c.scheme == *s)
-                    .fold((f64::NEG_INFINITY, 0.51), |b, c| {
-                        if c.score > b.0 {
-                            (c.score, c.threshold)
-                        } else {
-                            b
-                        }
-                    })
-                    .1
-            })
+            .map(|&s| choice.params_for(s))
             .collect();
         let (z, m) = rows.fit(&f.train, &params, seed)?;
-        let posteriors = rows.predict(&f.test, &z, &m)?;
+        let posteriors = Posteriors::new(rows.predict(&f.test, &z, &m)?, k, DEFAULT_SUM_TOLERANCE)?;
         out.push(Fold {
             test: f.test,
             posteriors,
-            thresholds,
+            filters,
         });
     }
     Ok((labels, set.run.clone(), out))
@@ -172,27 +137,25 @@ fn run_path(
     keep: bool,
 ) -> Result<PathResult> {
     let truth = path.labels();
-    let post = |w: usize| &fold.posteriors[pos[w] * k..(pos[w] + 1) * k];
-    let single: Vec<u32> = path
-        .windows()
+    // Rows of the fold's posterior matrix, in path order.
+    let rows: Vec<usize> = path.windows().iter().map(|&w| pos[w]).collect();
+    let single: Vec<u32> = rows
         .iter()
-        .map(|&w| argmax(post(w)) as u32)
+        .map(|&j| argmax(&fold.posteriors.as_slice()[j * k..(j + 1) * k]) as u32)
         .collect();
     let mut filtered = vec![];
     let mut adaptive_window = 0.0;
     let mut adaptive_classes = vec![];
-    for (s, &t) in TransitionScheme::CANDIDATES.iter().zip(&fold.thresholds) {
-        let mut f =
-            PosteriorBayesFilter::new(BayesFilterParams::new(k).with_scheme(*s).with_threshold(t))?;
+    for params in &fold.filters {
+        let mut stage = FilterStage::new(*params)?;
         let mut classes = Vec::with_capacity(path.len());
         let mut wsum = 0usize;
-        for &w in path.windows() {
-            let step = f.step(post(w))?;
+        stage.run_path(&fold.posteriors, &rows, |step| {
             classes.push(step.filtered_class as u32);
             wsum += step.window_size;
-        }
+        })?;
         filtered.push(average_tpr(truth, &classes)?);
-        if *s == TransitionScheme::AdaptiveWindow {
+        if params.scheme == TransitionScheme::AdaptiveWindow {
             adaptive_window = wsum as f64 / path.len().max(1) as f64;
             adaptive_classes = classes;
         }

@@ -8,6 +8,11 @@
 //! then the named feature columns (`az.lb0 … az.lb5, ax.lb0 …`). Floats are
 //! written in the shortest form that reads back to the same f64 (exponent
 //! notation for very small or large values).
+//!
+//! The windows are the engine's: the samples pass the same sample checks as
+//! in the daemon and `--replay` (a duplicate time, time going backwards, a NaN
+//! is rejected and counted, see [`checks_note`]), so the rows are exactly the
+//! windows `terraind --replay FILE --out x.csv` estimates.
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
@@ -53,10 +58,40 @@ pub fn feature_config(a: &FeatureOpts) -> Result<FeatureConfig> {
         .context("feature options (--channels, --features, --window, --hop, --sample-rate)")
 }
 
+/// What the sample checks rejected over all recordings, if anything (for
+/// standard error; `--replay` reports the same counts).
+pub fn checks_note(set: &WindowSet) -> Option<String> {
+    let mut total = terrain_dsp::SampleCounters::default();
+    for c in &set.checks {
+        total.samples_in += c.samples_in;
+        total.accepted += c.accepted;
+        total.non_finite += c.non_finite;
+        total.duplicate += c.duplicate;
+        total.time_backwards += c.time_backwards;
+        total.invalid_flags += c.invalid_flags;
+        total.gap += c.gap;
+    }
+    (total.rejected() > 0 || total.gap > 0).then(|| {
+        format!(
+            "sample checks: {} of {} samples rejected ({} non-finite, {} duplicate, {} time backwards, {} invalid flags), {} gaps",
+            total.rejected(),
+            total.samples_in,
+            total.non_finite,
+            total.duplicate,
+            total.time_backwards,
+            total.invalid_flags,
+            total.gap
+        )
+    })
+}
+
 /// Reads the input, computes the features and writes the CSV.
 pub fn run(job: &FeaturesJob) -> Result<()> {
     let data = open(&job.inputs)?;
     let set = extract_windows(&data, &job.config)?;
+    if let Some(note) = checks_note(&set) {
+        eprintln!("terraind features: {note}");
+    }
     match &job.out {
         None => {
             let stdout = io::stdout();

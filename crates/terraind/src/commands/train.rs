@@ -13,7 +13,7 @@ use terrain_filter::model::{
 };
 use terrain_filter::training::{TrainOptions, TrainOutcome, train};
 
-use super::features::feature_config;
+use super::features::{checks_note, feature_config};
 use crate::cli::TrainArgs;
 use crate::progress::Progress;
 
@@ -79,6 +79,9 @@ pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
         set.dim(),
         job.options.kind
     );
+    if let Some(note) = checks_note(&set) {
+        eprintln!("terraind train: {note}");
+    }
     let points = job.options.kind.grid(job.options.grid).len();
     let bar = Progress::new((points * job.options.folds) as u64, "grid search");
     let outcome = train(&set, &job.options, &|done, _| bar.set(done as u64))?;

@@ -1,0 +1,129 @@
+//! [`FilterStage`]: the one place where a classifier posterior becomes a
+//! filtered estimate, posterior → Bayes filter + MSPRT → [`FilterStep`].
+//!
+//! The [`Engine`](crate::Engine) owns one and steps it once per window; the
+//! batch users (the §3.4 selection scoring its candidates on estimation
+//! paths, the filter experiment of `terraind eval` on held-out paths) run
+//! the same type over a [`Posteriors`] matrix with
+//! [`FilterStage::run_path`], so live, replayed and evaluated estimates are
+//! made by the same code.
+//!
+//! **Calibration seam.** A posterior-calibration stage (a later issue) goes
+//! in [`FilterStage::step`], between the checked posterior and the filter:
+//! every user then calibrates the same way, and the selection chooses its
+//! threshold on calibrated posteriors, as the deployed filter will see them.
+
+use crate::bayes_filter::{
+    BayesFilterParams, FilterError, FilterStep, Posterior, PosteriorBayesFilter, Posteriors,
+};
+
+/// Posterior in, filter step out; see the module docs. After construction
+/// nothing allocates.
+#[derive(Debug, Clone)]
+pub struct FilterStage {
+    filter: PosteriorBayesFilter,
+}
+
+impl FilterStage {
+    /// Validates `params` and plans the filter.
+    ///
+    /// # Errors
+    ///
+    /// As [`BayesFilterParams::validate`].
+    pub fn new(params: BayesFilterParams) -> Result<Self, FilterError> {
+        Ok(FilterStage {
+            filter: PosteriorBayesFilter::new(params)?,
+        })
+    }
+
+    /// The filter's parameters.
+    pub fn params(&self) -> &BayesFilterParams {
+        self.filter.params()
+    }
+
+    /// Number of classes k.
+    pub fn n_classes(&self) -> usize {
+        self.filter.n_classes()
+    }
+
+    /// The classifier posterior of the next window through the filter.
+    ///
+    /// # Errors
+    ///
+    /// As [`PosteriorBayesFilter::step`].
+    #[inline]
+    pub fn step(&mut self, posterior: Posterior<'_>) -> Result<FilterStep, FilterError> {
+        // The calibration stage goes here (module docs).
+        self.filter.step(posterior)
+    }
+
+    /// Forgets the past (a gap in the data, a new path).
+    pub fn reset(&mut self) {
+        self.filter.reset();
+    }
+
+    /// Runs one path from a fresh start: resets, then steps the rows
+    /// `windows` of `posteriors` in order and hands each step to `each`.
+    ///
+    /// # Errors
+    ///
+    /// [`FilterError::AtWindow`] naming the row, around
+    /// [`FilterError::LengthMismatch`] for a row `posteriors` does not have or
+    /// an error of [`step`](Self::step).
+    pub fn run_path<S: AsRef<[f64]>>(
+        &mut self,
+        posteriors: &Posteriors<S>,
+        windows: &[usize],
+        mut each: impl FnMut(&FilterStep),
+    ) -> Result<(), FilterError> {
+        self.reset();
+        for &w in windows {
+            let posterior = posteriors.get(w).ok_or_else(|| {
+                FilterError::LengthMismatch {
+                    what: "posteriors",
+                    got: posteriors.len(),
+                    expected: w + 1,
+                }
+                .at_window(w)
+            })?;
+            let step = self.step(posterior).map_err(|e| e.at_window(w))?;
+            each(&step);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bayes_filter::{DEFAULT_SUM_TOLERANCE, TransitionScheme};
+
+    #[test]
+    fn a_path_is_the_filter_from_a_fresh_start() {
+        let rows = vec![0.7, 0.3, 0.6, 0.4, 0.2, 0.8, 0.1, 0.9, 0.3, 0.7];
+        let m = Posteriors::new(&rows[..], 2, DEFAULT_SUM_TOLERANCE).unwrap();
+        let params = BayesFilterParams::new(2)
+            .with_scheme(TransitionScheme::ConstantWindow(2))
+            .with_threshold(0.6);
+        let mut stage = FilterStage::new(params).unwrap();
+        let path = [4, 0, 1, 2, 3];
+        let mut got = vec![];
+        // Twice: the second run must not see the first one's memory.
+        for _ in 0..2 {
+            got.clear();
+            stage.run_path(&m, &path, |s| got.push(*s)).unwrap();
+        }
+        let mut filter = PosteriorBayesFilter::new(params).unwrap();
+        let expected: Vec<FilterStep> = path
+            .iter()
+            .map(|&w| filter.step(m.get(w).unwrap()).unwrap())
+            .collect();
+        assert_eq!(got, expected);
+        assert_eq!(stage.n_classes(), 2);
+        let err = stage.run_path(&m, &[0, 5], |_| {}).unwrap_err();
+        assert!(
+            matches!(err, FilterError::AtWindow { window: 5, .. }),
+            "{err}"
+        );
+    }
+}
