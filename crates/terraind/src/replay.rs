@@ -27,7 +27,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime};
 
 use terrain_dsp::Channel;
-use terrain_eval::dataset::read_imu_csv;
+use terrain_eval::dataset::{FaultyRows, read_imu_csv_with};
 use terrain_filter::model::Model;
 use terrain_log::{LogReader, LogWriter, ReadOptions, cdr::decode_imu, log_files};
 use terrain_msgs::{ImuSample, Status, TerrainEstimate};
@@ -407,7 +407,8 @@ impl Run<'_> {
 
     fn read_csv(&mut self, model: &Model) -> Result<(), Error> {
         let path = &self.job.input;
-        let csv = read_imu_csv(path)?;
+        // Faulty rows are samples for the checks, as in `features` and `train`.
+        let csv = read_imu_csv_with(path, FaultyRows::Keep)?;
         let gyro_used: Vec<&Channel> = model
             .features
             .channels

@@ -76,11 +76,13 @@ fn bad_input_and_options_fail_with_a_clear_message() {
     let dir = std::env::temp_dir().join(format!("terraind-cli-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.csv");
-    std::fs::write(&bad, "time,ax,ay,az\n0,1,2,3\n0.01,1,2,nan\n").unwrap();
+    // A cell that is not a number is an error; a NaN is a faulty sample for
+    // the sample checks (tests/batch_windows.rs).
+    std::fs::write(&bad, "time,ax,ay,az\n0,1,2,3\n0.01,1,2,x\n").unwrap();
     let cases: Vec<(Vec<String>, &str)> = vec![
         (
             vec!["--input".into(), bad.display().to_string()],
-            "bad.csv:3: column az: value \"nan\" is not finite",
+            "bad.csv:3: column az: value \"x\" is not a number",
         ),
         (
             vec![

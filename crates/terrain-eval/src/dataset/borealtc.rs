@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use super::csv_imu::read_imu_csv;
+use super::csv_imu::{FaultyRows, read_imu_csv_with};
 use super::error::DataError;
 use super::recording::{Dataset, Labels, Recording};
 
@@ -99,8 +99,14 @@ pub fn read_run_index(dir: &Path) -> Result<Vec<RunEntry>, DataError> {
 }
 
 /// Reads every run of a BorealTC folder. Class names are the sorted distinct
-/// `terrain` values; recordings keep the order of `runs.csv`.
+/// `terrain` values; recordings keep the order of `runs.csv`. A faulty row is
+/// an error.
 pub fn read_borealtc(dir: &Path) -> Result<Dataset, DataError> {
+    read_borealtc_with(dir, FaultyRows::Refuse)
+}
+
+/// [`read_borealtc`], faulty rows of the run files as `faulty` says.
+pub fn read_borealtc_with(dir: &Path, faulty: FaultyRows) -> Result<Dataset, DataError> {
     let runs = read_run_index(dir)?;
     let mut class_names: Vec<String> = runs.iter().map(|r| r.terrain.clone()).collect();
     class_names.sort();
@@ -109,7 +115,7 @@ pub fn read_borealtc(dir: &Path) -> Result<Dataset, DataError> {
         .par_iter()
         .map(|run| {
             let path: PathBuf = dir.join(&run.imu_file);
-            let csv = read_imu_csv(&path)?;
+            let csv = read_imu_csv_with(&path, faulty)?;
             let class = class_names
                 .binary_search(&run.terrain)
                 .map_err(|_| DataError::Layout {

@@ -4,14 +4,16 @@
 //! `timestamp`; accelerations `ax, ay, az` (m/s²); angular rates `gx, gy, gz` or
 //! `wx, wy, wz` (rad/s, optional); an optional label column `terrain` or `label`
 //! (empty cells are unlabelled). Names are matched case-insensitively; other
-//! columns are ignored. Every cell must be a number and time must be finite and
-//! at least 0; otherwise the error names file, line, column and value.
+//! columns are ignored. Every cell must be a number and time finite and at
+//! least 0; otherwise the error names file, line, column and value.
 //!
-//! A non-finite value (`nan`, `inf`) or a time that does not increase is read
-//! as it is, like a faulty sample of a live source: the sample checks in front
-//! of the framer (`terrain_dsp::SampleChecker`) reject and count it, the same
-//! way in `--replay`, `features`, `train` and the daemon, so every tool cuts
-//! the same windows from the file.
+//! A row with a non-finite value or a time that does not increase is a
+//! faulty sample; [`FaultyRows`] says what happens to it. [`read_imu_csv`]
+//! refuses it (for the tools that want clean input). The engine's tools
+//! (`--replay`, `features`, `train`) read it as it is, [`FaultyRows::Keep`],
+//! like a faulty sample of a live source: the sample checks in front of the
+//! framer (`terrain_dsp::SampleChecker`) reject and count it, the same way in
+//! each of them, so they all cut the same windows from the file.
 
 use std::path::Path;
 
@@ -22,11 +24,22 @@ use super::error::DataError;
 const TIME_NAMES: [&str; 4] = ["time", "t", "t_s", "timestamp"];
 const LABEL_NAMES: [&str; 2] = ["terrain", "label"];
 
+/// What a reader does with a faulty row (a non-finite value, a time that does
+/// not increase).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FaultyRows {
+    /// An error naming the file, line, column and value (the default).
+    #[default]
+    Refuse,
+    /// Read it as it is, for the sample checks to reject and count.
+    Keep,
+}
+
 /// One parsed CSV file before class names are resolved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImuCsv {
-    /// The samples in file order (non-finite values and non-increasing times
-    /// included, for the sample checks).
+    /// The samples in file order; time strictly increasing and every value
+    /// finite unless read with [`FaultyRows::Keep`].
     pub samples: Vec<ImuReading>,
     /// Whether angular-rate columns were present (else gyro values are NaN).
     pub has_gyro: bool,
@@ -78,8 +91,14 @@ fn columns(path: &Path, header: &csv::StringRecord) -> Result<Columns, DataError
     })
 }
 
-/// Reads one IMU CSV file.
+/// Reads one IMU CSV file; a faulty row is an error ([`FaultyRows::Refuse`]).
 pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
+    read_imu_csv_with(path, FaultyRows::Refuse)
+}
+
+/// Reads one IMU CSV file, faulty rows as `faulty` says.
+pub fn read_imu_csv_with(path: &Path, faulty: FaultyRows) -> Result<ImuCsv, DataError> {
+    let keep = faulty == FaultyRows::Keep;
     let file = std::fs::File::open(path).map_err(|error| DataError::Io {
         path: path.to_path_buf(),
         error,
@@ -100,22 +119,30 @@ pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
     let mut samples = Vec::new();
     let mut labels = cols.label.map(|_| Vec::new());
     let mut record = csv::ByteRecord::new();
+    let mut previous: Option<(f64, u64)> = None;
     while reader.read_byte_record(&mut record).map_err(csv_err)? {
         let line = record.position().map_or(0, |p| p.line());
-        let number = |i: usize| -> Result<f64, DataError> {
+        let cell = |i: usize| -> Result<f64, DataError> {
             let raw = record.get(i).unwrap_or_default();
-            // fast-float2 parses the shortest-round-trip decimals of IMU logs
-            // about 1.5× faster than `str::parse`, and the float parsing is most
-            // of the time spent reading a data set.
-            fast_float2::parse(raw.trim_ascii()).map_err(|_| DataError::BadValue {
+            let bad = |reason| DataError::BadValue {
                 path: path.to_path_buf(),
                 line,
                 column: cols.names[i].clone(),
                 value: String::from_utf8_lossy(raw).into_owned(),
-                reason: "is not a number",
-            })
+                reason,
+            };
+            // fast-float2 parses the shortest-round-trip decimals of IMU logs
+            // about 1.5× faster than `str::parse`, and the float parsing is most
+            // of the time spent reading a data set.
+            let v: f64 =
+                fast_float2::parse(raw.trim_ascii()).map_err(|_| bad("is not a number"))?;
+            if v.is_finite() || keep {
+                Ok(v)
+            } else {
+                Err(bad("is not finite"))
+            }
         };
-        let t = number(cols.time)?;
+        let t = cell(cols.time)?;
         let bad_time = |reason| DataError::BadValue {
             path: path.to_path_buf(),
             line,
@@ -136,13 +163,26 @@ pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
             return Err(bad_time("is too large for nanoseconds in u64"));
         }
         let t_ns = (t * 1e9).round() as u64;
+        if let Some((prev_s, prev_ns)) = previous
+            && t_ns <= prev_ns
+            && !keep
+        {
+            return Err(DataError::TimeNotIncreasing {
+                path: path.to_path_buf(),
+                line,
+                column: cols.time_name.clone(),
+                value: t,
+                previous: prev_s,
+            });
+        }
+        previous = Some((t, t_ns));
         let accel = [
-            number(cols.accel[0])?,
-            number(cols.accel[1])?,
-            number(cols.accel[2])?,
+            cell(cols.accel[0])?,
+            cell(cols.accel[1])?,
+            cell(cols.accel[2])?,
         ];
         let gyro = match cols.gyro {
-            Some([x, y, z]) => [number(x)?, number(y)?, number(z)?],
+            Some([x, y, z]) => [cell(x)?, cell(y)?, cell(z)?],
             None => [f64::NAN; 3],
         };
         samples.push(ImuReading {
@@ -217,18 +257,26 @@ mod tests {
     }
 
     #[test]
-    fn faulty_samples_are_read_for_the_checks() {
-        // A NaN, an infinity, time going back and a duplicate time: data for
-        // the sample checks, read as they are.
-        let p = temp_csv(
-            "faulty.csv",
-            "time,ax,ay,az\n0,1,2,NaN\n0.02,inf,2,3\n0.01,1,2,3\n0.01,1,2,3\n",
-        );
-        let c = read_imu_csv(&p).unwrap();
+    fn faulty_rows_are_kept_for_the_checks_or_refused() {
+        // A NaN, an infinity, time going back and a duplicate time.
+        let text = "time,ax,ay,az\n0,1,2,NaN\n0.02,inf,2,3\n0.01,1,2,3\n0.01,1,2,3\n";
+        let p = temp_csv("faulty.csv", text);
+        let c = read_imu_csv_with(&p, FaultyRows::Keep).unwrap();
         let t: Vec<u64> = c.samples.iter().map(|s| s.timestamp_ns).collect();
         assert_eq!(t, [0, 20_000_000, 10_000_000, 10_000_000]);
         assert!(c.samples[0].accel[2].is_nan());
         assert_eq!(c.samples[1].accel[0], f64::INFINITY);
+        let e = read_imu_csv(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("faulty.csv:2") && e.contains("not finite"),
+            "{e}"
+        );
+        // A time that is not a number of seconds is an error either way.
+        let p = temp_csv("nantime.csv", "time,ax,ay,az\n0,1,2,3\nNaN,1,2,3\n");
+        let e = read_imu_csv_with(&p, FaultyRows::Keep)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(":3") && e.contains("not finite"), "{e}");
     }
 
     #[test]
@@ -240,11 +288,23 @@ mod tests {
             e.contains("notnum.csv:3") && e.contains("column ay") && e.contains("\"x2\""),
             "{e}"
         );
-        let e = err("nantime.csv", "time,ax,ay,az\n0,1,2,3\nNaN,1,2,3\n");
+        let e = err("nan.csv", "time,ax,ay,az\n0,1,2,NaN\n");
         assert!(
-            e.contains(":3") && e.contains("time") && e.contains("not finite"),
+            e.contains(":2") && e.contains("az") && e.contains("not finite"),
             "{e}"
         );
+        let e = err("inf.csv", "time,ax,ay,az\n0,inf,2,3\n");
+        assert!(e.contains("ax") && e.contains("not finite"), "{e}");
+        let e = err(
+            "back.csv",
+            "time,ax,ay,az\n0,1,2,3\n0.02,1,2,3\n0.01,1,2,3\n",
+        );
+        assert!(
+            e.contains("back.csv:4") && e.contains("0.01") && e.contains("previous row: 0.02"),
+            "{e}"
+        );
+        let e = err("dup.csv", "t,ax,ay,az\n0.5,1,2,3\n0.5,1,2,3\n");
+        assert!(e.contains("does not increase"), "{e}");
         let e = err("neg.csv", "t,ax,ay,az\n-1,1,2,3\n");
         assert!(e.contains("negative"), "{e}");
         let e = err("empty.csv", "t,ax,ay,az\n");

@@ -25,18 +25,23 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-pub use borealtc::{RunEntry, is_borealtc_dir, read_borealtc, read_run_index};
-pub use csv_imu::{ImuCsv, read_imu_csv};
+pub use borealtc::{RunEntry, is_borealtc_dir, read_borealtc, read_borealtc_with, read_run_index};
+pub use csv_imu::{FaultyRows, ImuCsv, read_imu_csv, read_imu_csv_with};
 pub use error::DataError;
 pub use recording::{Dataset, Labels, Recording};
 pub use windows::{WindowSet, extract_windows};
 
 /// Reads IMU CSV files as one data set, one recording per file; class names are
-/// the sorted distinct label cells over all files.
+/// the sorted distinct label cells over all files. A faulty row is an error.
 pub fn read_csv_files(paths: &[PathBuf]) -> Result<Dataset, DataError> {
+    read_csv_files_with(paths, FaultyRows::Refuse)
+}
+
+/// [`read_csv_files`], faulty rows as `faulty` says.
+pub fn read_csv_files_with(paths: &[PathBuf], faulty: FaultyRows) -> Result<Dataset, DataError> {
     let parsed: Vec<ImuCsv> = paths
         .par_iter()
-        .map(|p| read_imu_csv(p))
+        .map(|p| read_imu_csv_with(p, faulty))
         .collect::<Result<_, _>>()?;
     let mut class_names: Vec<String> = parsed
         .iter()
@@ -88,8 +93,15 @@ fn run_id_of(path: &Path) -> String {
 }
 
 /// Opens inputs as one data set: a single BorealTC folder (one holding
-/// `runs.csv`), or one or more IMU CSV files.
+/// `runs.csv`), or one or more IMU CSV files. A faulty row is an error.
 pub fn open(inputs: &[PathBuf]) -> Result<Dataset, DataError> {
+    open_with(inputs, FaultyRows::Refuse)
+}
+
+/// [`open`], faulty rows as `faulty` says: [`FaultyRows::Keep`] reads a file
+/// as `terraind --replay` does, for the sample checks of
+/// [`extract_windows`] to reject and count.
+pub fn open_with(inputs: &[PathBuf], faulty: FaultyRows) -> Result<Dataset, DataError> {
     match inputs {
         [] => Err(DataError::Layout {
             path: PathBuf::from("."),
@@ -97,7 +109,7 @@ pub fn open(inputs: &[PathBuf]) -> Result<Dataset, DataError> {
         }),
         [one] if one.is_dir() => {
             if is_borealtc_dir(one) {
-                read_borealtc(one)
+                read_borealtc_with(one, faulty)
             } else {
                 Err(DataError::Layout {
                     path: one.clone(),
@@ -121,7 +133,7 @@ pub fn open(inputs: &[PathBuf]) -> Result<Dataset, DataError> {
                         .into(),
                 });
             }
-            read_csv_files(many)
+            read_csv_files_with(many, faulty)
         }
     }
 }

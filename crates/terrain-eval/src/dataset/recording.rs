@@ -17,9 +17,10 @@ pub enum Labels {
 }
 
 /// One contiguous recording: one run of the BorealTC layout, or one CSV file.
-/// Its samples are in file order, as a source would send them; faulty ones
-/// (a non-finite value, a time that does not increase) are kept for the
-/// sample checks of the windowing to reject and count.
+/// Its samples are in file order: time strictly increasing, unless read with
+/// [`FaultyRows::Keep`](super::FaultyRows::Keep), which keeps faulty samples (a
+/// non-finite value, a time that does not increase) for the sample checks of
+/// the windowing to reject and count.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recording {
     /// Run id, the group of grouped splits (BorealTC `run_id`, or the CSV file stem).

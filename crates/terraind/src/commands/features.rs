@@ -20,7 +20,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use terrain_dsp::FeatureConfig;
-use terrain_eval::dataset::{WindowSet, extract_windows, open};
+use terrain_eval::dataset::{FaultyRows, WindowSet, extract_windows, open_with};
 
 use crate::cli::{FeatureOpts, FeaturesArgs};
 
@@ -87,7 +87,7 @@ pub fn checks_note(set: &WindowSet) -> Option<String> {
 
 /// Reads the input, computes the features and writes the CSV.
 pub fn run(job: &FeaturesJob) -> Result<()> {
-    let data = open(&job.inputs)?;
+    let data = open_with(&job.inputs, FaultyRows::Keep)?;
     let set = extract_windows(&data, &job.config)?;
     if let Some(note) = checks_note(&set) {
         eprintln!("terraind features: {note}");

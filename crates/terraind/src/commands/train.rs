@@ -7,7 +7,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result, bail};
 use terrain_dsp::FeatureConfig;
-use terrain_eval::dataset::{Dataset, extract_windows, open};
+use terrain_eval::dataset::{Dataset, FaultyRows, extract_windows, open_with};
 use terrain_filter::model::{
     ClassifierKind, CvSummary, Grid, InputFile, MODEL_FORMAT, MODEL_VERSION, Model, Provenance,
 };
@@ -68,7 +68,7 @@ fn input_files(inputs: &[PathBuf], data: &Dataset) -> Result<Vec<InputFile>> {
 
 /// Trains and writes the model; returns it with the training outcome.
 pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
-    let data = open(&job.inputs)?;
+    let data = open_with(&job.inputs, FaultyRows::Keep)?;
     let set = extract_windows(&data, &job.config)?;
     let labelled = set.label.iter().filter(|l| l.is_some()).count();
     eprintln!(
