@@ -206,3 +206,59 @@ pub fn extract_windows(data: &Dataset, config: &FeatureConfig) -> Result<WindowS
     }
     Ok(set)
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::PathBuf;
+
+    use terrain_dsp::ImuReading;
+
+    use super::*;
+    use crate::dataset::Labels;
+
+    fn data(samples: Vec<ImuReading>, labels: Vec<Option<u32>>) -> Dataset {
+        Dataset {
+            class_names: vec!["a".into(), "b".into()],
+            recordings: vec![Recording {
+                run_id: "r".into(),
+                path: PathBuf::from("r.csv"),
+                samples,
+                has_gyro: false,
+                labels: Labels::PerSample(labels),
+            }],
+            sources: vec![],
+        }
+    }
+
+    #[test]
+    fn rejected_samples_change_neither_windows_nor_labels() {
+        let n = 600u64;
+        let reading = |i: u64| ImuReading {
+            timestamp_ns: i * 10_000_000,
+            accel: [0.1, 0.0, 9.81 + (i as f64 * 0.37).sin()],
+            gyro: [f64::NAN; 3],
+        };
+        let clean: Vec<ImuReading> = (0..n).map(reading).collect();
+        let label = |i: u64| Some(u32::from(i >= 250));
+        let clean_labels: Vec<Option<u32>> = (0..n).map(label).collect();
+        // A duplicate time inside window 1 and one sample back in time in
+        // window 3, each with the other class's label: rejected, so they
+        // neither restart the framer nor vote.
+        let (mut samples, mut labels) = (clean.clone(), clean_labels.clone());
+        for (at, t) in [(151usize, 150u64), (331, 200)] {
+            let mut bad = reading(t);
+            bad.accel[2] = 100.0;
+            samples.insert(at, bad);
+            labels.insert(at, Some(u32::from(at < 250)));
+        }
+        let config = FeatureConfig::default();
+        let a = extract_windows(&data(clean, clean_labels), &config).unwrap();
+        let b = extract_windows(&data(samples, labels), &config).unwrap();
+        assert_eq!(a.start_ns, b.start_ns);
+        assert_eq!(a.features, b.features);
+        assert_eq!(a.label, b.label);
+        let c = b.checks[0];
+        assert_eq!((c.duplicate, c.time_backwards, c.rejected()), (1, 1, 2));
+        assert_eq!(b.resets, [0]);
+    }
+}
