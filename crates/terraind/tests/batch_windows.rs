@@ -147,13 +147,23 @@ fn features_and_train_cut_the_windows_replay_cuts() {
         v.iter().map(|r| (r.0, r.1)).collect()
     };
     assert_eq!(times(&batch), times(&replayed));
-    assert_eq!(batch.len(), logged.len());
-    for ((s, e, values), rec) in batch.iter().zip(&logged) {
-        assert_eq!((*s, *e), (rec.window_start_ns, rec.window_end_ns));
-        let got: Vec<f64> = values.iter().map(|v| v.parse().unwrap()).collect();
-        let want: Vec<f64> = rec.features.0.iter().map(|(_, v)| *v).collect();
-        assert_eq!(got, want, "window {s}..{e}");
-    }
+    // The log is read in log-time order, which for a CSV input is sample
+    // time, so the windows after the clock restart come first there.
+    let mut logged: Vec<(u64, u64, Vec<f64>)> = logged
+        .iter()
+        .map(|r| {
+            let values = r.features.0.iter().map(|(_, v)| *v).collect();
+            (r.window_start_ns, r.window_end_ns, values)
+        })
+        .collect();
+    let mut parsed: Vec<(u64, u64, Vec<f64>)> = batch
+        .iter()
+        .map(|(s, e, v)| (*s, *e, v.iter().map(|x| x.parse().unwrap()).collect()))
+        .collect();
+    let by_time = |a: &(u64, u64, Vec<f64>), b: &(u64, u64, Vec<f64>)| (a.0, a.1).cmp(&(b.0, b.1));
+    logged.sort_by(by_time);
+    parsed.sort_by(by_time);
+    assert_eq!(parsed, logged);
     // The faults shaped the windows: the duplicates and the single sample
     // back in time were rejected without restarting the framer (the window
     // from 3 s spans the duplicate at 4 s, the one from 18 s the step back);
