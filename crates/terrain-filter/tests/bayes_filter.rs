@@ -20,8 +20,8 @@ use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use terrain_filter::bayes_filter::{
-    BayesFilterParams, FilterError, FilterStep, MsprtDecision, PosteriorBayesFilter,
-    TransitionScheme, WindowReading,
+    BayesFilterParams, DEFAULT_SUM_TOLERANCE, FilterError, FilterStep, MsprtDecision, Posterior,
+    PosteriorBayesFilter, TransitionScheme, WindowReading,
 };
 
 // ---------------------------------------------------------------------------
@@ -169,9 +169,17 @@ fn branch_name(d: MsprtDecision) -> &'static str {
     }
 }
 
+/// A posterior checked as the engine checks the classifier's.
+fn post(p: &[f64]) -> Posterior<'_> {
+    Posterior::new(p, p.len(), DEFAULT_SUM_TOLERANCE).unwrap()
+}
+
 fn run(params: BayesFilterParams, posteriors: &[Vec<f64>]) -> Vec<FilterStep> {
     let mut f = PosteriorBayesFilter::new(params).unwrap();
-    posteriors.iter().map(|p| f.step(p).unwrap()).collect()
+    posteriors
+        .iter()
+        .map(|p| f.step(post(p)).unwrap())
+        .collect()
 }
 
 fn normalised(mut row: Vec<f64>) -> Vec<f64> {
@@ -692,7 +700,7 @@ fn non_finite_or_unnormalised_input_is_an_error_not_a_nan() {
     for scheme in schemes() {
         let mut f =
             PosteriorBayesFilter::new(BayesFilterParams::new(3).with_scheme(scheme)).unwrap();
-        f.step(&[0.2, 0.3, 0.5]).unwrap();
+        f.step(post(&[0.2, 0.3, 0.5])).unwrap();
         for bad in [
             [f64::NAN, 0.5, 0.5],
             [0.5, f64::NEG_INFINITY, 0.5],
@@ -700,13 +708,17 @@ fn non_finite_or_unnormalised_input_is_an_error_not_a_nan() {
             [1.1, -0.1, 0.0],
             [0.0, 0.0, 0.0],
         ] {
-            assert!(f.step(&bad).is_err(), "{scheme:?}: {bad:?}");
+            // Refused where the posterior is made, before any filter sees it.
+            assert!(
+                Posterior::new(&bad, 3, DEFAULT_SUM_TOLERANCE).is_err(),
+                "{scheme:?}: {bad:?}"
+            );
         }
         assert!(matches!(
-            f.step(&[0.5, 0.5]),
+            f.step(post(&[0.5, 0.5])),
             Err(FilterError::PosteriorLength { .. })
         ));
-        let s = f.step(&[0.1, 0.1, 0.8]).unwrap();
+        let s = f.step(post(&[0.1, 0.1, 0.8])).unwrap();
         assert!(s.filtered().iter().all(|p| p.is_finite()));
     }
 }
@@ -725,10 +737,10 @@ fn the_filter_is_deterministic() {
         // A reset filter replays a sequence bit for bit.
         let mut f = PosteriorBayesFilter::new(params).unwrap();
         for p in &seq[..100] {
-            f.step(p).unwrap();
+            f.step(post(p)).unwrap();
         }
         f.reset();
-        let c: Vec<FilterStep> = seq.iter().map(|p| f.step(p).unwrap()).collect();
+        let c: Vec<FilterStep> = seq.iter().map(|p| f.step(post(p)).unwrap()).collect();
         assert_eq!(a, c, "{scheme:?} after reset");
     }
 }

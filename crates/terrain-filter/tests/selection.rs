@@ -11,8 +11,9 @@ use rand_chacha::ChaCha8Rng;
 use terrain_eval::metrics::average_tpr;
 use terrain_eval::paths::{ArtificialPathParams, WindowPool, artificial_path, rerun_seeds};
 use terrain_filter::bayes_filter::{
-    BayesFilterParams, EstimationPaths, FilterChoice, MsprtScope, PosteriorBayesFilter,
-    SelectionParams, ThresholdTie, TransitionScheme, select_filter, threshold_grid,
+    BayesFilterParams, DEFAULT_SUM_TOLERANCE, EstimationPaths, FilterChoice, MsprtScope, Posterior,
+    PosteriorBayesFilter, SelectionParams, ThresholdTie, TransitionScheme, select_filter,
+    threshold_grid,
 };
 
 /// Synthetic estimation set: `k` classes, `runs_per_class` single-class runs of
@@ -129,7 +130,8 @@ fn brute_force_scores(data: &Synthetic, params: &SelectionParams) -> Vec<f64> {
                     .windows()
                     .iter()
                     .map(|&w| {
-                        f.step(&data.posteriors[w * k..(w + 1) * k])
+                        let p = &data.posteriors[w * k..(w + 1) * k];
+                        f.step(Posterior::new(p, k, DEFAULT_SUM_TOLERANCE).unwrap())
                             .unwrap()
                             .filtered_class as u32
                     })

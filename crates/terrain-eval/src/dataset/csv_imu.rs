@@ -4,8 +4,16 @@
 //! `timestamp`; accelerations `ax, ay, az` (m/s²); angular rates `gx, gy, gz` or
 //! `wx, wy, wz` (rad/s, optional); an optional label column `terrain` or `label`
 //! (empty cells are unlabelled). Names are matched case-insensitively; other
-//! columns are ignored. Every value must be a finite number and time must
-//! strictly increase; otherwise the error names file, line, column and value.
+//! columns are ignored. Every cell must be a number and time finite and at
+//! least 0; otherwise the error names file, line, column and value.
+//!
+//! A row with a non-finite value or a time that does not increase is a
+//! faulty sample; [`FaultyRows`] says what happens to it. [`read_imu_csv`]
+//! refuses it (for the tools that want clean input). The engine's tools
+//! (`--replay`, `features`, `train`) read it as it is, [`FaultyRows::Keep`],
+//! like a faulty sample of a live source: the sample checks in front of the
+//! framer (`terrain_dsp::SampleChecker`) reject and count it, the same way in
+//! each of them, so they all cut the same windows from the file.
 
 use std::path::Path;
 
@@ -16,10 +24,22 @@ use super::error::DataError;
 const TIME_NAMES: [&str; 4] = ["time", "t", "t_s", "timestamp"];
 const LABEL_NAMES: [&str; 2] = ["terrain", "label"];
 
+/// What a reader does with a faulty row (a non-finite value, a time that does
+/// not increase).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FaultyRows {
+    /// An error naming the file, line, column and value (the default).
+    #[default]
+    Refuse,
+    /// Read it as it is, for the sample checks to reject and count.
+    Keep,
+}
+
 /// One parsed CSV file before class names are resolved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImuCsv {
-    /// The samples, time strictly increasing.
+    /// The samples in file order; time strictly increasing and every value
+    /// finite unless read with [`FaultyRows::Keep`].
     pub samples: Vec<ImuReading>,
     /// Whether angular-rate columns were present (else gyro values are NaN).
     pub has_gyro: bool,
@@ -71,8 +91,14 @@ fn columns(path: &Path, header: &csv::StringRecord) -> Result<Columns, DataError
     })
 }
 
-/// Reads one IMU CSV file.
+/// Reads one IMU CSV file; a faulty row is an error ([`FaultyRows::Refuse`]).
 pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
+    read_imu_csv_with(path, FaultyRows::Refuse)
+}
+
+/// Reads one IMU CSV file, faulty rows as `faulty` says.
+pub fn read_imu_csv_with(path: &Path, faulty: FaultyRows) -> Result<ImuCsv, DataError> {
+    let keep = faulty == FaultyRows::Keep;
     let file = std::fs::File::open(path).map_err(|error| DataError::Io {
         path: path.to_path_buf(),
         error,
@@ -110,7 +136,7 @@ pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
             // of the time spent reading a data set.
             let v: f64 =
                 fast_float2::parse(raw.trim_ascii()).map_err(|_| bad("is not a number"))?;
-            if v.is_finite() {
+            if v.is_finite() || keep {
                 Ok(v)
             } else {
                 Err(bad("is not finite"))
@@ -124,6 +150,9 @@ pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
             value: t.to_string(),
             reason,
         };
+        if !t.is_finite() {
+            return Err(bad_time("is not finite"));
+        }
         if t < 0.0 {
             return Err(bad_time(
                 "is negative (time is in seconds from a start ≥ 0)",
@@ -136,6 +165,7 @@ pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
         let t_ns = (t * 1e9).round() as u64;
         if let Some((prev_s, prev_ns)) = previous
             && t_ns <= prev_ns
+            && !keep
         {
             return Err(DataError::TimeNotIncreasing {
                 path: path.to_path_buf(),
@@ -224,6 +254,29 @@ mod tests {
 
     fn err(name: &str, text: &str) -> String {
         read_imu_csv(&temp_csv(name, text)).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn faulty_rows_are_kept_for_the_checks_or_refused() {
+        // A NaN, an infinity, time going back and a duplicate time.
+        let text = "time,ax,ay,az\n0,1,2,NaN\n0.02,inf,2,3\n0.01,1,2,3\n0.01,1,2,3\n";
+        let p = temp_csv("faulty.csv", text);
+        let c = read_imu_csv_with(&p, FaultyRows::Keep).unwrap();
+        let t: Vec<u64> = c.samples.iter().map(|s| s.timestamp_ns).collect();
+        assert_eq!(t, [0, 20_000_000, 10_000_000, 10_000_000]);
+        assert!(c.samples[0].accel[2].is_nan());
+        assert_eq!(c.samples[1].accel[0], f64::INFINITY);
+        let e = read_imu_csv(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("faulty.csv:2") && e.contains("not finite"),
+            "{e}"
+        );
+        // A time that is not a number of seconds is an error either way.
+        let p = temp_csv("nantime.csv", "time,ax,ay,az\n0,1,2,3\nNaN,1,2,3\n");
+        let e = read_imu_csv_with(&p, FaultyRows::Keep)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(":3") && e.contains("not finite"), "{e}");
     }
 
     #[test]

@@ -2,13 +2,22 @@
 //! clustering and evaluation works on.
 //!
 //! Each recording is framed on its own (windows never cross a file or run
-//! boundary) with the same [`FeatureStream`] the daemon runs, in parallel over
-//! recordings; the rows are then laid out run-major in time order, so that two
-//! windows are consecutive in time iff they have the same run and adjacent row
-//! indices (what path generation and the MRF rely on).
+//! boundary) with the same front end the daemon's engine runs, the sample
+//! checks and the framer of [`CheckedFeatureStream`] (default
+//! [`CheckOptions`]; sample `i` carries sequence number `i`, the
+//! accelerations are valid, the angular rates are valid iff the file has
+//! them, as `terraind --replay` reads a CSV file), so a file gives the
+//! windows a replay of it gives: duplicate, backward and non-finite samples
+//! are rejected and counted ([`WindowSet::checks`]), gaps restart the window.
+//! Recordings are framed in parallel; the rows are then laid out run-major in
+//! time order, so that two windows are consecutive in time iff they have the
+//! same run and adjacent row indices (what path generation and the MRF rely
+//! on).
 
 use rayon::prelude::*;
-use terrain_dsp::{Channel, FeatureConfig, FeatureStream};
+use terrain_dsp::{
+    Channel, CheckOptions, CheckedFeatureStream, FeatureConfig, RawSample, SampleCounters, Verdict,
+};
 
 use super::error::DataError;
 use super::recording::{Dataset, Recording};
@@ -34,8 +43,10 @@ pub struct WindowSet {
     pub run_ids: Vec<String>,
     /// Class names of the data set.
     pub class_names: Vec<String>,
-    /// Framer resets per run (gaps, time regressions, non-finite samples).
+    /// Framer resets per run (gaps, new time bases).
     pub resets: Vec<u64>,
+    /// Sample-check counters per run (rejected samples and their reasons).
+    pub checks: Vec<SampleCounters>,
 }
 
 impl WindowSet {
@@ -95,6 +106,7 @@ struct RunWindows {
     end_ns: Vec<u64>,
     label: Vec<Option<u32>>,
     resets: u64,
+    checks: SampleCounters,
 }
 
 fn frame_recording(
@@ -118,7 +130,7 @@ fn frame_recording(
             }
         }
     }
-    let mut stream = FeatureStream::new(config.clone())?;
+    let mut stream = CheckedFeatureStream::new(config.clone(), &CheckOptions::default())?;
     let expect = (rec.samples.len() / config.hop.max(1)) + 1;
     let mut out = RunWindows {
         features: Vec::with_capacity(expect * config.dim()),
@@ -126,19 +138,36 @@ fn frame_recording(
         end_ns: Vec::with_capacity(expect),
         label: Vec::with_capacity(expect),
         resets: 0,
+        checks: SampleCounters::default(),
     };
-    for s in &rec.samples {
-        if stream.push(s)?.window_ready {
+    // The recording index of every accepted sample: the framer counts only
+    // those, and a window's label is the majority of its own samples.
+    let mut accepted: Vec<usize> = Vec::with_capacity(rec.samples.len());
+    for (i, s) in rec.samples.iter().enumerate() {
+        let raw = RawSample {
+            reading: *s,
+            seq: Some(i as u64),
+            accel_valid: true,
+            gyro_valid: rec.has_gyro,
+        };
+        let pushed = stream.push(&raw)?;
+        if pushed.verdict == Verdict::Accept {
+            accepted.push(i);
+        }
+        if pushed.window_ready {
             let f = stream.framer();
             out.features.extend_from_slice(stream.features());
             out.start_ns.push(f.window_start_ns());
             out.end_ns.push(f.window_end_ns());
             let first = f.window_first_push() as usize;
-            out.label
-                .push(rec.majority_label(first..first + config.window, n_classes));
+            let samples = accepted
+                .get(first..first + config.window)
+                .unwrap_or_default();
+            out.label.push(rec.majority_label_of(samples, n_classes));
         }
     }
     out.resets = stream.framer().resets();
+    out.checks = stream.counters();
     Ok(out)
 }
 
@@ -163,6 +192,7 @@ pub fn extract_windows(data: &Dataset, config: &FeatureConfig) -> Result<WindowS
         run_ids: data.recordings.iter().map(|r| r.run_id.clone()).collect(),
         class_names: data.class_names.clone(),
         resets: Vec::with_capacity(per_run.len()),
+        checks: Vec::with_capacity(per_run.len()),
     };
     for (i, r) in per_run.into_iter().enumerate() {
         set.run
@@ -172,6 +202,63 @@ pub fn extract_windows(data: &Dataset, config: &FeatureConfig) -> Result<WindowS
         set.end_ns.extend(r.end_ns);
         set.label.extend(r.label);
         set.resets.push(r.resets);
+        set.checks.push(r.checks);
     }
     Ok(set)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::PathBuf;
+
+    use terrain_dsp::ImuReading;
+
+    use super::*;
+    use crate::dataset::Labels;
+
+    fn data(samples: Vec<ImuReading>, labels: Vec<Option<u32>>) -> Dataset {
+        Dataset {
+            class_names: vec!["a".into(), "b".into()],
+            recordings: vec![Recording {
+                run_id: "r".into(),
+                path: PathBuf::from("r.csv"),
+                samples,
+                has_gyro: false,
+                labels: Labels::PerSample(labels),
+            }],
+            sources: vec![],
+        }
+    }
+
+    #[test]
+    fn rejected_samples_change_neither_windows_nor_labels() {
+        let n = 600u64;
+        let reading = |i: u64| ImuReading {
+            timestamp_ns: i * 10_000_000,
+            accel: [0.1, 0.0, 9.81 + (i as f64 * 0.37).sin()],
+            gyro: [f64::NAN; 3],
+        };
+        let clean: Vec<ImuReading> = (0..n).map(reading).collect();
+        let label = |i: u64| Some(u32::from(i >= 250));
+        let clean_labels: Vec<Option<u32>> = (0..n).map(label).collect();
+        // A duplicate time inside window 1 and one sample back in time in
+        // window 3, each with the other class's label: rejected, so they
+        // neither restart the framer nor vote.
+        let (mut samples, mut labels) = (clean.clone(), clean_labels.clone());
+        for (at, t) in [(151usize, 150u64), (331, 200)] {
+            let mut bad = reading(t);
+            bad.accel[2] = 100.0;
+            samples.insert(at, bad);
+            labels.insert(at, Some(u32::from(at < 250)));
+        }
+        let config = FeatureConfig::default();
+        let a = extract_windows(&data(clean, clean_labels), &config).unwrap();
+        let b = extract_windows(&data(samples, labels), &config).unwrap();
+        assert_eq!(a.start_ns, b.start_ns);
+        assert_eq!(a.features, b.features);
+        assert_eq!(a.label, b.label);
+        let c = b.checks[0];
+        assert_eq!((c.duplicate, c.time_backwards, c.rejected()), (1, 1, 2));
+        assert_eq!(b.resets, [0]);
+    }
 }

@@ -7,12 +7,13 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result, bail};
 use terrain_dsp::FeatureConfig;
-use terrain_eval::dataset::{Dataset, extract_windows, open};
+use terrain_eval::dataset::{Dataset, FaultyRows, extract_windows, open_with};
 use terrain_filter::model::{
     ClassifierKind, CvSummary, InputFile, MODEL_FORMAT, MODEL_VERSION, Model, Provenance,
 };
 use terrain_filter::training::{TrainOptions, TrainOutcome, train};
 
+use super::features::checks_note;
 use crate::cli::TrainArgs;
 use terrain_cli::Progress;
 
@@ -67,7 +68,7 @@ fn input_files(inputs: &[PathBuf], data: &Dataset) -> Result<Vec<InputFile>> {
 
 /// Trains and writes the model; returns it with the training outcome.
 pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
-    let data = open(&job.inputs)?;
+    let data = open_with(&job.inputs, FaultyRows::Keep)?;
     let set = extract_windows(&data, &job.config)?;
     let labelled = set.label.iter().filter(|l| l.is_some()).count();
     eprintln!(
@@ -78,6 +79,9 @@ pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
         set.dim(),
         job.options.kind
     );
+    if let Some(note) = checks_note(&set) {
+        eprintln!("terraind train: {note}");
+    }
     let points = job.options.kind.grid(job.options.grid).len();
     let bar = Progress::bar((points * job.options.folds) as u64, "grid search");
     let outcome = train(&set, &job.options, &|done, _| bar.set(done as u64))?;
