@@ -79,5 +79,5 @@ pub use params::{
 };
 pub use path::{Patch, Path};
 pub use pool::WindowPool;
-pub use reruns::{DEFAULT_RERUNS, rerun_seeds, reruns, try_reruns};
+pub use reruns::{DEFAULT_RERUNS, GOLDEN_GAMMA, rerun_seeds, reruns, try_reruns};
 pub use var::var_path;

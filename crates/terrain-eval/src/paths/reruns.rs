@@ -15,7 +15,10 @@ use rayon::prelude::*;
 /// The dissertation's number of reruns per experiment.
 pub const DEFAULT_RERUNS: usize = 50;
 
-const GOLDEN_GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
+/// SplitMix64's increment γ = 2⁶⁴/φ (odd), the step of [`rerun_seeds`]; also
+/// what callers multiply an index by to decorrelate seeds derived from one
+/// rerun seed (e.g. one per fold).
+pub const GOLDEN_GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
 
 /// The SplitMix64 output function (a bijection on `u64`).
 fn mix(mut z: u64) -> u64 {

@@ -24,8 +24,8 @@ use terrain_dsp::log_space::argmax;
 use terrain_eval::dataset::{Dataset, extract_windows};
 use terrain_eval::metrics::average_tpr;
 use terrain_eval::paths::{
-    ArtificialPathParams, Construction, Dwell, MixedTimeline, NaturalPathParams, Path as EvalPath,
-    VarPathParams, WindowPool, artificial_path, natural_path, reruns, var_path,
+    ArtificialPathParams, Construction, Dwell, GOLDEN_GAMMA, MixedTimeline, NaturalPathParams,
+    Path as EvalPath, VarPathParams, WindowPool, artificial_path, natural_path, reruns, var_path,
 };
 use terrain_filter::FilterStage;
 use terrain_filter::bayes_filter::{
@@ -239,7 +239,7 @@ pub fn run(
                     .enumerate()
                     .filter_map(|(fi, fold)| {
                         let pool = WindowPool::new(&labels, &runs, &fold.test).ok()?;
-                        let pseed = rseed ^ (fi as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                        let pseed = rseed ^ (fi as u64).wrapping_mul(GOLDEN_GAMMA);
                         let path = match (paths, patch_len) {
                             (Paths::Artificial, Some(d)) => artificial_path(
                                 &pool,
