@@ -55,6 +55,8 @@ fn lilliefors_critical_value_vectors() {
                 (got - want).abs() <= 5e-7,
                 "α = {alpha}, n = {n}: {got} vs {want}"
             );
+            // The inversion is exact: p(D_cv) = α.
+            assert!(rel(lilliefors_p_value(got, n), alpha) < 1e-12);
         }
     }
 }

@@ -474,23 +474,10 @@ fn grow(x: &[f64], d: usize, current: &GmmEm, params: &PgMeansParams) -> Result<
 mod tests {
     use super::*;
 
-    /// The test vectors of ALGORITHMS.md §9.4.
+    /// The test vectors of ALGORITHMS.md §9.4 are in `tests/k_estimation.rs`
+    /// (with the inversion p(D_cv) = α); here the misprint and the range.
     #[test]
-    fn critical_value_vectors() {
-        let table = [
-            (0.05, [0.192678, 0.088815, 0.040364, 0.020464]),
-            (0.01, [0.223518, 0.103668, 0.047114, 0.023886]),
-            (0.001, [0.260092, 0.121155, 0.055061, 0.027915]),
-            (0.001 / 18.0, [0.298652, 0.139507, 0.063402, 0.032143]),
-        ];
-        for (alpha, row) in table {
-            for (n, want) in [20, 100, 500, 2000].into_iter().zip(row) {
-                let d = lilliefors_critical_value(alpha, n).unwrap();
-                assert!((d - want).abs() < 5e-7, "α={alpha} n={n}: {d} vs {want}");
-                // The inversion is exact: p(D_cv) = α.
-                assert!((lilliefors_p_value(d, n) / alpha - 1.0).abs() < 1e-12);
-            }
-        }
+    fn critical_value_misprint_and_range() {
         // The printed −1.22 gives 0.113232 at n = 100, α = 0.001 (too small).
         assert!(lilliefors_critical_value(0.001, 100).unwrap() > 0.12);
         assert!(lilliefors_critical_value(0.0, 100).is_err());
