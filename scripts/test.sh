@@ -8,6 +8,8 @@ cd "$(dirname "$0")/.."
 python3 -m pip install --quiet --disable-pip-version-check -r scripts/requirements-test.txt
 
 cargo fmt --all -- --check
+# Modules of a crate never import each other in a circle (issue 11).
+python3 scripts/module_cycles.py
 cargo clippy --workspace --all-targets -- -D warnings
 cargo test --workspace
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps

@@ -5,7 +5,7 @@ use terrain_dsp::log_space::{argmax, normalize};
 
 use super::msprt::{Msprt, MsprtDecision, WindowAction};
 use super::params::{MAX_CLASSES, MsprtScope, WindowReading};
-use super::posterior::Posterior;
+use super::posterior::{Posterior, check_posterior};
 use super::transition::predict;
 use super::window::PredictionWindow;
 use super::{BayesFilterParams, FilterError, TransitionScheme};
@@ -47,40 +47,6 @@ impl FilterStep {
     pub fn confidence(&self) -> f64 {
         self.filtered[self.filtered_class]
     }
-}
-
-/// Checks a classifier posterior: `n_classes` finite, non-negative entries whose
-/// sum is within `tolerance` of 1.
-///
-/// # Errors
-///
-/// [`FilterError::PosteriorLength`], [`FilterError::NonFinitePosterior`],
-/// [`FilterError::NegativePosterior`] or [`FilterError::NotNormalised`].
-pub fn check_posterior(
-    posterior: &[f64],
-    n_classes: usize,
-    tolerance: f64,
-) -> Result<(), FilterError> {
-    if posterior.len() != n_classes {
-        return Err(FilterError::PosteriorLength {
-            got: posterior.len(),
-            expected: n_classes,
-        });
-    }
-    let mut sum = 0.0;
-    for (index, &value) in posterior.iter().enumerate() {
-        if !value.is_finite() {
-            return Err(FilterError::NonFinitePosterior { index, value });
-        }
-        if value < 0.0 {
-            return Err(FilterError::NegativePosterior { index, value });
-        }
-        sum += value;
-    }
-    if (sum - 1.0).abs() > tolerance {
-        return Err(FilterError::NotNormalised { sum, tolerance });
-    }
-    Ok(())
 }
 
 /// The values of `posterior`, checked again only if its tolerance is looser

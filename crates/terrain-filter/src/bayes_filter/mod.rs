@@ -68,13 +68,13 @@ mod transition;
 mod window;
 
 pub use error::FilterError;
-pub use filter::{FilterStep, PosteriorBayesFilter, check_posterior};
+pub use filter::{FilterStep, PosteriorBayesFilter};
 pub use msprt::{Msprt, MsprtDecision, WindowAction};
 pub use params::{
     BayesFilterParams, DEFAULT_MAX_WINDOW, DEFAULT_SUM_TOLERANCE, DEFAULT_THRESHOLD, MAX_CLASSES,
     MAX_WINDOW_LIMIT, MsprtScope, WindowReading,
 };
-pub use posterior::{Posterior, Posteriors};
+pub use posterior::{Posterior, Posteriors, check_posterior};
 pub use selection::{
     CandidateScore, ClassScore, DEFAULT_PATCH_LENS, DEFAULT_PATHS_PER_PATCH_LEN,
     DEFAULT_SELECTION_SEED, EstimationPaths, FilterChoice, SelectionParams, ThresholdTie,

@@ -11,7 +11,6 @@
 //! again.
 
 use super::FilterError;
-use super::filter::check_posterior;
 use super::params::{check_n_classes, check_sum_tolerance};
 
 /// A checked view of one classifier posterior: `n_classes` finite,
@@ -124,6 +123,40 @@ impl<S: AsRef<[f64]>> Posteriors<S> {
     pub fn as_slice(&self) -> &[f64] {
         self.values.as_ref()
     }
+}
+
+/// Checks a classifier posterior: `n_classes` finite, non-negative entries whose
+/// sum is within `tolerance` of 1.
+///
+/// # Errors
+///
+/// [`FilterError::PosteriorLength`], [`FilterError::NonFinitePosterior`],
+/// [`FilterError::NegativePosterior`] or [`FilterError::NotNormalised`].
+pub fn check_posterior(
+    posterior: &[f64],
+    n_classes: usize,
+    tolerance: f64,
+) -> Result<(), FilterError> {
+    if posterior.len() != n_classes {
+        return Err(FilterError::PosteriorLength {
+            got: posterior.len(),
+            expected: n_classes,
+        });
+    }
+    let mut sum = 0.0;
+    for (index, &value) in posterior.iter().enumerate() {
+        if !value.is_finite() {
+            return Err(FilterError::NonFinitePosterior { index, value });
+        }
+        if value < 0.0 {
+            return Err(FilterError::NegativePosterior { index, value });
+        }
+        sum += value;
+    }
+    if (sum - 1.0).abs() > tolerance {
+        return Err(FilterError::NotNormalised { sum, tolerance });
+    }
+    Ok(())
 }
 
 #[cfg(test)]
