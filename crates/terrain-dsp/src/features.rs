@@ -121,6 +121,12 @@ impl Default for FeatureConfig {
 }
 
 impl FeatureConfig {
+    /// The largest feature stack, columns (channels × values per channel; see
+    /// docs/limits.md). Classifiers hold d×d covariances (128 MB at this
+    /// bound); the default LB stack of six axes has 36 columns and the DAS of
+    /// seven channels at a 1024-sample window 3584.
+    pub const MAX_DIM: usize = 4096;
+
     /// The framer parameters of this configuration.
     pub fn framer_params(&self) -> FramerParams {
         FramerParams {
@@ -161,10 +167,12 @@ impl FeatureConfig {
         Ok(c)
     }
 
-    /// Checks every field, including that the descriptor fits the window and
-    /// that the kept columns exist, are distinct and are not empty.
+    /// Checks every field, including that the descriptor fits the window,
+    /// that the stack has at most [`FeatureConfig::MAX_DIM`] columns and
+    /// that the kept columns exist, are distinct and are not empty. Allocates
+    /// nothing larger than the bounded stack.
     pub fn validate(&self) -> Result<(), DspError> {
-        // Also rejects a channel listed twice.
+        // Also rejects a channel listed twice, and bounds the window.
         self.framer_params().validate()?;
         if self.features != FeatureKind::Ld && !self.window.is_multiple_of(2) {
             return Err(invalid(
@@ -178,11 +186,22 @@ impl FeatureConfig {
             FeatureKind::Le(m) => LowEnergy::new(m, self.window / 2).map(|_| ()),
             FeatureKind::Das | FeatureKind::Ld => Ok(()),
         }?;
+        let stack = self.stack_dim();
+        if stack > Self::MAX_DIM {
+            return Err(invalid(
+                "features",
+                format!(
+                    "{} on {} channels ({stack} columns)",
+                    self.features,
+                    self.channels.len()
+                ),
+                "the feature stack (channels × values per channel) must have at most 4096 columns",
+            ));
+        }
         if let Some(cols) = &self.columns {
             if cols.is_empty() {
                 return Err(invalid("columns", "[]", "keep at least one column"));
             }
-            let stack = self.stack_dim();
             let mut seen = vec![false; stack];
             for &c in cols {
                 match seen.get_mut(c) {
@@ -568,6 +587,67 @@ mod tests {
             ..FeatureConfig::default()
         };
         assert!(ld_odd.validate().is_ok());
+    }
+
+    #[test]
+    fn limits_are_enforced() {
+        let field_of = |c: &FeatureConfig| match c.validate() {
+            Err(DspError::InvalidParam { field, .. }) => Some(field),
+            _ => None,
+        };
+        // Issue #15: `--features le:64 --window 1000000000000` aborted
+        // allocating; 2^62 with `ld` overflowed the ring's capacity.
+        for (features, window) in [
+            (FeatureKind::Le(64), 1_000_000_000_000usize),
+            (FeatureKind::Le(6), 1 << 62),
+            (FeatureKind::Ld, (1 << 62) + 1),
+            (FeatureKind::Das, 100_000_000),
+        ] {
+            let c = FeatureConfig {
+                window,
+                features,
+                ..FeatureConfig::default()
+            };
+            assert_eq!(field_of(&c), Some("window"), "{features} {window}");
+            assert!(FeatureStream::new(c).is_err());
+        }
+        let config = |channels: &str, features: &str, window| FeatureConfig {
+            window,
+            hop: 100,
+            channels: Channel::parse_list(channels).unwrap(),
+            features: features.parse().unwrap(),
+            ..FeatureConfig::default()
+        };
+        let seven = "ax,ay,az,gx,gy,gz,amag";
+        // The longest window with a spectral descriptor: fine.
+        let long = config("az", "le:64", FramerParams::MAX_WINDOW);
+        assert_eq!(field_of(&long), None);
+        assert!(FeatureStream::new(long).is_ok());
+        // The stack bound: 4096 columns pass, 4097 … do not.
+        assert_eq!(
+            field_of(&config("az", "das", 2 * FeatureConfig::MAX_DIM)),
+            None
+        );
+        assert_eq!(field_of(&config(seven, "das", 1024)), None);
+        let wide = config("az,ax", "das", 2 * FeatureConfig::MAX_DIM);
+        assert_eq!(wide.stack_dim(), 2 * FeatureConfig::MAX_DIM);
+        assert_eq!(field_of(&wide), Some("features"));
+        let e = wide.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("das on 2 channels (8192 columns)")
+                && e.contains(&format!("at most {} columns", FeatureConfig::MAX_DIM)),
+            "{e}"
+        );
+        assert_eq!(
+            field_of(&config("az,ax,ay", "le:1500", 4096)),
+            Some("features")
+        );
+        // Checked before the kept columns are (their table is stack-sized).
+        let kept = FeatureConfig {
+            columns: Some(vec![0]),
+            ..config("az,ax", "das", 2 * FeatureConfig::MAX_DIM)
+        };
+        assert_eq!(field_of(&kept), Some("features"));
     }
 
     #[test]

@@ -49,19 +49,45 @@ impl Default for FramerParams {
 }
 
 impl FramerParams {
+    /// The longest window, samples (docs/limits.md). The framer's rings hold
+    /// `channels × 2·window` values, so this bounds what a model file or a
+    /// flag can make it allocate (7 channels: 7 MB); 65 536 samples are
+    /// 11 minutes at 100 Hz, far beyond any vibration window.
+    pub const MAX_WINDOW: usize = 65_536;
+    /// The longest hop, samples (as the window).
+    pub const MAX_HOP: usize = 65_536;
+    /// The lowest nominal sample rate, Hz.
+    pub const MIN_SAMPLE_RATE_HZ: f64 = 1.0;
+    /// The highest nominal sample rate, Hz (a period of 10 µs).
+    pub const MAX_SAMPLE_RATE_HZ: f64 = 100_000.0;
+
     /// Checks every field; the error names the first one out of range.
+    /// Nothing is allocated before this passes, so an absurd value in a model
+    /// file is an error, not an allocation failure.
     pub fn validate(&self) -> Result<(), DspError> {
-        if self.window < 2 {
-            return Err(invalid("window", self.window, "must be at least 2 samples"));
+        // The reasons repeat the constants (they are `&'static str`); a unit
+        // test keeps them equal.
+        if !(2..=Self::MAX_WINDOW).contains(&self.window) {
+            return Err(invalid(
+                "window",
+                self.window,
+                "must be between 2 and 65536 samples",
+            ));
         }
-        if self.hop == 0 {
-            return Err(invalid("hop", self.hop, "must be at least 1 sample"));
+        if !(1..=Self::MAX_HOP).contains(&self.hop) {
+            return Err(invalid(
+                "hop",
+                self.hop,
+                "must be between 1 and 65536 samples",
+            ));
         }
-        if !(self.sample_rate_hz.is_finite() && self.sample_rate_hz > 0.0) {
+        if !(self.sample_rate_hz.is_finite()
+            && (Self::MIN_SAMPLE_RATE_HZ..=Self::MAX_SAMPLE_RATE_HZ).contains(&self.sample_rate_hz))
+        {
             return Err(invalid(
                 "sample_rate_hz",
                 self.sample_rate_hz,
-                "must be finite and positive",
+                "must be between 1 and 100000 Hz",
             ));
         }
         if self.channels.is_empty() {
@@ -509,11 +535,72 @@ mod tests {
             "gap_tolerance",
             "channels",
         ];
+        assert_eq!(bad.len(), fields.len());
         for (p, field) in bad.iter().zip(fields) {
             match Framer::new(p.clone()) {
                 Err(DspError::InvalidParam { field: f, .. }) => assert_eq!(f, field),
                 other => panic!("{p:?} gave {other:?}"),
             }
         }
+    }
+
+    #[test]
+    fn limits_are_enforced_before_allocating() {
+        // The fuzz campaign's windows (issue #15): 2^62 overflowed the ring's
+        // capacity, 1e8 … 1.1e12 aborted allocating it.
+        for window in [1usize << 62, 100_000_000, 1_100_000_000_000, usize::MAX] {
+            match Framer::new(FramerParams {
+                window,
+                ..FramerParams::default()
+            }) {
+                Err(DspError::InvalidParam { field, value, .. }) => {
+                    assert_eq!((field, value), ("window", window.to_string()));
+                }
+                other => panic!("window {window} gave {other:?}"),
+            }
+        }
+        let field_of = |p: FramerParams| match p.validate() {
+            Err(DspError::InvalidParam { field, .. }) => Some(field),
+            _ => None,
+        };
+        let with = |window, hop, sample_rate_hz| FramerParams {
+            window,
+            hop,
+            sample_rate_hz,
+            ..FramerParams::default()
+        };
+        let max_w = FramerParams::MAX_WINDOW;
+        let max_h = FramerParams::MAX_HOP;
+        let (lo, hi) = (
+            FramerParams::MIN_SAMPLE_RATE_HZ,
+            FramerParams::MAX_SAMPLE_RATE_HZ,
+        );
+        // At the limits: accepted (and the framer is planned).
+        assert!(Framer::new(with(max_w, max_h, hi)).is_ok());
+        assert_eq!(field_of(with(max_w, 1, lo)), None);
+        // One beyond: refused, naming the field.
+        assert_eq!(field_of(with(max_w + 1, 100, 100.0)), Some("window"));
+        assert_eq!(field_of(with(128, max_h + 1, 100.0)), Some("hop"));
+        assert_eq!(
+            field_of(with(128, 100, hi * 1.000_001)),
+            Some("sample_rate_hz")
+        );
+        assert_eq!(
+            field_of(with(128, 100, lo * 0.999_999)),
+            Some("sample_rate_hz")
+        );
+        assert_eq!(field_of(with(128, 100, 1e-300)), Some("sample_rate_hz"));
+        assert_eq!(
+            field_of(with(128, 100, f64::INFINITY)),
+            Some("sample_rate_hz")
+        );
+        // The messages state the constants.
+        let text = |p: FramerParams| {
+            p.validate()
+                .map_or_else(|e| e.to_string(), |_| String::new())
+        };
+        assert!(text(with(max_w + 1, 1, 100.0)).contains(&format!("and {max_w} samples")));
+        assert!(text(with(128, max_h + 1, 100.0)).contains(&format!("and {max_h} samples")));
+        assert!(text(with(128, 1, 0.5)).contains(&format!("between {lo} and {hi} Hz")));
     }
 }
