@@ -44,6 +44,11 @@ pub type Ipc = iceoryx2::service::ipc::Service;
 /// Largest iceoryx2 attribute value, bytes (class names are joined into one).
 pub const MAX_ATTRIBUTE_BYTES: usize = iceoryx2::constants::MAX_ATTRIBUTE_VALUE_LENGTH;
 
+// The model rule (terrain_filter::model::check_class_names) promises that any
+// valid model's names fit one attribute value; a new iceoryx2 with another
+// limit must fail to build rather than refuse models at start-up.
+const _: () = assert!(terrain_filter::model::MAX_CLASS_NAMES_BYTES == MAX_ATTRIBUTE_BYTES);
+
 fn service_name(name: &str) -> Result<ServiceName, Error> {
     ServiceName::new(name).map_err(|e| Error::ipc("parse service name", name, e))
 }
@@ -406,4 +411,68 @@ pub fn status_subscriber(
         .map_err(|e| Error::ipc("open service", &names.status, e))?;
     let event = event_service(node, &names.status_event, limits)?;
     ListeningSubscriber::new(&service, &event, &names.status, 4)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use terrain_filter::model::{MAX_CLASS_NAME_BYTES, check_class_names};
+
+    /// The longest class list the model rule allows, in every allowed
+    /// character, is published and read back through the real attribute
+    /// (issue #15 row 14: a name the model took, iceoryx2 refused).
+    #[test]
+    fn the_longest_valid_class_list_is_published() {
+        let alphabet: Vec<char> = ('a'..='z')
+            .chain('A'..='Z')
+            .chain('0'..='9')
+            .chain(['_', '-', '.', ' '])
+            .collect();
+        let mut names: Vec<String> = (0..3)
+            .map(|i| {
+                let mut n: String = alphabet
+                    .iter()
+                    .cycle()
+                    .skip(i * MAX_CLASS_NAME_BYTES)
+                    .take(MAX_CLASS_NAME_BYTES)
+                    .collect();
+                // No space first or last.
+                n.replace_range(..1, "x");
+                n.replace_range(MAX_CLASS_NAME_BYTES - 1.., "y");
+                n
+            })
+            .collect();
+        // Fill the rest of the attribute: 3·64 + 3 commas + 61 = 256 bytes.
+        names.push("z".repeat(MAX_ATTRIBUTE_BYTES - 3 * MAX_CLASS_NAME_BYTES - 3));
+        assert_eq!(names.join(",").len(), MAX_ATTRIBUTE_BYTES);
+        check_class_names(&names).unwrap();
+
+        let node = node(&format!("terrain-test-attr-{}", std::process::id())).unwrap();
+        let model = ModelAttributes {
+            model_id: 0x0123_4567_89ab_cdef,
+            class_names: names,
+        };
+        let name = format!("terrain-test/class-names/{}", std::process::id());
+        let service = estimate_service(&node, &name, &ServiceLimits::default(), &model).unwrap();
+        assert_eq!(ModelAttributes::of(&service), Some(model.clone()));
+
+        // One byte more: the model rule refuses it, as does the daemon.
+        let mut over = model.clone();
+        over.class_names[3].push('z');
+        assert!(check_class_names(&over.class_names).is_err());
+        let name = format!("terrain-test/class-names-over/{}", std::process::id());
+        assert!(estimate_service(&node, &name, &ServiceLimits::default(), &over).is_err());
+    }
+
+    /// What the rule stands on: iceoryx2's attribute value holds at most
+    /// 256 bytes, none of them NUL or ≥ 128.
+    #[test]
+    fn the_attribute_value_limits_are_iceoryx2s() {
+        assert!(AttributeValue::new(&[b'a'; MAX_ATTRIBUTE_BYTES]).is_ok());
+        assert!(AttributeValue::new(&[b'a'; MAX_ATTRIBUTE_BYTES + 1]).is_err());
+        assert!(AttributeValue::new("Schnee\u{e9}".as_bytes()).is_err());
+        assert!(AttributeValue::new(b"a\0b").is_err());
+        assert!(AttributeValue::new(b"a b_c-d.e").is_ok());
+    }
 }

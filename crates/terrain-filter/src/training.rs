@@ -229,6 +229,10 @@ pub fn train(
             "{k} terrain classes in the labels; at least 2 are needed"
         )));
     }
+    // The rule of the model file, before the grid search: a label the daemon
+    // could not publish fails here, not after training.
+    crate::model::check_class_names(&set.class_names)
+        .map_err(|e| TrainError::Data(format!("the labels' class names: {e}")))?;
     let rows: Vec<usize> = (0..set.len()).filter(|&i| set.label[i].is_some()).collect();
     if rows.is_empty() {
         return Err(TrainError::Data("no labelled windows".into()));
@@ -320,4 +324,46 @@ pub fn train(
             (t3 - t2).as_secs_f64(),
         ],
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use terrain_dsp::FeatureConfig;
+
+    /// Four labelled windows of two classes named `names`.
+    fn set(names: &[&str]) -> WindowSet {
+        WindowSet {
+            config: FeatureConfig::default(),
+            columns: vec!["az.lb0".into()],
+            features: vec![0.0, 1.0, 0.1, 1.1],
+            start_ns: vec![0, 1, 2, 3],
+            end_ns: vec![1, 2, 3, 4],
+            run: vec![0, 1, 2, 3],
+            label: vec![Some(0), Some(1), Some(0), Some(1)],
+            run_ids: vec!["r0".into(), "r1".into(), "r2".into(), "r3".into()],
+            class_names: names.iter().map(|s| s.to_string()).collect(),
+            resets: vec![0; 4],
+            checks: vec![Default::default(); 4],
+        }
+    }
+
+    #[test]
+    fn class_names_the_daemon_cannot_publish_are_refused_before_fitting() {
+        let opts = TrainOptions::new(ClassifierKind::Gmm);
+        let long = "x".repeat(70_000);
+        for (names, says) in [
+            (["grass", "gravel,wet"], "','"),
+            (["grass", "Kies\u{f6}"], "'\u{f6}'"),
+            (["grass", "a\0b"], "'\\0'"),
+            (["grass", long.as_str()], "70000 bytes"),
+        ] {
+            match train(&set(&names), &opts, &|_, _| {}) {
+                Err(TrainError::Data(e)) => {
+                    assert!(e.contains("class names") && e.contains(says), "{e}");
+                }
+                other => panic!("{names:?} gave {:?}", other.map(|_| ())),
+            }
+        }
+    }
 }

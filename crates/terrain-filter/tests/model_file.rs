@@ -159,3 +159,65 @@ fn damaged_models_are_named() {
     let e = Model::load(Path::new("/nonexistent/model.json")).unwrap_err();
     assert!(e.to_string().contains("/nonexistent/model.json"), "{e}");
 }
+
+/// Issue #15 rows 2, 3, 14: limits are checked on load, before the engine
+/// allocates anything, and the error names the field and the value.
+#[test]
+fn models_beyond_the_limits_are_refused_on_load() {
+    let model = trained(ClassifierKind::Gmm);
+    let json: serde_json::Value = serde_json::from_str(&model.to_json().unwrap()).unwrap();
+    let with = |f: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = json.clone();
+        f(&mut v);
+        serde_json::to_string(&v).unwrap()
+    };
+    for (window, features) in [
+        (1u64 << 62, "le:6"),
+        (1u64 << 62, "ld"),
+        (100_000_000, "lb"),
+        (1_100_000_000_000, "le:64"),
+    ] {
+        let e = load_text(&with(&|v| {
+            v["features"]["window"] = window.into();
+            v["features"]["features"] = features.into();
+        }));
+        let text = e.to_string();
+        assert!(
+            matches!(
+                e,
+                ModelError::Invalid {
+                    field: "features",
+                    ..
+                }
+            ) && text.contains(&format!("`window` = {window}")),
+            "{text}"
+        );
+    }
+    let e = load_text(&with(&|v| v["features"]["sample_rate_hz"] = 1e-300.into()));
+    assert!(e.to_string().contains("sample_rate_hz"), "{e}");
+
+    let long = "x".repeat(70_000);
+    for (name, says) in [
+        (long.as_str(), "70000 bytes"),
+        ("Schnee\u{e9}", "'\u{e9}'"),
+        ("a\0b", "'\\0'"),
+        ("gravel,wet", "','"),
+    ] {
+        let e = load_text(&with(&|v| v["class_names"][1] = name.into()));
+        let text = e.to_string();
+        assert!(
+            matches!(
+                e,
+                ModelError::Invalid {
+                    field: "class_names",
+                    ..
+                }
+            ) && text.contains("class 1")
+                && text.contains(says),
+            "{text}"
+        );
+        assert!(text.len() < 400, "the message quotes a long name shortly");
+    }
+    // The model's own names pass.
+    assert!(Model::from_json(&with(&|_| {}), Path::new("m.json")).is_ok());
+}

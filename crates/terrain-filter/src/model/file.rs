@@ -16,6 +16,7 @@ use sha2::{Digest, Sha256};
 use terrain_dsp::{FeatureConfig, ZScore};
 use thiserror::Error;
 
+use super::class_names::check_class_names;
 use super::registry::{ClassifierModel, ClassifierParams};
 use crate::bayes_filter::{BayesFilterParams, FilterChoice};
 use crate::classifier::PosteriorClassifier;
@@ -209,12 +210,8 @@ impl Model {
                 format!("{k} classes, at least 2 are needed"),
             ));
         }
-        let mut names = self.class_names.clone();
-        names.sort();
-        names.dedup();
-        if names.len() != k {
-            return Err(bad("class_names", "a class name appears twice".into()));
-        }
+        // Length and alphabet (the daemon publishes them), no name twice.
+        check_class_names(&self.class_names).map_err(|e| bad("class_names", e.to_string()))?;
         self.features
             .validate()
             .map_err(|e| bad("features", e.to_string()))?;

@@ -1,8 +1,12 @@
 //! The classifier registry and the model file.
 
+mod class_names;
 mod file;
 mod registry;
 
+pub use class_names::{
+    ClassNameError, MAX_CLASS_NAME_BYTES, MAX_CLASS_NAMES_BYTES, check_class_names,
+};
 pub use file::{
     CvSummary, InputFile, MAX_MODEL_BYTES, MODEL_FORMAT, MODEL_VERSION, Model, ModelError,
     Provenance,
