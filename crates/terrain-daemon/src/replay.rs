@@ -28,7 +28,7 @@ use std::time::{Duration, Instant, SystemTime};
 
 use terrain_dsp::Channel;
 use terrain_eval::dataset::{FaultyRows, read_imu_csv_with};
-use terrain_filter::model::Model;
+use terrain_filter::model::{MAX_CLASS_NAME_BYTES, Model};
 use terrain_log::{LogReader, LogWriter, ReadOptions, cdr::decode_imu, log_files};
 use terrain_msgs::{ImuSample, Status, TerrainEstimate};
 
@@ -99,6 +99,12 @@ pub struct ReplayJob {
 }
 
 impl ReplayJob {
+    /// The slowest pace, × the recorded one (docs/limits.md).
+    pub const MIN_RATE: f64 = 1e-3;
+    /// The fastest pace, × the recorded one (beyond it, replay runs as fast as
+    /// it can anyway).
+    pub const MAX_RATE: f64 = 1e6;
+
     /// A replay of `input` with `model`, defaults elsewhere.
     pub fn new(input: impl Into<PathBuf>, model: impl Into<PathBuf>) -> Self {
         ReplayJob {
@@ -116,11 +122,15 @@ impl ReplayJob {
     /// Checks the values that are not checked elsewhere.
     pub fn validate(&self) -> Result<(), Error> {
         if let Some(r) = self.rate
-            && !(r.is_finite() && r > 0.0)
+            && !(r.is_finite() && (Self::MIN_RATE..=Self::MAX_RATE).contains(&r))
         {
             return Err(Error::Config {
                 field: "rate",
-                reason: format!("{r} must be a positive number (1.0 = recorded pace)"),
+                reason: format!(
+                    "{r} must be between {} and {} (1.0 = recorded pace)",
+                    Self::MIN_RATE,
+                    Self::MAX_RATE
+                ),
             });
         }
         Ok(())
@@ -188,13 +198,15 @@ impl Timeline {
 impl std::fmt::Display for Timeline {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let secs = |ns: u64| ns.saturating_sub(self.origin_ns) as f64 / 1e9;
+        // The column fits the longest valid name; a longer one (the fields
+        // are public) overruns it. A format width beyond u16 panics (#15).
         let width = self
             .class_names
             .iter()
             .map(String::len)
             .max()
             .unwrap_or(7)
-            .max(7);
+            .clamp(7, MAX_CLASS_NAME_BYTES);
         writeln!(
             f,
             "{:>9}  {:>9}  {:<width$}  {:>7}  {:>10}  {:>8}",
@@ -313,6 +325,8 @@ struct Run<'a> {
     last_t: u64,
     stop: Option<&'a AtomicBool>,
     seq: u64,
+    /// The first undecodable message, for the error when none decodes.
+    first_bad: Option<String>,
 }
 
 fn io_err<'p>(path: &'p Path, op: &'static str) -> impl Fn(std::io::Error) -> Error + 'p {
@@ -381,9 +395,11 @@ pub fn run(job: &ReplayJob, stop: Option<&AtomicBool>) -> Result<ReplayReport, E
         last_t: 0,
         stop,
         seq: 0,
+        first_bad: None,
     };
     if is_mcap(&job.input) {
         run.read_mcap()?;
+        run.some_message_decoded()?;
     } else {
         run.read_csv(&model)?;
     }
@@ -512,13 +528,31 @@ impl Run<'_> {
             self.report.warnings.push(format!(
                 "skipped an IMU message that does not decode: {text}"
             ));
+            self.first_bad = Some(text);
         }
         self.report.bad_messages += 1;
     }
 
-    fn pace(&mut self, t: u64) {
+    /// An input whose IMU messages all fail to decode replayed nothing: an
+    /// error, not a success with a warning (#15).
+    fn some_message_decoded(&self) -> Result<(), Error> {
+        if self.report.samples > 0 || self.report.bad_messages == 0 {
+            return Ok(());
+        }
+        Err(Error::Incompatible {
+            path: self.job.input.clone(),
+            detail: format!(
+                "none of the {} IMU messages on topic {} decodes, nothing was replayed; the first: {}",
+                self.report.bad_messages,
+                self.report.topic.as_deref().unwrap_or("?"),
+                self.first_bad.as_deref().unwrap_or("?")
+            ),
+        })
+    }
+
+    fn pace(&mut self, t: u64) -> Result<(), Error> {
         let Some(rate) = self.job.rate else {
-            return;
+            return Ok(());
         };
         let now = Instant::now();
         let (t0_wall, t0) = match self.pace {
@@ -529,7 +563,7 @@ impl Run<'_> {
             }
         };
         self.last_t = t;
-        let due = t0_wall + Duration::from_secs_f64((t - t0) as f64 / 1e9 / rate);
+        let due = due_at(t0_wall, t.saturating_sub(t0), rate)?;
         while !self.stopped() {
             let now = Instant::now();
             if now >= due {
@@ -537,6 +571,7 @@ impl Run<'_> {
             }
             std::thread::sleep((due - now).min(Duration::from_millis(100)));
         }
+        Ok(())
     }
 
     #[inline]
@@ -546,7 +581,7 @@ impl Run<'_> {
         if self.report.samples == 1 {
             self.report.timeline.origin_ns = s.timestamp_ns;
         }
-        self.pace(s.timestamp_ns);
+        self.pace(s.timestamp_ns)?;
         let received = Instant::now();
         if let Sink::Mcap(m) = &mut self.sink {
             m.ctx.write_imu(&mut m.writer, log_time_ns, s)?;
@@ -648,6 +683,23 @@ impl Run<'_> {
     }
 }
 
+/// When a sample `dt_ns` after the first (sent at `t0_wall`) is due at
+/// `rate` × the recorded pace. Checked: with the rate validated no real
+/// recording gets near the limits, but a duration or instant out of range is
+/// an error, not a panic (#15: `--rate 1e-300`, `--rate 1e-21`).
+fn due_at(t0_wall: Instant, dt_ns: u64, rate: f64) -> Result<Instant, Error> {
+    let secs = dt_ns as f64 / 1e9 / rate;
+    Duration::try_from_secs_f64(secs)
+        .ok()
+        .and_then(|d| t0_wall.checked_add(d))
+        .ok_or_else(|| Error::Config {
+            field: "rate",
+            reason: format!(
+                "at {rate} × the recorded pace, the sample {dt_ns} ns after the first is due in {secs} s, more than the clock can represent"
+            ),
+        })
+}
+
 fn publish_status(p: &mut Publisher, pipeline: &Pipeline, now: Instant) {
     let wall = SystemTime::now()
         .duration_since(SystemTime::UNIX_EPOCH)
@@ -747,4 +799,101 @@ pub fn write_csv_row(
         write!(w, ",{p}")?;
     }
     w.write_all(b"\n")
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn rate_is_validated_to_its_range() {
+        let job = |rate| ReplayJob {
+            rate,
+            ..ReplayJob::new("in.csv", "m.json")
+        };
+        for ok in [
+            None,
+            Some(ReplayJob::MIN_RATE),
+            Some(1.0),
+            Some(ReplayJob::MAX_RATE),
+        ] {
+            assert!(job(ok).validate().is_ok(), "{ok:?}");
+        }
+        // The fuzz campaign's rates (issue #15 row 4) and the edges.
+        for bad in [
+            1e-300,
+            1e-21,
+            ReplayJob::MIN_RATE * 0.999,
+            ReplayJob::MAX_RATE * 1.001,
+            0.0,
+            -1.0,
+            f64::NAN,
+            f64::INFINITY,
+        ] {
+            match job(Some(bad)).validate() {
+                Err(Error::Config { field, reason }) => {
+                    assert_eq!(field, "rate");
+                    assert!(reason.contains("between 0.001 and 1000000"), "{reason}");
+                }
+                other => panic!("{bad} gave {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn due_times_are_checked() {
+        let now = Instant::now();
+        let d = due_at(now, 2_000_000_000, 2.0).unwrap();
+        assert_eq!(d - now, Duration::from_secs(1));
+        assert_eq!(due_at(now, 0, ReplayJob::MIN_RATE).unwrap(), now);
+        // The longest time span a u64 clock holds, at the slowest rate: fine.
+        assert!(due_at(now, u64::MAX, ReplayJob::MIN_RATE).is_ok());
+        // Beyond Duration (from_secs_f64 panicked) and beyond Instant
+        // (the addition overflowed): errors naming the rate.
+        for (dt, rate) in [(1_000_000_000, 1e-300), (1_000_000_000, 1e-19)] {
+            match due_at(now, dt, rate) {
+                Err(Error::Config { field: "rate", .. }) => {}
+                other => panic!("{dt} ns at {rate} gave {other:?}"),
+            }
+        }
+    }
+
+    fn segment(class: u32) -> Segment {
+        Segment {
+            start_ns: 0,
+            end_ns: 1_000_000_000,
+            class,
+            windows: 1,
+            confidence_sum: 0.9,
+            degraded: 0,
+        }
+    }
+
+    #[test]
+    fn a_timeline_prints_any_class_names() {
+        // Issue #15 row 1: a 70 000-byte name was a format width (a panic).
+        let long = "x".repeat(70_000);
+        let t = Timeline {
+            class_names: vec![long.clone(), "snow".into()],
+            origin_ns: 0,
+            segments: vec![segment(0), segment(1), segment(7)],
+        };
+        let text = t.to_string();
+        assert!(
+            text.contains(&long) && text.contains("class7"),
+            "{}",
+            &text[..200]
+        );
+        // Valid names line up in a column as wide as the longest.
+        let t = Timeline {
+            class_names: vec!["ASPHALT".into(), "SANDY_LOAM".into()],
+            origin_ns: 0,
+            segments: vec![segment(0), segment(1)],
+        };
+        let text = t.to_string();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[1].len(), lines[2].len(), "{text}");
+        assert!(lines[1].contains("ASPHALT     "), "{text}");
+    }
 }
