@@ -127,7 +127,7 @@ impl ReplayJob {
             return Err(Error::Config {
                 field: "rate",
                 reason: format!(
-                    "{r} must be between {} and {} (1.0 = recorded pace)",
+                    "{r:?} must be between {} and {} (1.0 = recorded pace)",
                     Self::MIN_RATE,
                     Self::MAX_RATE
                 ),
@@ -695,7 +695,7 @@ fn due_at(t0_wall: Instant, dt_ns: u64, rate: f64) -> Result<Instant, Error> {
         .ok_or_else(|| Error::Config {
             field: "rate",
             reason: format!(
-                "at {rate} × the recorded pace, the sample {dt_ns} ns after the first is due in {secs} s, more than the clock can represent"
+                "at {rate:?} × the recorded pace, the sample {dt_ns} ns after the first is due in {secs:?} s, more than the clock can represent"
             ),
         })
 }

@@ -70,12 +70,12 @@ pub enum ClassNameError {
     },
 }
 
-/// `name` quoted for a message: at most 40 characters, then its length.
+/// `name` quoted for a message, cut after 40 characters.
 fn shown(name: &str) -> String {
     const SHOWN: usize = 40;
     match name.char_indices().nth(SHOWN) {
         None => format!("{name:?}"),
-        Some((cut, _)) => format!("{:?}… ({} bytes)", &name[..cut], name.len()),
+        Some((cut, _)) => format!("{:?}…", &name[..cut]),
     }
 }
 
