@@ -53,7 +53,7 @@ pub enum LogError {
     /// The file ends inside a record: a recording that was killed or cut.
     #[error(
         "{path}: truncated: the {record} record at file offset {offset} needs {needed} bytes but the file ends at {file_len} \
-         ({complete_chunks} complete chunks before it; open with allow_truncated to read them)"
+         ({complete_chunks} complete chunks before it; `terraind log recover` rewrites them into a finished file)"
     )]
     Truncated {
         /// File.

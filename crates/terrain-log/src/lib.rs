@@ -26,6 +26,8 @@
 //! - [`LogReader`]: streaming, log-time ordered reading of our logs and of
 //!   rosbag2 MCAP files, with errors that name file, topic, record offset and
 //!   value; [`log_files`] lists the files of a rosbag2 bag directory.
+//! - [`recover`]: rewrites the complete chunks of a killed recording into a
+//!   new, finished file that every MCAP reader opens.
 //! - [`cdr`]: the hand-written CDR codec of `sensor_msgs/msg/Imu`.
 //!
 //! ```
@@ -52,6 +54,7 @@ mod error;
 mod reader;
 mod recorder;
 mod records;
+mod recover;
 mod schema;
 mod writer;
 
@@ -65,6 +68,7 @@ pub use records::{
     ClusterRecord, EstimateRecord, FeaturesRecord, JsonRecord, LabelRecord, NamedValues,
     StatusRecord,
 };
+pub use recover::{RecoverOptions, RecoverReport, recover};
 pub use schema::{
     CDR_ENCODING, CLUSTER_TOPIC, ESTIMATE_TOPIC, FEATURES_TOPIC, IMU_SCHEMA_NAME, IMU_SCHEMA_TEXT,
     IMU_TOPIC, JSON_ENCODING, JSONSCHEMA_ENCODING, LABEL_TOPIC, PROFILE, ROS2MSG_ENCODING,
