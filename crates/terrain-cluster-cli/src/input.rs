@@ -26,11 +26,22 @@ fn is_bag_dir(p: &Path) -> bool {
 
 /// Reads the IMU samples of one MCAP file, or of the files of a rosbag2 bag
 /// folder in order (the IMU topic found by schema name unless given).
+///
+/// A truncated file (a recording whose daemon was killed) is read up to its
+/// last complete chunk, as `terraind --replay` reads it, with a warning on
+/// stderr; `terraind log recover` makes a finished copy.
 pub fn read_mcap(path: &Path, topic: Option<&str>) -> Result<Recording> {
     let files = log_files(path)?;
     let mut samples = Vec::new();
+    let options = ReadOptions {
+        allow_truncated: true,
+        ..ReadOptions::default()
+    };
     for file in &files {
-        let reader = LogReader::open(file, &ReadOptions::default())?;
+        let reader = LogReader::open(file, &options)?;
+        if let Some(t) = reader.truncation() {
+            eprintln!("terrain-cluster: warning: reading the complete chunks only: {t}");
+        }
         let channel = reader.imu_channel(topic)?.topic.clone();
         let before = samples.len();
         for r in reader.imu(topic)? {

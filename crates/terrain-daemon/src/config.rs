@@ -285,8 +285,11 @@ pub struct RecordConfig {
     pub rotate_mb: u64,
     /// Start a new file after this many seconds of log time; 0: never (default 3600).
     pub rotate_s: u64,
-    /// Close the open chunk at least this often, ms: a crash loses at most
-    /// about this much (default 1000).
+    /// Close the open chunk at least this often, ms: a crash (SIGKILL, power
+    /// loss after the page cache is written) loses at most about this much
+    /// (default 200). Each close costs a chunk record and its index entry
+    /// (about 100 bytes) and a `write` syscall; 200 ms keeps that under
+    /// 1 KiB/s. `terraind log recover` turns the killed file into a finished one.
     pub flush_ms: u64,
     /// Uncompressed chunk size, KiB (default 1024).
     pub chunk_kb: u64,
@@ -312,7 +315,7 @@ impl Default for RecordConfig {
             prefix: "terraind".to_string(),
             rotate_mb: 1024,
             rotate_s: 3600,
-            flush_ms: 1000,
+            flush_ms: 200,
             chunk_kb: 1024,
             compression: Compression::Zstd,
             queue_capacity: 8192,

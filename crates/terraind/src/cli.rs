@@ -252,6 +252,31 @@ pub enum Command {
     /// Train a terrain model from labelled data (grouped CV grid search, filter
     /// selection, final fit) and write the model file.
     Train(TrainArgs),
+    /// MCAP log tools.
+    #[command(subcommand)]
+    Log(LogCommand),
+}
+
+/// `terraind log` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum LogCommand {
+    /// Rewrite the complete chunks of an unfinished recording (a daemon killed
+    /// while recording) into a new, finished MCAP file that every reader opens.
+    Recover(RecoverArgs),
+}
+
+/// Arguments of `terraind log recover`.
+#[derive(Debug, Args)]
+pub struct RecoverArgs {
+    /// The unfinished (or any) MCAP file.
+    #[arg(value_name = "IN.mcap")]
+    pub input: PathBuf,
+    /// The new file; refused if it exists, unless --force.
+    #[arg(value_name = "OUT.mcap")]
+    pub output: PathBuf,
+    /// Replace OUT if it exists.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Arguments of `terraind features`.

@@ -24,6 +24,7 @@ fn main() -> ExitCode {
             commands::train::print_summary(&model, &outcome, &job.out);
             Ok(())
         }),
+        Some(cli::Command::Log(cli::LogCommand::Recover(a))) => commands::log::recover(&a),
         None => run::run(args.run),
     };
     terrain_cli::exit_code("terraind", result)
