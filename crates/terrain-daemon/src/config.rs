@@ -75,6 +75,10 @@ pub struct ServiceNames {
     pub status: String,
     /// Event service notified after each status (default `terrain/status/event`).
     pub status_event: String,
+    /// Start even when another daemon already publishes on the estimate
+    /// service (default false: the second one exits with an error naming the
+    /// first, since clients would otherwise receive every estimate twice).
+    pub allow_second_instance: bool,
 }
 
 impl Default for ServiceNames {
@@ -86,6 +90,7 @@ impl Default for ServiceNames {
             estimate_event: terrain_msgs::ESTIMATE_EVENT_SERVICE.to_string(),
             status: terrain_msgs::STATUS_SERVICE.to_string(),
             status_event: terrain_msgs::STATUS_EVENT_SERVICE.to_string(),
+            allow_second_instance: false,
         }
     }
 }
@@ -101,6 +106,7 @@ impl ServiceNames {
             estimate_event: format!("{base}/estimate/event"),
             status: format!("{base}/status"),
             status_event: format!("{base}/status/event"),
+            allow_second_instance: false,
         }
     }
 }

@@ -201,6 +201,69 @@ pub fn estimate_service(
     }
 }
 
+/// The other live terraind nodes (`terraind-<pid>`, `terraind-replay-<pid>`)
+/// attached to `service`, by node name; `own` is left out. Dead nodes are not
+/// listed (the daemon cleans them at start).
+pub fn other_daemons<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    service: &PubSubFactory<Ipc, T, ()>,
+    own: &Node<Ipc>,
+) -> Vec<String> {
+    use iceoryx2::node::{NodeState, NodeView as _};
+    let mut found = Vec::new();
+    let own_id = *own.id();
+    let _ = service.nodes(|state| {
+        if let NodeState::Alive(view) = state
+            && *view.id() != own_id
+            && let Some(details) = view.details()
+        {
+            let name = details.name().to_string();
+            if name.starts_with("terraind-") {
+                found.push(name);
+            }
+        }
+        iceoryx2::prelude::CallbackProgression::Continue
+    });
+    found.sort();
+    found
+}
+
+/// Refuses to run beside another daemon on the same estimate service (two
+/// daemons would each publish every estimate, so clients would get them
+/// twice): called once this daemon's estimate publisher exists, so of two
+/// daemons starting together at least one sees the other.
+pub fn ensure_single_instance(
+    service: &PubSubFactory<Ipc, TerrainEstimate, ()>,
+    own: &Node<Ipc>,
+    name: &str,
+) -> Result<(), Error> {
+    let publishers = service.dynamic_config().number_of_publishers();
+    if publishers <= 1 {
+        return Ok(());
+    }
+    let others = other_daemons(service, own);
+    let who = if others.is_empty() {
+        format!("{} other publisher(s)", publishers - 1)
+    } else {
+        others
+            .iter()
+            .map(|n| match n.rsplit('-').next() {
+                Some(pid) if pid.bytes().all(|b| b.is_ascii_digit()) => {
+                    format!("node {n} (pid {pid})")
+                }
+                _ => format!("node {n}"),
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    Err(Error::Ipc {
+        op: "start on estimate service",
+        name: name.to_string(),
+        detail: format!(
+            "another daemon already publishes on it: {who}; stop it, use other service names, or set [services] allow_second_instance = true"
+        ),
+    })
+}
+
 /// The status service, opened or created.
 pub fn status_service(
     node: &Node<Ipc>,

@@ -21,7 +21,9 @@ pub fn config_from_args(a: &RunArgs) -> Result<Config> {
         };
     }
     if let Some(base) = &a.service_base {
+        let allow = c.services.allow_second_instance;
         c.services = ServiceNames::with_base(base);
+        c.services.allow_second_instance = allow;
     }
     if let Some(m) = &a.model {
         c.model = Some(m.clone());

@@ -158,6 +158,9 @@ impl Daemon {
         let estimate_event = services::event_service(&node, &names.estimate_event, limits)?;
         let estimates =
             NotifyingPublisher::new(&estimate_service, &estimate_event, &names.estimate)?;
+        if !names.allow_second_instance {
+            services::ensure_single_instance(&estimate_service, &node, &names.estimate)?;
+        }
         let status_service = services::status_service(&node, &names.status, limits)?;
         let status_event = services::event_service(&node, &names.status_event, limits)?;
         let status = NotifyingPublisher::new(&status_service, &status_event, &names.status)?;
