@@ -265,3 +265,72 @@ fn a_second_daemon_on_the_same_services_is_refused_until_the_first_is_killed() {
     );
     wd.disarm();
 }
+
+fn estimates_of(path: &Path) -> Vec<terrain_log::EstimateRecord> {
+    let log = LogReader::open(path, &ReadOptions::default()).unwrap();
+    log.json::<terrain_log::EstimateRecord>(terrain_log::ESTIMATE_TOPIC)
+        .unwrap()
+        .map(|r| r.unwrap().1)
+        .collect()
+}
+
+#[test]
+fn a_timestamp_no_ros_stamp_carries_is_one_fault_live_and_in_the_replay_of_the_recording() {
+    let wd = Watchdog::new(Duration::from_secs(120));
+    let dir = scratch("recording-far-stamp");
+    let model = train_model(&dir, "az,ax");
+    let base = unique_base("far-stamp");
+    let rec = dir.join("rec");
+    let d = daemon(&base, &model, Some(&rec), &wd);
+    let node = services::node("test-far-stamp-status").unwrap();
+    let status = status_subscriber(&node, &base);
+    let mut cmd = Command::new(imu_publisher_bin());
+    cmd.args(["--base", &base, "--csv"])
+        .arg(snow())
+        .args(["--rate", "3000", "--to", "3000", "--faults", "far:1000"]);
+    let out = Proc::spawn(cmd, "imu-publisher", &wd).wait();
+    assert!(out.status.success());
+    let live = latest_status(&status, |s| s.samples_in >= 3000);
+    assert_eq!(live.samples_in, 3000, "{live:?}");
+    assert_eq!(live.samples_in - live.samples_accepted, 1, "{live:?}");
+    assert_eq!(live.fault_time_backwards, 0, "{live:?}");
+    assert_eq!(
+        live.fault_recorder_write, 0,
+        "the sample is recorded: {live:?}"
+    );
+    assert!(live.estimates_degraded >= 1, "{live:?}");
+    d.signal("TERM");
+    let o = d.wait();
+    assert_eq!(o.status.code(), Some(0));
+
+    let files = mcap_files(&rec);
+    assert_eq!(files.len(), 1, "{files:?}");
+    assert_eq!(imu_count(&files[0], &ReadOptions::default()), 3000);
+    let replayed = dir.join("replay.mcap");
+    let o = Command::new(terraind_bin())
+        .arg("--replay")
+        .arg(&files[0])
+        .arg("--model")
+        .arg(&model)
+        .arg("--out")
+        .arg(&replayed)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("time out of range"), "{err}");
+    let recorded = estimates_of(&files[0]);
+    let again = estimates_of(&replayed);
+    let degraded = |v: &[terrain_log::EstimateRecord]| v.iter().filter(|e| e.degraded).count();
+    eprintln!(
+        "live: {} windows, {} degraded; replay: {} windows, {} degraded",
+        recorded.len(),
+        degraded(&recorded),
+        again.len(),
+        degraded(&again)
+    );
+    assert_eq!(recorded.len() as u64, live.estimates_out);
+    assert_eq!(degraded(&recorded) as u64, live.estimates_degraded);
+    assert_eq!(recorded, again, "the replay repeats every live estimate");
+    wd.disarm();
+}

@@ -159,9 +159,14 @@ impl RecordContext {
         log_time_ns: u64,
         s: &ImuSample,
     ) -> Result<(), LogError> {
-        let stamp = Time::from_ns(s.timestamp_ns).ok_or(LogError::TimestampOutOfRange {
-            timestamp_ns: s.timestamp_ns,
-        })?;
+        // A time no ROS stamp carries is written as the largest stamp, which
+        // the sample checks reject like the original (TIMESTAMP_LIMIT_NS), so
+        // the sample and its fault survive into the replay.
+        let stamp = Time::from_ns(s.timestamp_ns.min(terrain_dsp::TIMESTAMP_LIMIT_NS)).ok_or(
+            LogError::TimestampOutOfRange {
+                timestamp_ns: s.timestamp_ns,
+            },
+        )?;
         let mut msg = Imu::from_reading(stamp, &self.frame_id, s.accel, s.gyro);
         if !s.accel_valid() {
             msg.linear_acceleration_covariance[0] = -1.0;

@@ -73,6 +73,7 @@ pub use low_energy::LowEnergy;
 pub use pca::Pca;
 pub use sample_checks::{
     CheckOptions, CheckParams, DEFAULT_DRIFT_SAMPLES, DEFAULT_DRIFT_TOLERANCE,
-    DEFAULT_RESYNC_AFTER, Fault, RawSample, SampleChecker, SampleCounters, Verdict,
+    DEFAULT_RESYNC_AFTER, Fault, RawSample, SampleChecker, SampleCounters, TIMESTAMP_LIMIT_NS,
+    Verdict,
 };
 pub use zscore::ZScore;

@@ -17,14 +17,19 @@
 //!    rejected.
 //! 3. **Values**: a NaN or infinite value in a used part → `non_finite`,
 //!    rejected. Parts the model does not use are not looked at.
-//! 4. **Time**, against the last accepted sample: the same timestamp →
+//! 4. **Time range**: a timestamp at or beyond [`TIMESTAMP_LIMIT_NS`] (the
+//!    largest `builtin_interfaces/Time` of a ROS stamp, int32 s + ns, early
+//!    2038) → `time_out_of_range`, rejected. A recording cannot carry it as
+//!    it came, so the recorder writes it as the largest stamp, which is
+//!    rejected here too: live and replay count the same fault.
+//! 5. **Time**, against the last accepted sample: the same timestamp →
 //!    `duplicate`, rejected; an earlier one → `time_backwards`, rejected,
 //!    unless it is the [`CheckOptions::resync_after`]-th in a row: then the
 //!    source has a new clock (a restarted publisher replaying from zero) and
 //!    the sample is accepted, so the framer starts afresh on the new time base
 //!    instead of rejecting the source forever. A step longer than the gap
 //!    tolerance → `gap` (accepted; the framer restarts its window).
-//! 5. **Rate**: the mean of [`CheckOptions::drift_samples`] gap-free intervals
+//! 6. **Rate**: the mean of [`CheckOptions::drift_samples`] gap-free intervals
 //!    deviating from the model's period by more than the tolerance →
 //!    `rate_drift` (accepted).
 //!
@@ -36,6 +41,12 @@
 use crate::channel::{Channel, ImuReading};
 use crate::error::{DspError, invalid};
 use crate::features::FeatureConfig;
+
+/// Timestamps at or beyond this are rejected ([`Fault::TimeOutOfRange`]):
+/// the largest ROS stamp (`sec = i32::MAX`, `nanosec = 999_999_999`), ns.
+/// It is reserved as the recorded form of every out-of-range timestamp, so
+/// the sample is rejected again when a recording is replayed.
+pub const TIMESTAMP_LIMIT_NS: u64 = i32::MAX as u64 * 1_000_000_000 + 999_999_999;
 
 /// Default of [`CheckOptions::drift_tolerance`].
 pub const DEFAULT_DRIFT_TOLERANCE: f64 = 0.05;
@@ -176,6 +187,8 @@ pub enum Fault {
     Duplicate,
     /// Earlier than the last accepted sample.
     TimeBackwards,
+    /// At or beyond [`TIMESTAMP_LIMIT_NS`] (a ROS stamp cannot carry it).
+    TimeOutOfRange,
 }
 
 impl std::fmt::Display for Fault {
@@ -185,6 +198,7 @@ impl std::fmt::Display for Fault {
             Fault::NonFinite => "a used value is NaN or infinite",
             Fault::Duplicate => "same timestamp as the previous sample",
             Fault::TimeBackwards => "timestamp earlier than the previous sample",
+            Fault::TimeOutOfRange => "timestamp beyond the largest ROS stamp (int32 seconds)",
         })
     }
 }
@@ -214,6 +228,8 @@ pub struct SampleCounters {
     pub seq_restarts: u64,
     /// New time bases taken (see the module docs).
     pub time_rebases: u64,
+    /// Rejected: timestamp at or beyond [`TIMESTAMP_LIMIT_NS`].
+    pub time_out_of_range: u64,
 }
 
 impl SampleCounters {
@@ -319,6 +335,10 @@ impl SampleChecker {
             return self.reject(Fault::NonFinite);
         }
         let t = r.timestamp_ns;
+        if t >= TIMESTAMP_LIMIT_NS {
+            c.time_out_of_range += 1;
+            return self.reject(Fault::TimeOutOfRange);
+        }
         if let Some(prev) = self.last_t {
             if t == prev {
                 c.duplicate += 1;
@@ -386,6 +406,28 @@ mod tests {
                 ..CheckOptions::default()
             },
         ))
+    }
+
+    #[test]
+    fn a_timestamp_no_ros_stamp_can_carry_is_rejected_and_leaves_the_clock() {
+        let mut c = checker();
+        assert_eq!(c.check(&s(0, P)), Verdict::Accept);
+        for t in [1 << 63, u64::MAX, TIMESTAMP_LIMIT_NS] {
+            assert_eq!(c.check(&s(1, t)), Verdict::Reject(Fault::TimeOutOfRange));
+            assert!(c.take_degraded());
+        }
+        // The last accepted time is unchanged: the next sample is a normal step.
+        assert_eq!(c.check(&s(2, 2 * P)), Verdict::Accept);
+        assert_eq!(c.check(&s(3, TIMESTAMP_LIMIT_NS - 1)), Verdict::Accept);
+        let k = c.counters();
+        assert_eq!(
+            (k.time_out_of_range, k.time_backwards, k.rejected()),
+            (3, 0, 3)
+        );
+        assert_eq!(
+            k.gap, 1,
+            "the largest stamp itself is still accepted after a gap"
+        );
     }
 
     fn s(i: u64, t: u64) -> RawSample {

@@ -161,6 +161,7 @@ fn print_report(r: &ReplayReport, timeline: bool) -> Result<()> {
     let faults = [
         ("non-finite", c.non_finite),
         ("time backwards", c.time_backwards),
+        ("time out of range", c.time_out_of_range),
         ("duplicates", c.duplicate),
         ("gaps", c.gap),
         ("rate drift", c.rate_drift),

@@ -12,7 +12,8 @@
 //! service keeps no history. `--faults` is a comma-separated list applied by
 //! sample index: `nan:A-B` (az NaN), `dup:I` (sample I repeats the previous
 //! timestamp), `back:I` (timestamp 1 s earlier), `gap:A-B` (not published),
-//! `noflags:I` (valid flags cleared). Prints `published N` at the end.
+//! `noflags:I` (valid flags cleared), `far:I` (timestamp 2⁶³ ns, beyond any
+//! ROS stamp). Prints `published N` at the end.
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -28,6 +29,7 @@ struct Faults {
     dup: Vec<usize>,
     back: Vec<usize>,
     noflags: Vec<usize>,
+    far: Vec<usize>,
 }
 
 fn range(v: &str) -> Result<(usize, usize), String> {
@@ -47,6 +49,7 @@ fn parse_faults(spec: &str) -> Result<Faults, String> {
             "gap" => f.gap.push(range(v)?),
             "dup" => f.dup.push(range(v)?.0),
             "back" => f.back.push(range(v)?.0),
+            "far" => f.far.push(range(v)?.0),
             "noflags" => f.noflags.push(range(v)?.0),
             other => return Err(format!("unknown fault {other:?}")),
         }
@@ -127,6 +130,9 @@ fn run() -> Result<u64, String> {
         }
         if faults.back.contains(&i) {
             s.timestamp_ns = s.timestamp_ns.saturating_sub(1_000_000_000);
+        }
+        if faults.far.contains(&i) {
+            s.timestamp_ns = 1 << 63;
         }
         if faults.noflags.contains(&i) {
             s.flags = 0;
