@@ -334,3 +334,72 @@ fn a_timestamp_no_ros_stamp_carries_is_one_fault_live_and_in_the_replay_of_the_r
     assert_eq!(recorded, again, "the replay repeats every live estimate");
     wd.disarm();
 }
+
+#[test]
+fn a_subscriber_that_never_reads_does_not_hold_back_the_estimates_of_one_that_does() {
+    let wd = Watchdog::new(Duration::from_secs(120));
+    let dir = scratch("stuck-subscriber");
+    let model = train_model(&dir, "az,ax");
+    let base = unique_base("stuck-sub");
+    let d = daemon(&base, &model, None, &wd);
+    let node = services::node("test-stuck-subscriber").unwrap();
+    let names = ServiceNames::with_base(&base);
+    let limits = ServiceLimits::default();
+    let open = |buffer| {
+        wait_for(LIMIT, || {
+            services::estimate_subscriber(&node, &names, &limits, buffer).ok()
+        })
+        .expect("the daemon creates the estimate service")
+        .0
+    };
+    // Connected, buffer 2, never read while the drive runs.
+    let stuck = open(2);
+    let reader = open(64);
+    let status = status_subscriber(&node, &base);
+
+    let mut cmd = Command::new(imu_publisher_bin());
+    cmd.args(["--base", &base, "--csv"])
+        .arg(snow())
+        .args(["--rate", "3000", "--to", "3000"]);
+    assert!(
+        Proc::spawn(cmd, "imu-publisher", &wd)
+            .wait()
+            .status
+            .success()
+    );
+    let s = latest_status(&status, |s| s.samples_in >= 3000);
+    assert_eq!(s.samples_in, 3000, "{s:?}");
+    let expected = s.estimates_out;
+    assert_eq!(expected, (3000 - 128) / 100 + 1, "{s:?}");
+    assert_eq!(s.fault_publish, 0, "{s:?}");
+
+    let mut got = Vec::new();
+    let start = std::time::Instant::now();
+    while (got.len() as u64) < expected && start.elapsed() < LIMIT {
+        match reader.try_receive().unwrap() {
+            Some(e) => got.push(e),
+            None => reader.wait(Duration::from_millis(20)).unwrap(),
+        }
+    }
+    assert_eq!(
+        got.len() as u64,
+        expected,
+        "the reading subscriber got every estimate"
+    );
+    let seqs: Vec<u64> = got.iter().map(|e| e.seq).collect();
+    assert_eq!(seqs, (0..expected).collect::<Vec<_>>());
+    // The stuck one kept only its newest few (safe overflow), the rest were
+    // overwritten rather than waited for.
+    let mut kept = Vec::new();
+    while let Some(e) = stuck.try_receive().unwrap() {
+        kept.push(e.seq);
+    }
+    assert!(
+        !kept.is_empty() && kept.len() < expected as usize,
+        "stuck subscriber holds {kept:?}"
+    );
+    assert_eq!(kept.last(), Some(&(expected - 1)), "{kept:?}");
+    d.signal("TERM");
+    assert_eq!(d.wait().status.code(), Some(0));
+    wd.disarm();
+}
