@@ -75,6 +75,10 @@ pub struct ServiceNames {
     pub status: String,
     /// Event service notified after each status (default `terrain/status/event`).
     pub status_event: String,
+    /// Start even when another daemon already publishes on the estimate
+    /// service (default false: the second one exits with an error naming the
+    /// first, since clients would otherwise receive every estimate twice).
+    pub allow_second_instance: bool,
 }
 
 impl Default for ServiceNames {
@@ -86,6 +90,7 @@ impl Default for ServiceNames {
             estimate_event: terrain_msgs::ESTIMATE_EVENT_SERVICE.to_string(),
             status: terrain_msgs::STATUS_SERVICE.to_string(),
             status_event: terrain_msgs::STATUS_EVENT_SERVICE.to_string(),
+            allow_second_instance: false,
         }
     }
 }
@@ -101,6 +106,7 @@ impl ServiceNames {
             estimate_event: format!("{base}/estimate/event"),
             status: format!("{base}/status"),
             status_event: format!("{base}/status/event"),
+            allow_second_instance: false,
         }
     }
 }
@@ -285,8 +291,11 @@ pub struct RecordConfig {
     pub rotate_mb: u64,
     /// Start a new file after this many seconds of log time; 0: never (default 3600).
     pub rotate_s: u64,
-    /// Close the open chunk at least this often, ms: a crash loses at most
-    /// about this much (default 1000).
+    /// Close the open chunk at least this often, ms: a crash (SIGKILL, power
+    /// loss after the page cache is written) loses at most about this much
+    /// (default 200). Each close costs a chunk record and its index entry
+    /// (about 100 bytes) and a `write` syscall; 200 ms keeps that under
+    /// 1 KiB/s. `terraind log recover` turns the killed file into a finished one.
     pub flush_ms: u64,
     /// Uncompressed chunk size, KiB (default 1024).
     pub chunk_kb: u64,
@@ -312,7 +321,7 @@ impl Default for RecordConfig {
             prefix: "terraind".to_string(),
             rotate_mb: 1024,
             rotate_s: 3600,
-            flush_ms: 1000,
+            flush_ms: 200,
             chunk_kb: 1024,
             compression: Compression::Zstd,
             queue_capacity: 8192,

@@ -21,7 +21,9 @@ pub fn config_from_args(a: &RunArgs) -> Result<Config> {
         };
     }
     if let Some(base) = &a.service_base {
+        let allow = c.services.allow_second_instance;
         c.services = ServiceNames::with_base(base);
+        c.services.allow_second_instance = allow;
     }
     if let Some(m) = &a.model {
         c.model = Some(m.clone());
@@ -159,6 +161,7 @@ fn print_report(r: &ReplayReport, timeline: bool) -> Result<()> {
     let faults = [
         ("non-finite", c.non_finite),
         ("time backwards", c.time_backwards),
+        ("time out of range", c.time_out_of_range),
         ("duplicates", c.duplicate),
         ("gaps", c.gap),
         ("rate drift", c.rate_drift),
