@@ -83,6 +83,7 @@ impl AmplitudeSpectrum {
 mod tests {
     use super::*;
     use crate::oracle;
+    use terrain_math::CheckError;
 
     fn signal(n: usize, seed: u64) -> Vec<f64> {
         // A small LCG keeps the test free of RNG crates; values in [-5, 15).
@@ -134,11 +135,11 @@ mod tests {
         let mut out = vec![0.0; 64];
         assert_eq!(
             das.compute(&[0.0; 100], &mut out),
-            Err(DspError::Length {
+            Err(DspError::Check(CheckError::Length {
                 what: "window",
                 got: 100,
                 expected: 128
-            })
+            }))
         );
         let mut short = vec![0.0; 63];
         assert!(das.compute(&[0.0; 128], &mut short).is_err());

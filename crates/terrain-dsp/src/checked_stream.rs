@@ -173,10 +173,10 @@ mod tests {
         };
         assert!(matches!(
             CheckedFeatureStream::new(FeatureConfig::default(), &bad),
-            Err(DspError::InvalidParam {
+            Err(DspError::Check(terrain_math::CheckError::InvalidParam {
                 field: "resync_after",
                 ..
-            })
+            }))
         ));
     }
 

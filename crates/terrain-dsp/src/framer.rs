@@ -511,7 +511,9 @@ mod tests {
         ];
         for (p, field) in bad.iter().zip(fields) {
             match Framer::new(p.clone()) {
-                Err(DspError::InvalidParam { field: f, .. }) => assert_eq!(f, field),
+                Err(DspError::Check(terrain_math::CheckError::InvalidParam {
+                    field: f, ..
+                })) => assert_eq!(f, field),
                 other => panic!("{p:?} gave {other:?}"),
             }
         }

@@ -6,6 +6,7 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{DspError, check_len, invalid};
+use terrain_math::check::check_finite;
 
 /// The covariance ridge of ALGORITHMS.md A1 (sklearn's `reg_covar` default).
 pub const DEFAULT_RIDGE: f64 = 1e-6;
@@ -36,15 +37,8 @@ impl Gaussian {
         if !(ridge.is_finite() && ridge >= 0.0) {
             return Err(invalid("ridge", ridge, "must be finite and ≥ 0"));
         }
-        for (what, v) in [("mean", &mean[..]), ("covariance", cov)] {
-            if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-                return Err(DspError::NonFinite {
-                    what,
-                    index: i,
-                    value: *x,
-                });
-            }
-        }
+        check_finite("mean", &mean, 1)?;
+        check_finite("covariance", cov, d)?;
         let mut m = DMatrix::from_row_slice(d, d, cov);
         for i in 0..d {
             m[(i, i)] += ridge;

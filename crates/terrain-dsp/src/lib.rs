@@ -75,4 +75,5 @@ pub use sample_checks::{
     CheckOptions, CheckParams, DEFAULT_DRIFT_SAMPLES, DEFAULT_DRIFT_TOLERANCE,
     DEFAULT_RESYNC_AFTER, Fault, RawSample, SampleChecker, SampleCounters, Verdict,
 };
+pub use terrain_math::CheckError;
 pub use zscore::ZScore;

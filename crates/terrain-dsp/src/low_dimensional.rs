@@ -11,6 +11,7 @@
 //! - the norm is of the raw `s`; the std uses ddof = 1.
 
 use crate::error::{DspError, check_len};
+use terrain_math::CheckError;
 
 /// Number of LD values per window.
 pub const LD_LEN: usize = 6;
@@ -26,11 +27,12 @@ impl LowDimensionalDescriptor {
     /// Writes the six LD values of `window` (at least 2 samples) into `out`.
     pub fn compute(&self, window: &[f64], out: &mut [f64]) -> Result<(), DspError> {
         if window.len() < 2 {
-            return Err(DspError::Length {
+            return Err(CheckError::Length {
                 what: "window",
                 got: window.len(),
                 expected: 2,
-            });
+            }
+            .into());
         }
         check_len("LD output", out.len(), LD_LEN)?;
         let n = window.len() as f64;

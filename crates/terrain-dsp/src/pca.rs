@@ -11,6 +11,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{DspError, check_len, invalid};
 use crate::zscore::check_matrix;
+use terrain_math::CheckError;
+use terrain_math::check::check_finite;
 
 /// A fitted PCA projection. Serialisable; [`Pca::validate`] checks a deserialised one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -110,19 +112,9 @@ impl Pca {
         if self.output_dim() == 0 {
             return Err(invalid("components", 0, "at least one component"));
         }
-        for (what, values) in [
-            ("PCA mean", &self.mean),
-            ("PCA components", &self.components),
-            ("PCA eigenvalues", &self.eigenvalues),
-        ] {
-            if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(DspError::NonFinite {
-                    what,
-                    index: i,
-                    value: *v,
-                });
-            }
-        }
+        check_finite("PCA mean", &self.mean, 1)?;
+        check_finite("PCA components", &self.components, self.input_dim())?;
+        check_finite("PCA eigenvalues", &self.eigenvalues, 1)?;
         Ok(())
     }
 
@@ -146,11 +138,12 @@ impl Pca {
     pub fn transform(&self, data: &[f64]) -> Result<Vec<f64>, DspError> {
         let d = self.input_dim();
         if d == 0 || !data.len().is_multiple_of(d) {
-            return Err(DspError::Length {
+            return Err(CheckError::Length {
                 what: "matrix",
                 got: data.len(),
                 expected: d * (data.len() / d.max(1)),
-            });
+            }
+            .into());
         }
         let m = self.output_dim();
         let mut out = vec![0.0; data.len() / d * m];

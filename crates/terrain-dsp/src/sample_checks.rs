@@ -558,7 +558,9 @@ mod tests {
         ];
         for (o, field) in cases {
             match o.validate() {
-                Err(DspError::InvalidParam { field: f, .. }) => assert_eq!(f, field),
+                Err(DspError::Check(terrain_math::CheckError::InvalidParam {
+                    field: f, ..
+                })) => assert_eq!(f, field),
                 other => panic!("{o:?} gave {other:?}"),
             }
         }

@@ -6,6 +6,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{DspError, check_len, invalid};
+use terrain_math::CheckError;
+use terrain_math::check::check_finite;
 
 /// A fitted z-score normaliser. Serialisable; [`ZScore::validate`] checks a
 /// deserialised one.
@@ -59,13 +61,7 @@ impl ZScore {
     /// positive sds.
     pub fn validate(&self) -> Result<(), DspError> {
         check_len("z-score sd", self.sd.len(), self.mean.len())?;
-        if let Some((i, v)) = self.mean.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(DspError::NonFinite {
-                what: "z-score mean",
-                index: i,
-                value: *v,
-            });
-        }
+        check_finite("z-score mean", &self.mean, 1)?;
         if let Some(v) = self.sd.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
             return Err(invalid("z-score sd", v, "must be finite and positive"));
         }
@@ -84,11 +80,12 @@ impl ZScore {
     /// Normalises every row of a row-major matrix in place.
     pub fn transform(&self, data: &mut [f64]) -> Result<(), DspError> {
         if self.dim() == 0 || !data.len().is_multiple_of(self.dim()) {
-            return Err(DspError::Length {
+            return Err(CheckError::Length {
                 what: "matrix",
                 got: data.len(),
                 expected: self.dim() * (data.len() / self.dim().max(1)),
-            });
+            }
+            .into());
         }
         for row in data.chunks_exact_mut(self.dim()) {
             self.transform_row(row)?;
@@ -108,27 +105,23 @@ pub(crate) fn check_matrix(
         return Err(invalid("n_cols", 0, "at least one column is needed"));
     }
     if !data.len().is_multiple_of(n_cols) {
-        return Err(DspError::Length {
+        return Err(CheckError::Length {
             what: "matrix (not a whole number of rows)",
             got: data.len(),
             expected: data.len() / n_cols * n_cols,
-        });
+        }
+        .into());
     }
     let n = data.len() / n_cols;
     if n < min_rows {
-        return Err(DspError::TooFewRows {
+        return Err(CheckError::TooFewRows {
             what,
             got: n,
             needed: min_rows,
-        });
+        }
+        .into());
     }
-    if let Some((i, v)) = data.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(DspError::NonFinite {
-            what,
-            index: i,
-            value: *v,
-        });
-    }
+    check_finite(what, data, n_cols)?;
     Ok(n)
 }
 
@@ -164,15 +157,15 @@ mod tests {
     fn bad_input() {
         assert!(matches!(
             ZScore::fit(&[1.0, 2.0], 2),
-            Err(DspError::TooFewRows { got: 1, .. })
+            Err(DspError::Check(CheckError::TooFewRows { got: 1, .. }))
         ));
         assert!(matches!(
             ZScore::fit(&[1.0, 2.0, 3.0], 2),
-            Err(DspError::Length { .. })
+            Err(DspError::Check(CheckError::Length { .. }))
         ));
         assert!(matches!(
             ZScore::fit(&[1.0, f64::NAN, 3.0, 4.0], 2),
-            Err(DspError::NonFinite { index: 1, .. })
+            Err(DspError::Check(CheckError::NonFinite { index: 1, .. }))
         ));
         assert!(ZScore::fit(&[], 0).is_err());
         let z = ZScore::fit(&[1.0, 2.0, 3.0, 5.0], 2).unwrap();

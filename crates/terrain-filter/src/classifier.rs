@@ -10,7 +10,9 @@
 use rayon::prelude::*;
 use terrain_dsp::log_space::{log_normalize, normalize};
 
-use crate::error::{ClassifierError, check_len};
+use terrain_math::CheckError;
+
+use crate::error::{ClassifierError, check_finite, check_len};
 
 /// Training data: a row-major `n × dim` matrix of finite features, one label per
 /// row (`< n_classes`), and the group (run) of each row.
@@ -35,13 +37,7 @@ impl<'a> TrainingSet<'a> {
         check_shape(dim, n_classes)?;
         check_len("feature matrix", x.len(), y.len() * dim)?;
         check_len("groups", groups.len(), y.len())?;
-        if let Some((i, v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(ClassifierError::NonFinite {
-                what: "feature matrix",
-                index: i,
-                value: *v,
-            });
-        }
+        check_finite("feature matrix", x, dim)?;
         let mut counts = vec![0usize; n_classes];
         for (row, &label) in y.iter().enumerate() {
             match counts.get_mut(label as usize) {
@@ -151,11 +147,12 @@ pub trait PosteriorClassifier: Send + Sync {
     fn predict_batch(&self, x: &[f64]) -> Result<Vec<f64>, ClassifierError> {
         let (d, k) = (self.dim(), self.n_classes());
         if d == 0 || !x.len().is_multiple_of(d) {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "feature matrix",
                 got: x.len(),
                 expected: x.len() / d.max(1) * d,
-            });
+            }
+            .into());
         }
         let n = x.len() / d;
         let mut out = vec![0.0; n * k];
@@ -166,7 +163,7 @@ pub trait PosteriorClassifier: Send + Sync {
                 for (oi, xi) in o.chunks_exact_mut(k).zip(rows.chunks_exact(d)) {
                     self.posterior(xi, &mut scratch, oi)?;
                 }
-                Ok(())
+                Ok::<(), ClassifierError>(())
             })?;
         Ok(out)
     }
@@ -216,19 +213,14 @@ pub fn check_input(
 pub fn check_row(c: &dyn PosteriorClassifier, x: &[f64], scratch: &[f64]) -> ClassifierResult<()> {
     check_len("feature row", x.len(), c.dim())?;
     if scratch.len() < c.scratch_len() {
-        return Err(ClassifierError::Length {
+        return Err(CheckError::Length {
             what: "scratch",
             got: scratch.len(),
             expected: c.scratch_len(),
-        });
+        }
+        .into());
     }
-    if let Some((i, v)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(ClassifierError::NonFinite {
-            what: "feature row",
-            index: i,
-            value: *v,
-        });
-    }
+    check_finite("feature row", x, 1)?;
     Ok(())
 }
 
@@ -316,31 +308,34 @@ mod tests {
         assert!(Shape.posterior(&[0.0, 1.0], &mut scratch, &mut out).is_ok());
         assert!(matches!(
             check_row(&Shape, &[0.0], &scratch),
-            Err(ClassifierError::Length {
+            Err(ClassifierError::Check(CheckError::Length {
                 got: 1,
                 expected: 2,
                 ..
-            })
+            }))
         ));
         assert!(matches!(
             check_row(&Shape, &[0.0, 1.0], &[]),
-            Err(ClassifierError::Length {
+            Err(ClassifierError::Check(CheckError::Length {
                 what: "scratch",
                 got: 0,
                 expected: 1
-            })
+            }))
         ));
         assert!(matches!(
             check_row(&Shape, &[0.0, f64::NAN], &scratch),
-            Err(ClassifierError::NonFinite { index: 1, .. })
+            Err(ClassifierError::Check(CheckError::NonFinite {
+                index: 1,
+                ..
+            }))
         ));
         assert!(matches!(
             check_input(&Shape, &[0.0, 1.0], &scratch, &out[..2]),
-            Err(ClassifierError::Length {
+            Err(ClassifierError::Check(CheckError::Length {
                 got: 2,
                 expected: 3,
                 ..
-            })
+            }))
         ));
         assert!(check_shape(1, 2).is_ok());
         assert!(check_shape(0, 2).is_err() && check_shape(1, 1).is_err());

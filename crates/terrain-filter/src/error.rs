@@ -7,36 +7,10 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum ClassifierError {
-    /// A hyper-parameter is outside its valid range.
-    #[error("invalid parameter `{field}` = {value}: {reason}")]
-    InvalidParam {
-        /// The field's name in its `XxxParams`.
-        field: &'static str,
-        /// The value, printed.
-        value: String,
-        /// The valid range.
-        reason: &'static str,
-    },
-    /// A buffer or matrix has the wrong size.
-    #[error("{what} has {got} values, expected {expected}")]
-    Length {
-        /// Which buffer.
-        what: &'static str,
-        /// Its length.
-        got: usize,
-        /// The expected length.
-        expected: usize,
-    },
-    /// A value that must be finite is not.
-    #[error("{what} holds a non-finite value {value} at index {index}")]
-    NonFinite {
-        /// Which buffer.
-        what: &'static str,
-        /// Index of the first bad value.
-        index: usize,
-        /// The value.
-        value: f64,
-    },
+    /// A hyper-parameter is outside its valid range, a buffer or matrix has
+    /// the wrong size, or a value that must be finite is not.
+    #[error(transparent)]
+    Check(#[from] CheckError),
     /// A label is not below the number of classes.
     #[error("label {label} at row {row} is not below the number of classes {n_classes}")]
     BadLabel {
@@ -67,51 +41,12 @@ pub enum ClassifierError {
     },
 }
 
-// Conversions are functions, not `From` impls: a second `From` source for
-// this enum would leave `?` in closures of this crate without an inferable
-// error type.
-
-/// A shared check's error as a [`ClassifierError`], with the variant (and
-/// message) of this enum.
-pub(crate) fn from_check(e: CheckError) -> ClassifierError {
-    {
+impl From<MathError> for ClassifierError {
+    /// Checks stay checks; a failed numerical step keeps its words; the rest
+    /// (too few rows for k, degenerate rows) is a numerical failure here.
+    fn from(e: MathError) -> Self {
         match e {
-            CheckError::InvalidParam {
-                field,
-                value,
-                reason,
-            } => ClassifierError::InvalidParam {
-                field,
-                value,
-                reason,
-            },
-            CheckError::Length {
-                what,
-                got,
-                expected,
-            } => ClassifierError::Length {
-                what,
-                got,
-                expected,
-            },
-            CheckError::NonFinite {
-                what, index, value, ..
-            } => ClassifierError::NonFinite { what, index, value },
-            // Per-class row counts are `TooFewRows`; a row count of a whole
-            // buffer has no variant of its own here.
-            other => ClassifierError::Numerical {
-                what: "input check",
-                detail: other.to_string(),
-            },
-        }
-    }
-}
-
-/// A terrain-math error as a [`ClassifierError`].
-pub(crate) fn from_math(e: MathError) -> ClassifierError {
-    {
-        match e {
-            MathError::Check(c) => from_check(c),
+            MathError::Check(c) => ClassifierError::Check(c),
             MathError::Numerical { what, detail } => ClassifierError::Numerical { what, detail },
             other => ClassifierError::Numerical {
                 what: "terrain-math",
@@ -121,26 +56,16 @@ pub(crate) fn from_math(e: MathError) -> ClassifierError {
     }
 }
 
-/// A [`ClassifierError::InvalidParam`]: `field` = `value` breaks `reason`.
+/// A [`CheckError::InvalidParam`] as a [`ClassifierError`]: `field` =
+/// `value` breaks `reason`.
 pub(crate) fn invalid(
     field: &'static str,
     value: impl ToString,
     reason: &'static str,
 ) -> ClassifierError {
-    from_check(terrain_math::check::invalid(field, value, reason))
+    terrain_math::check::invalid(field, value, reason).into()
 }
 
-/// Checks that buffer `what` has length `expected`.
-pub(crate) fn check_len(
-    what: &'static str,
-    got: usize,
-    expected: usize,
-) -> Result<(), ClassifierError> {
-    terrain_math::check::check_len(what, got, expected).map_err(from_check)
-}
-
-/// Checks that every value of `v` is finite (the first bad one named by its
-/// index).
-pub(crate) fn check_finite(what: &'static str, v: &[f64]) -> Result<(), ClassifierError> {
-    terrain_math::check::check_finite(what, v, 1).map_err(from_check)
-}
+/// The shared length and finiteness checks; `?` turns their [`CheckError`]
+/// into a [`ClassifierError`].
+pub(crate) use terrain_math::check::{check_finite, check_len};

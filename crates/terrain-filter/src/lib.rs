@@ -25,3 +25,4 @@ pub use classifier::{Fit, PosteriorClassifier, TrainingSet, check_input};
 pub use engine::{Engine, EngineCounters, EngineError, EngineParams, EngineStep, Estimate};
 pub use error::ClassifierError;
 pub use filter_stage::FilterStage;
+pub use terrain_math::CheckError;

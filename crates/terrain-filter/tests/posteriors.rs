@@ -17,7 +17,7 @@ use terrain_filter::classifiers::gmm::{GmmClassifier, GmmParams};
 use terrain_filter::classifiers::knn::{KnnClassifier, KnnParams, KnnSearch};
 use terrain_filter::classifiers::mlp::{MlpClassifier, MlpParams};
 use terrain_filter::classifiers::pnn::{PnnClassifier, PnnParams};
-use terrain_filter::{ClassifierError, Fit, PosteriorClassifier, TrainingSet};
+use terrain_filter::{CheckError, ClassifierError, Fit, PosteriorClassifier, TrainingSet};
 
 // ---------------------------------------------------------------- helpers
 
@@ -517,7 +517,7 @@ fn invalid_params_are_rejected_by_fit() {
     let g = vec![0; 60];
     let t = TrainingSet::new(&x, 2, &y, &g, 2).unwrap();
     let field = |e: ClassifierError| match e {
-        ClassifierError::InvalidParam { field, .. } => field,
+        ClassifierError::Check(CheckError::InvalidParam { field, .. }) => field,
         other => panic!("{other:?}"),
     };
     let knn = KnnParams {
@@ -555,16 +555,19 @@ fn non_finite_and_misshapen_input_is_rejected() {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             assert!(matches!(
                 m.posterior(&[0.0, bad, 0.0], &mut s, &mut p),
-                Err(ClassifierError::NonFinite { index: 1, .. })
+                Err(ClassifierError::Check(CheckError::NonFinite {
+                    index: 1,
+                    ..
+                }))
             ));
         }
         assert!(matches!(
             m.posterior(&[0.0, 0.0], &mut s, &mut p),
-            Err(ClassifierError::Length { .. })
+            Err(ClassifierError::Check(CheckError::Length { .. }))
         ));
         assert!(matches!(
             m.posterior(&[0.0; 3], &mut s, &mut [0.0; 2]),
-            Err(ClassifierError::Length { .. })
+            Err(ClassifierError::Check(CheckError::Length { .. }))
         ));
         if m.scratch_len() > 0 {
             let mut short = vec![0.0; m.scratch_len() - 1];

@@ -25,7 +25,7 @@ use terrain_filter::classifiers::ferns::{
 use terrain_filter::classifiers::forest::{
     ForestParams, ForestPosterior, LeafCounts, RandomForest, TreeSample,
 };
-use terrain_filter::{ClassifierError, Fit, PosteriorClassifier, TrainingSet};
+use terrain_filter::{CheckError, ClassifierError, Fit, PosteriorClassifier, TrainingSet};
 
 const FOREST_KINDS: [ForestPosterior; 3] = [
     ForestPosterior::Frequency,
@@ -561,7 +561,7 @@ fn malformed_ferns_are_rejected_on_load() {
 
 fn field(e: ClassifierError) -> &'static str {
     match e {
-        ClassifierError::InvalidParam { field, .. } => field,
+        ClassifierError::Check(CheckError::InvalidParam { field, .. }) => field,
         e => panic!("not a parameter error: {e}"),
     }
 }
@@ -654,14 +654,23 @@ fn non_finite_and_misshapen_input_is_rejected() {
             let x = [0.0, 1.0, bad, 0.0, 0.0, 0.0];
             let e = m.posterior(&x, &mut [], &mut p).unwrap_err();
             assert!(
-                matches!(e, ClassifierError::NonFinite { index: 2, .. }),
+                matches!(
+                    e,
+                    ClassifierError::Check(CheckError::NonFinite { index: 2, .. })
+                ),
                 "{e}"
             );
         }
         let e = m.posterior(&[0.0; 5], &mut [], &mut p).unwrap_err();
-        assert!(matches!(e, ClassifierError::Length { .. }), "{e}");
+        assert!(
+            matches!(e, ClassifierError::Check(CheckError::Length { .. })),
+            "{e}"
+        );
         let e = m.posterior(&[0.0; 6], &mut [], &mut [0.0; 3]).unwrap_err();
-        assert!(matches!(e, ClassifierError::Length { .. }), "{e}");
+        assert!(
+            matches!(e, ClassifierError::Check(CheckError::Length { .. })),
+            "{e}"
+        );
         assert!(
             m.predict_batch(&[0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0])
                 .is_err()
@@ -672,7 +681,10 @@ fn non_finite_and_misshapen_input_is_rejected() {
     let x = [0.0, f64::NAN, 1.0, 2.0];
     assert!(matches!(
         TrainingSet::new(&x, 1, &[0, 0, 1, 1], &[0; 4], 2),
-        Err(ClassifierError::NonFinite { index: 1, .. })
+        Err(ClassifierError::Check(CheckError::NonFinite {
+            index: 1,
+            ..
+        }))
     ));
 }
 

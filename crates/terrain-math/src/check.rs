@@ -34,7 +34,7 @@ pub enum CheckError {
         expected: usize,
     },
     /// A value that must be finite is NaN or ±∞.
-    #[error("{what} holds a non-finite value {value} at index {index} (row {}, column {})", index / width.max(&1), index % width.max(&1))]
+    #[error("{what} holds a non-finite value {value} at index {index}{}", row_column(*index, *width))]
     NonFinite {
         /// Which buffer.
         what: &'static str,
@@ -68,6 +68,17 @@ impl CheckError {
             }
             _ => None,
         }
+    }
+}
+
+/// The position of flat index `index` in rows of `width` values, for the
+/// message of [`CheckError::NonFinite`]: `" (row r, column c)"`, or nothing
+/// for a vector (width ≤ 1), where the index is the position.
+fn row_column(index: usize, width: usize) -> String {
+    if width > 1 {
+        format!(" (row {}, column {})", index / width, index % width)
+    } else {
+        String::new()
     }
 }
 
@@ -167,6 +178,9 @@ mod tests {
             "x holds a non-finite value NaN at index 3 (row 1, column 1)"
         );
         assert_eq!(e.position(), Some((1, 1)));
+        let e = check_finite("v", &[1.0, f64::INFINITY], 1).unwrap_err();
+        assert_eq!(e.to_string(), "v holds a non-finite value inf at index 1");
+        assert_eq!(e.position(), Some((1, 0)));
         let e = CheckError::TooFewRows {
             what: "PCA",
             got: 1,

@@ -14,6 +14,8 @@ use terrain_dsp::{DEFAULT_RIDGE, Gaussian};
 use crate::classifier::{
     ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, posterior_from_log_scores,
 };
+use terrain_math::CheckError;
+
 use crate::error::{ClassifierError, check_len, invalid};
 
 /// Hyper-parameters of the GMM classifier. The method has none of its own
@@ -84,11 +86,13 @@ impl GmmClassifier {
             .enumerate()
             .find(|(_, v)| !(v.is_finite() && **v <= 0.0))
         {
-            return Err(ClassifierError::NonFinite {
+            return Err(CheckError::NonFinite {
                 what: "log_priors (must be finite and ≤ 0)",
                 index: i,
+                width: 1,
                 value: *v,
-            });
+            }
+            .into());
         }
         let total: f64 = self.log_priors.iter().map(|v| v.exp()).sum();
         if (total - 1.0).abs() > 1e-9 {
@@ -180,7 +184,7 @@ mod tests {
             let e = GmmParams { ridge }.validate().unwrap_err();
             assert!(matches!(
                 e,
-                ClassifierError::InvalidParam { field: "ridge", .. }
+                ClassifierError::Check(CheckError::InvalidParam { field: "ridge", .. })
             ));
         }
         assert!(GmmParams { ridge: 0.0 }.validate().is_ok());
@@ -211,7 +215,10 @@ mod tests {
         let mut p = [0.0; 2];
         assert!(matches!(
             m.posterior(&[f64::NAN, 0.0], &mut s, &mut p),
-            Err(ClassifierError::NonFinite { index: 0, .. })
+            Err(ClassifierError::Check(CheckError::NonFinite {
+                index: 0,
+                ..
+            }))
         ));
         assert!(m.posterior(&[0.0], &mut s, &mut p).is_err());
         assert!(m.posterior(&[0.0, 0.0], &mut s[..1], &mut p).is_err());

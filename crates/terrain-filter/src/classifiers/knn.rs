@@ -13,8 +13,12 @@ use terrain_math::ExactKnn;
 
 pub use terrain_math::knn::{KD_TREE_MAX_DIM, KnnSearch};
 
-use crate::classifier::{Fit, PosteriorClassifier, TrainingSet, check_input};
-use crate::error::{ClassifierError, check_finite, check_len, from_math, invalid};
+use terrain_math::CheckError;
+
+use crate::classifier::{
+    ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, check_row, check_shape,
+};
+use crate::error::{ClassifierError, check_finite, check_len, invalid};
 
 /// Hyper-parameters of the k-NN classifier.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -49,7 +53,7 @@ impl KnnParams {
 
     /// Checks every field; the error names the first bad one. (`k` ≤ n is
     /// checked by [`Fit::fit`], which knows n.)
-    pub fn validate(&self) -> Result<(), ClassifierError> {
+    pub fn validate(&self) -> ClassifierResult<()> {
         if self.k == 0 {
             return Err(invalid("k", self.k, "at least 1 neighbour"));
         }
@@ -80,16 +84,11 @@ pub struct KnnModel {
 impl KnnModel {
     /// Checks a deserialised model: valid parameters, d ≥ 1, at least 2 classes,
     /// consistent shapes, finite features, labels below `n_classes`, k ≤ n.
-    pub fn validate(&self) -> Result<(), ClassifierError> {
+    pub fn validate(&self) -> ClassifierResult<()> {
         self.params.validate()?;
-        if self.dim == 0 {
-            return Err(invalid("dim", 0, "at least one feature"));
-        }
-        if self.n_classes < 2 {
-            return Err(invalid("n_classes", self.n_classes, "at least 2 classes"));
-        }
+        check_shape(self.dim, self.n_classes)?;
         check_len("training features", self.x.len(), self.y.len() * self.dim)?;
-        check_finite("training features", &self.x)?;
+        check_finite("training features", &self.x, self.dim)?;
         if let Some((row, &label)) = self
             .y
             .iter()
@@ -110,11 +109,12 @@ impl KnnModel {
             ));
         }
         if self.y.len() > u32::MAX as usize {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "training rows",
                 got: self.y.len(),
                 expected: u32::MAX as usize,
-            });
+            }
+            .into());
         }
         Ok(())
     }
@@ -135,7 +135,7 @@ pub struct KnnClassifier {
 
 impl KnnClassifier {
     /// Builds the search structure over validated training rows. Deterministic.
-    fn build(model: KnnModel) -> Result<Self, ClassifierError> {
+    fn build(model: KnnModel) -> ClassifierResult<Self> {
         model.validate()?;
         let KnnModel {
             params,
@@ -144,7 +144,7 @@ impl KnnClassifier {
             x,
             y,
         } = model;
-        let knn = ExactKnn::new(&x, d, params.search).map_err(from_math)?;
+        let knn = ExactKnn::new(&x, d, params.search)?;
         let labels = knn.order().iter().map(|&i| y[i as usize]).collect();
         Ok(KnnClassifier {
             params,
@@ -171,7 +171,7 @@ impl KnnClassifier {
 
     /// Checks the fitted state (shapes, finite features, labels); a model built by
     /// [`Fit::fit`] or deserialised is always valid.
-    pub fn validate(&self) -> Result<(), ClassifierError> {
+    pub fn validate(&self) -> ClassifierResult<()> {
         KnnModel::from(self.clone()).validate()
     }
 
@@ -183,18 +183,10 @@ impl KnnClassifier {
         x: &[f64],
         scratch: &mut [f64],
         neighbours: &mut [usize],
-    ) -> Result<(), ClassifierError> {
+    ) -> ClassifierResult<()> {
         let k = self.params.k;
         check_len("neighbour output", neighbours.len(), k)?;
-        check_len("feature row", x.len(), self.dim())?;
-        if scratch.len() < self.scratch_len() {
-            return Err(ClassifierError::Length {
-                what: "scratch",
-                got: scratch.len(),
-                expected: self.scratch_len(),
-            });
-        }
-        check_finite("feature row", x)?;
+        check_row(self, x, scratch)?;
         self.knn.nearest_unchecked(x, k, scratch);
         let order = self.knn.order();
         for (o, p) in neighbours.iter_mut().zip(&scratch[k..2 * k]) {
@@ -207,7 +199,7 @@ impl KnnClassifier {
 impl TryFrom<KnnModel> for KnnClassifier {
     type Error = ClassifierError;
 
-    fn try_from(model: KnnModel) -> Result<Self, ClassifierError> {
+    fn try_from(model: KnnModel) -> ClassifierResult<Self> {
         KnnClassifier::build(model)
     }
 }
@@ -238,11 +230,7 @@ impl Fit for KnnClassifier {
     type Params = KnnParams;
 
     /// Deterministic: the seed is ignored.
-    fn fit(
-        data: &TrainingSet<'_>,
-        params: &KnnParams,
-        _seed: u64,
-    ) -> Result<Self, ClassifierError> {
+    fn fit(data: &TrainingSet<'_>, params: &KnnParams, _seed: u64) -> ClassifierResult<Self> {
         KnnClassifier::build(KnnModel {
             params: *params,
             n_classes: data.n_classes(),
@@ -267,12 +255,7 @@ impl PosteriorClassifier for KnnClassifier {
         self.knn.scratch_len(self.params.k)
     }
 
-    fn posterior(
-        &self,
-        x: &[f64],
-        scratch: &mut [f64],
-        out: &mut [f64],
-    ) -> Result<(), ClassifierError> {
+    fn posterior(&self, x: &[f64], scratch: &mut [f64], out: &mut [f64]) -> ClassifierResult<()> {
         check_input(self, x, scratch, out)?;
         let k = self.params.k;
         self.knn.nearest_unchecked(x, k, scratch);
@@ -356,7 +339,7 @@ mod tests {
         .unwrap_err();
         assert!(matches!(
             e,
-            ClassifierError::InvalidParam { field: "k", .. }
+            ClassifierError::Check(CheckError::InvalidParam { field: "k", .. })
         ));
         let x = [0.0, 1.0];
         let t = TrainingSet::new(&x, 1, &[0, 1], &[0, 0], 2).unwrap();
@@ -371,7 +354,7 @@ mod tests {
         .unwrap_err();
         assert!(matches!(
             e,
-            ClassifierError::InvalidParam { field: "k", .. }
+            ClassifierError::Check(CheckError::InvalidParam { field: "k", .. })
         ));
     }
 
@@ -454,7 +437,10 @@ mod tests {
         assert_eq!(p, [1.0 / 3.0, 2.0 / 3.0]);
         assert!(matches!(
             m.posterior(&[0.0, f64::INFINITY], &mut s, &mut p),
-            Err(ClassifierError::NonFinite { index: 1, .. })
+            Err(ClassifierError::Check(CheckError::NonFinite {
+                index: 1,
+                ..
+            }))
         ));
         assert!(m.posterior(&[0.0, 0.0], &mut s[..2], &mut p).is_err());
         assert!(m.posterior(&[0.0, 0.0], &mut s, &mut [0.0; 3]).is_err());

@@ -48,6 +48,8 @@ use crate::classifier::{
     ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, check_shape,
     posterior_from_log_scores,
 };
+use terrain_math::CheckError;
+
 use crate::error::{ClassifierError, check_len, invalid};
 
 /// Rows per parallel chunk of the loss and gradient (fixed, for determinism).
@@ -468,11 +470,13 @@ impl MlpClassifier {
             .enumerate()
             .find(|(_, v)| !v.is_finite())
         {
-            return Err(ClassifierError::NonFinite {
+            return Err(CheckError::NonFinite {
                 what: "MLP weights",
                 index: i,
+                width: 1,
                 value: *v,
-            });
+            }
+            .into());
         }
         Ok(())
     }
@@ -725,7 +729,9 @@ mod tests {
         ];
         for (p, name) in cases {
             match p.validate() {
-                Err(ClassifierError::InvalidParam { field, .. }) => assert_eq!(field, name),
+                Err(ClassifierError::Check(CheckError::InvalidParam { field, .. })) => {
+                    assert_eq!(field, name)
+                }
                 other => panic!("{name}: {other:?}"),
             }
         }

@@ -25,7 +25,9 @@ use serde::{Deserialize, Serialize};
 use crate::classifier::{
     ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, posterior_from_log_scores,
 };
-use crate::error::{ClassifierError, invalid};
+use terrain_math::CheckError;
+
+use crate::error::{ClassifierError, check_finite, invalid};
 
 /// Hyper-parameters of the PNN.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -106,11 +108,12 @@ impl PnnClassifier {
             ));
         }
         if !self.rows.len().is_multiple_of(self.dim) {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "PNN rows",
                 got: self.rows.len(),
                 expected: self.rows.len() / self.dim * self.dim,
-            });
+            }
+            .into());
         }
         let n = self.rows.len() / self.dim;
         if self.class_start[0] != 0
@@ -123,13 +126,7 @@ impl PnnClassifier {
                 "must run from 0 to n, strictly increasing",
             ));
         }
-        if let Some((i, v)) = self.rows.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(ClassifierError::NonFinite {
-                what: "PNN rows",
-                index: i,
-                value: *v,
-            });
-        }
+        check_finite("PNN rows", &self.rows, self.dim)?;
         Ok(())
     }
 
@@ -243,7 +240,10 @@ mod tests {
         for sigma in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e-200] {
             let e = PnnParams { sigma }.validate().unwrap_err();
             assert!(
-                matches!(e, ClassifierError::InvalidParam { field: "sigma", .. }),
+                matches!(
+                    e,
+                    ClassifierError::Check(CheckError::InvalidParam { field: "sigma", .. })
+                ),
                 "{sigma}"
             );
         }

@@ -13,7 +13,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::params::FisherThreshold;
 use super::test_bank::{LinearTest, Subsample, information_gain};
-use crate::error::ClassifierError;
+use crate::error::{ClassifierError, check_finite};
 
 /// The Fisher direction `w` of a subsample and its two class means.
 pub(super) struct Direction {
@@ -71,13 +71,7 @@ pub(super) fn direction(sub: &Subsample, ridge: f64) -> Result<Option<Direction>
         detail: format!("Σ₊ + Σ₋ + εI is not positive definite (trace {trace:e}, ε {eps:e})"),
     })?;
     let w: Vec<f64> = chol.solve(&diff).iter().copied().collect();
-    if let Some((index, &value)) = w.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(ClassifierError::NonFinite {
-            what: "Fisher discriminant direction",
-            index,
-            value,
-        });
-    }
+    check_finite("Fisher discriminant direction", &w, 1)?;
     Ok(Some(Direction { w, mu_pos, mu_neg }))
 }
 

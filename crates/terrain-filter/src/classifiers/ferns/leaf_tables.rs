@@ -8,6 +8,8 @@ use serde::{Deserialize, Serialize};
 
 use super::test_bank::TestBank;
 use crate::classifier::TrainingSet;
+use terrain_math::CheckError;
+
 use crate::error::ClassifierError;
 
 /// The observed states of one fern (ascending) and their class counts
@@ -61,11 +63,12 @@ impl FernTable {
         k: usize,
     ) -> Result<(), ClassifierError> {
         if self.counts.len() != self.states.len() * k {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "random ferns leaf counts",
                 got: self.counts.len(),
                 expected: self.states.len() * k,
-            });
+            }
+            .into());
         }
         let limit = 1u64 << n_bits;
         if self.states.windows(2).any(|w| w[0] >= w[1])

@@ -62,6 +62,8 @@ use crate::classifier::{
     ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, check_shape,
 };
 use crate::classifiers::vote::argmax_count;
+use terrain_math::CheckError;
+
 use crate::error::ClassifierError;
 use leaf_tables::{FernTable, build_lookup};
 use test_bank::{LinearTest, Subsample, TestBank, draw_features, draw_rows, item_seeds};
@@ -200,11 +202,12 @@ impl RandomFerns {
         self.params.check_dim(self.dim)?;
         self.tests.validate(self.params.n_tests, self.dim)?;
         if self.tables.len() != self.params.n_ferns() {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "random ferns leaf tables",
                 got: self.tables.len(),
                 expected: self.params.n_ferns(),
-            });
+            }
+            .into());
         }
         for (l, t) in self.tables.iter().enumerate() {
             t.validate(l, self.fern_tests(l).len(), self.n_classes)?;
@@ -322,11 +325,12 @@ impl Fit for RandomFerns {
         params.validate()?;
         params.check_dim(data.dim())?;
         if data.len() > u32::MAX as usize {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "random ferns training rows",
                 got: data.len(),
                 expected: u32::MAX as usize,
-            });
+            }
+            .into());
         }
         let pools = Pools::new(data);
         let seeds = item_seeds(seed, params.n_tests);

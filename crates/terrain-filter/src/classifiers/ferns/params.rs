@@ -276,10 +276,11 @@ impl FernParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use terrain_math::CheckError;
 
     fn field(p: FernParams) -> &'static str {
         match p.validate().unwrap_err() {
-            ClassifierError::InvalidParam { field, .. } => field,
+            ClassifierError::Check(CheckError::InvalidParam { field, .. }) => field,
             e => panic!("{e}"),
         }
     }
@@ -366,10 +367,10 @@ mod tests {
         assert!(p.check_dim(4).is_ok());
         assert!(matches!(
             p.check_dim(3),
-            Err(ClassifierError::InvalidParam {
+            Err(ClassifierError::Check(CheckError::InvalidParam {
                 field: "features_per_test",
                 ..
-            })
+            }))
         ));
     }
 
@@ -381,7 +382,10 @@ mod tests {
         };
         assert!(matches!(
             p.check_dim(1),
-            Err(ClassifierError::InvalidParam { field: "test", .. })
+            Err(ClassifierError::Check(CheckError::InvalidParam {
+                field: "test",
+                ..
+            }))
         ));
         assert!(p.check_dim(2).is_ok());
     }

@@ -9,7 +9,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::error::ClassifierError;
+use terrain_math::CheckError;
+
+use crate::error::{ClassifierError, check_finite};
 
 /// One fitted test: its features, weights and bias.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,11 +49,12 @@ impl TestBank {
     pub(super) fn from_tests(tests: &[LinearTest]) -> Result<Self, ClassifierError> {
         let total: usize = tests.iter().map(|t| t.features.len()).sum();
         if total > u32::MAX as usize {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "random ferns test weights",
                 got: total,
                 expected: u32::MAX as usize,
-            });
+            }
+            .into());
         }
         let mut bank = TestBank {
             offsets: Vec::with_capacity(tests.len() + 1),
@@ -105,25 +108,28 @@ impl TestBank {
             detail,
         };
         if self.bias.len() != n_tests {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "random ferns tests",
                 got: self.bias.len(),
                 expected: n_tests,
-            });
+            }
+            .into());
         }
         if self.offsets.len() != n_tests + 1 {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "random ferns test offsets",
                 got: self.offsets.len(),
                 expected: n_tests + 1,
-            });
+            }
+            .into());
         }
         if self.weights.len() != self.features.len() {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "random ferns test weights",
                 got: self.weights.len(),
                 expected: self.features.len(),
-            });
+            }
+            .into());
         }
         if self.offsets.first() != Some(&0)
             || self.offsets.last().map(|&o| o as usize) != Some(self.features.len())
@@ -144,14 +150,8 @@ impl TestBank {
                 "test weight {i} uses feature {f}, the dimension is {dim}"
             )));
         }
-        for (what, v) in [
-            ("random ferns test weights", &self.weights),
-            ("random ferns test biases", &self.bias),
-        ] {
-            if let Some((index, &value)) = v.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(ClassifierError::NonFinite { what, index, value });
-            }
-        }
+        check_finite("random ferns test weights", &self.weights, 1)?;
+        check_finite("random ferns test biases", &self.bias, 1)?;
         Ok(())
     }
 }

@@ -50,6 +50,8 @@ use serde::{Deserialize, Serialize};
 use crate::classifier::{
     ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, check_shape,
 };
+use terrain_math::CheckError;
+
 use crate::error::ClassifierError;
 use flat::Flat;
 use tree::Tree;
@@ -165,11 +167,12 @@ impl RandomForest {
         self.params.validate()?;
         check_shape(self.dim, self.n_classes)?;
         if self.trees.len() != self.params.n_trees {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "random forest trees",
                 got: self.trees.len(),
                 expected: self.params.n_trees,
-            });
+            }
+            .into());
         }
         for (i, t) in self.trees.iter().enumerate() {
             t.validate(i, self.dim, self.n_classes)?;
@@ -177,11 +180,12 @@ impl RandomForest {
         // The per-window form indexes all nodes and leaves with u32.
         let nodes = self.n_nodes();
         if nodes > u32::MAX as usize {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "random forest nodes",
                 got: nodes,
                 expected: u32::MAX as usize,
-            });
+            }
+            .into());
         }
         Ok(())
     }
@@ -231,11 +235,12 @@ impl Fit for RandomForest {
         params.validate()?;
         // Row and node indices are u32 (a tree has at most 2n − 1 nodes).
         if data.len() >= 1 << 31 {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "random forest training rows",
                 got: data.len(),
                 expected: (1 << 31) - 1,
-            });
+            }
+            .into());
         }
         let m = data.dim().isqrt().max(1);
         let mut master = ChaCha8Rng::seed_from_u64(seed);

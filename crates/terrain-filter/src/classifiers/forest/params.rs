@@ -101,6 +101,7 @@ impl ForestParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use terrain_math::CheckError;
 
     #[test]
     fn defaults_are_the_thesis_choices_and_valid() {
@@ -127,10 +128,10 @@ mod tests {
             assert!(
                 matches!(
                     e,
-                    ClassifierError::InvalidParam {
+                    ClassifierError::Check(CheckError::InvalidParam {
                         field: "n_trees",
                         ..
-                    }
+                    })
                 ),
                 "{e}"
             );

@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use super::params::{ForestParams, LeafCounts, TreeSample};
 use crate::classifier::TrainingSet;
 use crate::error::ClassifierError;
+use terrain_math::CheckError;
 
 /// `Node::feature` of a leaf.
 const LEAF: u32 = u32::MAX;
@@ -190,11 +191,12 @@ impl Tree {
             }
         }
         if self.counts.len() != leaves * k {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "random forest leaf counts",
                 got: self.counts.len(),
                 expected: leaves * k,
-            });
+            }
+            .into());
         }
         if let Some(j) = self
             .counts

@@ -12,6 +12,8 @@
 use terrain_dsp::log_space;
 
 use super::params::Coupling;
+use terrain_math::CheckError;
+
 use crate::error::{ClassifierError, check_len};
 
 /// Scratch values [`couple`] needs for `k` classes.
@@ -31,31 +33,35 @@ pub fn couple(
     p: &mut [f64],
 ) -> Result<(), ClassifierError> {
     if k < 2 {
-        return Err(ClassifierError::Length {
+        return Err(CheckError::Length {
             what: "coupled classes",
             got: k,
             expected: 2,
-        });
+        }
+        .into());
     }
     check_len("pairwise probabilities", r.len(), k * k)?;
     check_len("coupled posterior", p.len(), k)?;
     if scratch.len() < coupling_scratch_len(k) {
-        return Err(ClassifierError::Length {
+        return Err(CheckError::Length {
             what: "coupling scratch",
             got: scratch.len(),
             expected: coupling_scratch_len(k),
-        });
+        }
+        .into());
     }
     if let Some((i, v)) = r
         .iter()
         .enumerate()
         .find(|&(i, v)| i / k != i % k && !v.is_finite())
     {
-        return Err(ClassifierError::NonFinite {
+        return Err(CheckError::NonFinite {
             what: "pairwise probabilities",
             index: i,
+            width: 1,
             value: *v,
-        });
+        }
+        .into());
     }
     let solved = match method {
         Coupling::Exact => exact(r, k, scratch, p),
@@ -255,7 +261,10 @@ mod tests {
         r[1] = f64::NAN;
         assert!(matches!(
             couple(Coupling::Exact, &r, 3, &mut scratch, &mut p),
-            Err(ClassifierError::NonFinite { index: 1, .. })
+            Err(ClassifierError::Check(CheckError::NonFinite {
+                index: 1,
+                ..
+            }))
         ));
     }
 }

@@ -55,6 +55,7 @@ pub use platt::{PlattReport, PlattSigmoid};
 mod tests {
     use super::*;
     use crate::{ClassifierError, Fit, PosteriorClassifier, TrainingSet};
+    use terrain_math::CheckError;
 
     /// Three overlapping 2-D classes, four runs per class, rows in run order.
     fn blobs(per_run: usize) -> (Vec<f64>, Vec<u32>, Vec<u32>) {
@@ -147,7 +148,10 @@ mod tests {
         };
         assert!(matches!(
             Svm::fit(&data, &bad, 0),
-            Err(ClassifierError::InvalidParam { field: "c", .. })
+            Err(ClassifierError::Check(CheckError::InvalidParam {
+                field: "c",
+                ..
+            }))
         ));
     }
 
@@ -158,11 +162,17 @@ mod tests {
         let mut out = [0.0; 3];
         assert!(matches!(
             svm.posterior(&[0.0, f64::NAN], &mut scratch, &mut out),
-            Err(ClassifierError::NonFinite { index: 1, .. })
+            Err(ClassifierError::Check(CheckError::NonFinite {
+                index: 1,
+                ..
+            }))
         ));
         assert!(matches!(
             svm.posterior(&[f64::INFINITY, 0.0], &mut scratch, &mut out),
-            Err(ClassifierError::NonFinite { index: 0, .. })
+            Err(ClassifierError::Check(CheckError::NonFinite {
+                index: 0,
+                ..
+            }))
         ));
         assert!(svm.posterior(&[0.0], &mut scratch, &mut out).is_err());
         assert!(

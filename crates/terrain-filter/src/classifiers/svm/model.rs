@@ -12,7 +12,9 @@ use super::platt::{PlattReport, PlattSigmoid};
 use crate::classifier::{
     ClassifierResult, PosteriorClassifier, check_input, check_row, check_shape,
 };
-use crate::error::{ClassifierError, check_len, invalid};
+use terrain_math::CheckError;
+
+use crate::error::{ClassifierError, check_finite, check_len, invalid};
 
 /// LIBSVM's `min_prob`: pairwise probabilities are clamped to [1e-7, 1 − 1e-7].
 pub const MIN_PAIRWISE_PROB: f64 = 1e-7;
@@ -143,17 +145,6 @@ pub(crate) struct SvmParts {
     pub report: SvmFitReport,
 }
 
-fn check_finite(what: &'static str, v: &[f64]) -> Result<(), ClassifierError> {
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(ClassifierError::NonFinite {
-            what,
-            index,
-            value: v[index],
-        }),
-        None => Ok(()),
-    }
-}
-
 impl Svm {
     /// Validates, then builds the prediction layout.
     pub(crate) fn from_parts(p: SvmParts) -> Result<Self, ClassifierError> {
@@ -191,11 +182,12 @@ impl Svm {
             || self.sv_start[k] != n_sv
             || self.sv_start.windows(2).any(|w| w[0] > w[1])
         {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "sv_start (class partition of the support vectors)",
                 got: self.sv_start[k],
                 expected: n_sv,
-            });
+            }
+            .into());
         }
         check_len(
             "support_vectors",
@@ -209,16 +201,18 @@ impl Svm {
         if !self.report.pairs.is_empty() {
             check_len("report pairs", self.report.pairs.len(), n_pairs)?;
         }
-        check_finite("support_vectors", &self.support_vectors)?;
-        check_finite("dual_coef", &self.dual_coef)?;
-        check_finite("rho", &self.rho)?;
+        check_finite("support_vectors", &self.support_vectors, self.dim)?;
+        check_finite("dual_coef", &self.dual_coef, n_sv)?;
+        check_finite("rho", &self.rho, 1)?;
         for (i, s) in self.sigmoids.iter().enumerate() {
             if !(s.a.is_finite() && s.b.is_finite()) {
-                return Err(ClassifierError::NonFinite {
+                return Err(CheckError::NonFinite {
                     what: "sigmoids",
                     index: i,
+                    width: 1,
                     value: if s.a.is_finite() { s.b } else { s.a },
-                });
+                }
+                .into());
             }
         }
         Ok(())

@@ -149,10 +149,11 @@ impl SvmParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use terrain_math::CheckError;
 
     fn field_of(p: &SvmParams) -> &'static str {
         match p.validate() {
-            Err(ClassifierError::InvalidParam { field, .. }) => field,
+            Err(ClassifierError::Check(CheckError::InvalidParam { field, .. })) => field,
             other => panic!("expected InvalidParam, got {other:?}"),
         }
     }

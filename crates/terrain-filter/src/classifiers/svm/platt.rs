@@ -8,7 +8,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{ClassifierError, check_len};
+use terrain_math::CheckError;
+
+use crate::error::{ClassifierError, check_finite, check_len};
 
 const MAX_ITER: usize = 100;
 const MIN_STEP: f64 = 1e-10;
@@ -86,19 +88,14 @@ impl PlattSigmoid {
     pub fn fit(dec: &[f64], positive: &[bool]) -> Result<(Self, PlattReport), ClassifierError> {
         check_len("Platt labels", positive.len(), dec.len())?;
         if dec.is_empty() {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "Platt decision values",
                 got: 0,
                 expected: 1,
-            });
+            }
+            .into());
         }
-        if let Some((i, v)) = dec.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(ClassifierError::NonFinite {
-                what: "Platt decision values",
-                index: i,
-                value: *v,
-            });
-        }
+        check_finite("Platt decision values", dec, 1)?;
         let n_pos = positive.iter().filter(|&&p| p).count() as f64;
         let n_neg = dec.len() as f64 - n_pos;
         let (hi, lo) = targets(positive);
@@ -228,7 +225,10 @@ mod tests {
         assert!(PlattSigmoid::fit(&[], &[]).is_err());
         assert!(matches!(
             PlattSigmoid::fit(&[0.0, f64::NAN], &[true, false]),
-            Err(ClassifierError::NonFinite { index: 1, .. })
+            Err(ClassifierError::Check(CheckError::NonFinite {
+                index: 1,
+                ..
+            }))
         ));
     }
 }
