@@ -195,6 +195,19 @@ pub fn check_shape(dim: usize, n_classes: usize) -> ClassifierResult<()> {
     Ok(())
 }
 
+/// Checks that every label of `y` is below `n_classes`; the error names the
+/// first row that is not.
+pub(crate) fn check_labels(y: &[u32], n_classes: usize) -> ClassifierResult<()> {
+    match y.iter().position(|&l| l as usize >= n_classes) {
+        Some(row) => Err(ClassifierError::BadLabel {
+            row,
+            label: y[row],
+            n_classes,
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Checks a row handed to [`PosteriorClassifier::posterior`]: the row as in
 /// [`check_row`], and `out` of length k.
 pub fn check_input(
@@ -250,6 +263,20 @@ pub fn posterior_from_log_scores(out: &mut [f64], what: &'static str) -> Classif
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn labels_are_checked_against_the_class_count() {
+        assert!(check_labels(&[0, 2, 1], 3).is_ok());
+        assert!(check_labels(&[], 2).is_ok());
+        assert_eq!(
+            check_labels(&[0, 1, 3, 5], 3),
+            Err(ClassifierError::BadLabel {
+                row: 2,
+                label: 3,
+                n_classes: 3
+            })
+        );
+    }
 
     #[test]
     fn training_sets_are_validated() {

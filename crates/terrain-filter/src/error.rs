@@ -68,4 +68,4 @@ pub(crate) fn invalid(
 
 /// The shared length and finiteness checks; `?` turns their [`CheckError`]
 /// into a [`ClassifierError`].
-pub(crate) use terrain_math::check::{check_finite, check_len};
+pub(crate) use terrain_math::check::{check_at_most, check_finite, check_len};

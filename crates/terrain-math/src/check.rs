@@ -104,6 +104,21 @@ pub fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), 
     }
 }
 
+/// Checks that `what` holds at most `max` items (rows, nodes, weights that
+/// are indexed by a `u32`); the error is a [`CheckError::Length`] with `max`
+/// as the expected length.
+pub fn check_at_most(what: &'static str, got: usize, max: usize) -> Result<(), CheckError> {
+    if got <= max {
+        Ok(())
+    } else {
+        Err(CheckError::Length {
+            what,
+            got,
+            expected: max,
+        })
+    }
+}
+
 /// Checks that every value of `v` is finite; the error names the first one
 /// that is not, with `width` its row width (1 for a vector).
 pub fn check_finite(what: &'static str, v: &[f64], width: usize) -> Result<(), CheckError> {
@@ -215,6 +230,15 @@ mod tests {
             })
         ));
         assert!(check_len("x", 2, 2).is_ok());
+        assert!(check_at_most("rows", 7, 7).is_ok());
+        assert_eq!(
+            check_at_most("rows", 8, 7),
+            Err(CheckError::Length {
+                what: "rows",
+                got: 8,
+                expected: 7
+            })
+        );
     }
 
     #[test]

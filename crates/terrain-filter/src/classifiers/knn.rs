@@ -13,12 +13,11 @@ use terrain_math::ExactKnn;
 
 pub use terrain_math::knn::{KD_TREE_MAX_DIM, KnnSearch};
 
-use terrain_math::CheckError;
-
 use crate::classifier::{
-    ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, check_row, check_shape,
+    ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, check_labels, check_row,
+    check_shape,
 };
-use crate::error::{ClassifierError, check_finite, check_len, invalid};
+use crate::error::{ClassifierError, check_at_most, check_finite, check_len, invalid};
 
 /// Hyper-parameters of the k-NN classifier.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -89,18 +88,7 @@ impl KnnModel {
         check_shape(self.dim, self.n_classes)?;
         check_len("training features", self.x.len(), self.y.len() * self.dim)?;
         check_finite("training features", &self.x, self.dim)?;
-        if let Some((row, &label)) = self
-            .y
-            .iter()
-            .enumerate()
-            .find(|(_, l)| **l as usize >= self.n_classes)
-        {
-            return Err(ClassifierError::BadLabel {
-                row,
-                label,
-                n_classes: self.n_classes,
-            });
-        }
+        check_labels(&self.y, self.n_classes)?;
         if self.params.k > self.y.len() {
             return Err(invalid(
                 "k",
@@ -108,14 +96,7 @@ impl KnnModel {
                 "must not exceed the number of training rows",
             ));
         }
-        if self.y.len() > u32::MAX as usize {
-            return Err(CheckError::Length {
-                what: "training rows",
-                got: self.y.len(),
-                expected: u32::MAX as usize,
-            }
-            .into());
-        }
+        check_at_most("training rows", self.y.len(), u32::MAX as usize)?;
         Ok(())
     }
 }
@@ -279,6 +260,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
+    use terrain_math::CheckError;
 
     /// Brute force: sort all rows by (distance², index).
     fn naive(x: &[f64], d: usize, q: &[f64], k: usize) -> Vec<usize> {

@@ -45,8 +45,8 @@ use terrain_dsp::log_space::log_sum_exp;
 use terrain_math::{KMeans, KMeansInit, KMeansParams};
 
 use crate::classifier::{
-    ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, check_shape,
-    posterior_from_log_scores,
+    ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, check_labels,
+    check_shape, posterior_from_log_scores,
 };
 use terrain_math::CheckError;
 
@@ -491,17 +491,7 @@ impl MlpClassifier {
     ) -> Result<(f64, Vec<f64>), ClassifierError> {
         self.validate()?;
         check_len("feature matrix", x.len(), y.len() * self.dim)?;
-        if let Some((row, &label)) = y
-            .iter()
-            .enumerate()
-            .find(|(_, l)| **l as usize >= self.n_classes)
-        {
-            return Err(ClassifierError::BadLabel {
-                row,
-                label,
-                n_classes: self.n_classes,
-            });
-        }
+        check_labels(y, self.n_classes)?;
         Ok(self.shape().mean_loss_grad(&self.weights, x, y, true))
     }
 

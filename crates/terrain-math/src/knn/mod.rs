@@ -72,7 +72,7 @@ use serde::{Deserialize, Serialize};
 use self::best::Best;
 use self::kd_tree::{KD_LEAF_SIZE, Node, build_node};
 use self::principal_axes::{principal_axes, rotate};
-use crate::check::{CheckError, check_matrix, invalid};
+use crate::check::{CheckError, check_at_most, check_matrix, invalid};
 use crate::error::MathError;
 
 pub use self::oracle::brute_force;
@@ -151,14 +151,7 @@ impl ExactKnn {
     /// ([`MathError::Numerical`]).
     pub fn new(x: &[f64], d: usize, search: KnnSearch) -> Result<Self, MathError> {
         let n = check_matrix("training features", x, d)?;
-        if n > u32::MAX as usize {
-            return Err(CheckError::Length {
-                what: "training rows",
-                got: n,
-                expected: u32::MAX as usize,
-            }
-            .into());
-        }
+        check_at_most("training rows", n, u32::MAX as usize)?;
         let mut nodes = Vec::new();
         let (mut mean, mut axes, mut radius) = (Vec::new(), Vec::new(), 0.0);
         let mut rot = Vec::new();

@@ -64,7 +64,7 @@ use crate::classifier::{
 use crate::classifiers::vote::argmax_count;
 use terrain_math::CheckError;
 
-use crate::error::ClassifierError;
+use crate::error::{ClassifierError, check_at_most};
 use leaf_tables::{FernTable, build_lookup};
 use test_bank::{LinearTest, Subsample, TestBank, draw_features, draw_rows, item_seeds};
 
@@ -324,14 +324,7 @@ impl Fit for RandomFerns {
     fn fit(data: &TrainingSet<'_>, params: &FernParams, seed: u64) -> ClassifierResult<Self> {
         params.validate()?;
         params.check_dim(data.dim())?;
-        if data.len() > u32::MAX as usize {
-            return Err(CheckError::Length {
-                what: "random ferns training rows",
-                got: data.len(),
-                expected: u32::MAX as usize,
-            }
-            .into());
-        }
+        check_at_most("random ferns training rows", data.len(), u32::MAX as usize)?;
         let pools = Pools::new(data);
         let seeds = item_seeds(seed, params.n_tests);
         let tests: Vec<LinearTest> = seeds

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use terrain_math::CheckError;
 
-use crate::error::{ClassifierError, check_finite};
+use crate::error::{ClassifierError, check_at_most, check_finite};
 
 /// One fitted test: its features, weights and bias.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,14 +48,7 @@ impl TestBank {
     /// Packs fitted tests (at most `u32::MAX` weights in all).
     pub(super) fn from_tests(tests: &[LinearTest]) -> Result<Self, ClassifierError> {
         let total: usize = tests.iter().map(|t| t.features.len()).sum();
-        if total > u32::MAX as usize {
-            return Err(CheckError::Length {
-                what: "random ferns test weights",
-                got: total,
-                expected: u32::MAX as usize,
-            }
-            .into());
-        }
+        check_at_most("random ferns test weights", total, u32::MAX as usize)?;
         let mut bank = TestBank {
             offsets: Vec::with_capacity(tests.len() + 1),
             features: Vec::with_capacity(total),

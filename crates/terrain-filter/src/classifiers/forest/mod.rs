@@ -52,7 +52,7 @@ use crate::classifier::{
 };
 use terrain_math::CheckError;
 
-use crate::error::ClassifierError;
+use crate::error::{ClassifierError, check_at_most};
 use flat::Flat;
 use tree::Tree;
 
@@ -179,14 +179,7 @@ impl RandomForest {
         }
         // The per-window form indexes all nodes and leaves with u32.
         let nodes = self.n_nodes();
-        if nodes > u32::MAX as usize {
-            return Err(CheckError::Length {
-                what: "random forest nodes",
-                got: nodes,
-                expected: u32::MAX as usize,
-            }
-            .into());
-        }
+        check_at_most("random forest nodes", nodes, u32::MAX as usize)?;
         Ok(())
     }
 
@@ -234,14 +227,7 @@ impl Fit for RandomForest {
     fn fit(data: &TrainingSet<'_>, params: &ForestParams, seed: u64) -> ClassifierResult<Self> {
         params.validate()?;
         // Row and node indices are u32 (a tree has at most 2n − 1 nodes).
-        if data.len() >= 1 << 31 {
-            return Err(CheckError::Length {
-                what: "random forest training rows",
-                got: data.len(),
-                expected: (1 << 31) - 1,
-            }
-            .into());
-        }
+        check_at_most("random forest training rows", data.len(), (1 << 31) - 1)?;
         let m = data.dim().isqrt().max(1);
         let mut master = ChaCha8Rng::seed_from_u64(seed);
         let seeds: Vec<u64> = (0..params.n_trees).map(|_| master.random()).collect();
