@@ -33,6 +33,9 @@
 //! (which keeps the arrival order, faulty samples included) repeats them
 //! exactly. Nothing here allocates.
 
+use std::iter::Sum;
+use std::ops::AddAssign;
+
 use crate::channel::{Channel, ImuReading};
 use crate::error::{DspError, invalid};
 use crate::features::FeatureConfig;
@@ -223,6 +226,34 @@ impl SampleCounters {
     }
 }
 
+/// Field by field: the counters of several checkers (one per run) as one.
+impl AddAssign<&SampleCounters> for SampleCounters {
+    fn add_assign(&mut self, c: &SampleCounters) {
+        self.samples_in += c.samples_in;
+        self.accepted += c.accepted;
+        self.non_finite += c.non_finite;
+        self.time_backwards += c.time_backwards;
+        self.duplicate += c.duplicate;
+        self.gap += c.gap;
+        self.rate_drift += c.rate_drift;
+        self.invalid_flags += c.invalid_flags;
+        self.seq_lost += c.seq_lost;
+        self.seq_restarts += c.seq_restarts;
+        self.time_rebases += c.time_rebases;
+    }
+}
+
+/// The field-by-field total ([`AddAssign`]).
+impl<'a> Sum<&'a SampleCounters> for SampleCounters {
+    fn sum<I: Iterator<Item = &'a SampleCounters>>(iter: I) -> Self {
+        let mut total = SampleCounters::default();
+        for c in iter {
+            total += c;
+        }
+        total
+    }
+}
+
 /// What [`SampleChecker::check`] decided.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Verdict {
@@ -373,6 +404,59 @@ impl SampleChecker {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn counters_add_field_by_field() {
+        // Every field distinct, so that a field added into another shows.
+        let a = SampleCounters {
+            samples_in: 100,
+            accepted: 90,
+            non_finite: 1,
+            time_backwards: 2,
+            duplicate: 3,
+            gap: 4,
+            rate_drift: 5,
+            invalid_flags: 6,
+            seq_lost: 7,
+            seq_restarts: 8,
+            time_rebases: 9,
+        };
+        let b = SampleCounters {
+            samples_in: 1000,
+            accepted: 800,
+            non_finite: 10,
+            time_backwards: 20,
+            duplicate: 30,
+            gap: 40,
+            rate_drift: 50,
+            invalid_flags: 60,
+            seq_lost: 70,
+            seq_restarts: 80,
+            time_rebases: 90,
+        };
+        let want = SampleCounters {
+            samples_in: 1100,
+            accepted: 890,
+            non_finite: 11,
+            time_backwards: 22,
+            duplicate: 33,
+            gap: 44,
+            rate_drift: 55,
+            invalid_flags: 66,
+            seq_lost: 77,
+            seq_restarts: 88,
+            time_rebases: 99,
+        };
+        let mut t = a;
+        t += &b;
+        assert_eq!(t, want);
+        assert_eq!([a, b].iter().sum::<SampleCounters>(), want);
+        assert_eq!(want.rejected(), 210);
+        assert_eq!(
+            std::iter::empty::<&SampleCounters>().sum::<SampleCounters>(),
+            SampleCounters::default()
+        );
+    }
 
     const P: u64 = 10_000_000;
 

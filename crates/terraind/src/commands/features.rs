@@ -51,16 +51,7 @@ impl FeaturesJob {
 /// What the sample checks rejected over all recordings, if anything (for
 /// standard error; `--replay` reports the same counts).
 pub fn checks_note(set: &WindowSet) -> Option<String> {
-    let mut total = terrain_dsp::SampleCounters::default();
-    for c in &set.checks {
-        total.samples_in += c.samples_in;
-        total.accepted += c.accepted;
-        total.non_finite += c.non_finite;
-        total.duplicate += c.duplicate;
-        total.time_backwards += c.time_backwards;
-        total.invalid_flags += c.invalid_flags;
-        total.gap += c.gap;
-    }
+    let total: terrain_dsp::SampleCounters = set.checks.iter().sum();
     (total.rejected() > 0 || total.gap > 0).then(|| {
         format!(
             "sample checks: {} of {} samples rejected ({} non-finite, {} duplicate, {} time backwards, {} invalid flags), {} gaps",
