@@ -55,8 +55,8 @@ where
         .collect()
 }
 
-/// [`reruns`] for a fallible `rerun`: all results in rerun order, or an error of
-/// one failed rerun (if several fail, which one is reported is unspecified).
+/// [`reruns`] for a fallible `rerun`: all results in rerun order, or the error
+/// of the first failed rerun in rerun order (every rerun runs).
 ///
 /// # Errors
 ///
@@ -67,12 +67,7 @@ where
     E: Send,
     F: Fn(usize, u64) -> Result<T, E> + Sync + Send,
 {
-    let seeds = rerun_seeds(base_seed, n);
-    seeds
-        .into_par_iter()
-        .enumerate()
-        .map(|(i, seed)| rerun(i, seed))
-        .collect()
+    reruns(n, base_seed, rerun).into_iter().collect()
 }
 
 #[cfg(test)]
@@ -130,5 +125,9 @@ mod tests {
             }
         });
         assert_eq!(err.unwrap_err(), "rerun 3");
+        // Several failures: the first in rerun order, whatever the threads.
+        let err: Result<Vec<usize>, usize> =
+            try_reruns(64, 0, |i, _| if i % 7 == 5 { Err(i) } else { Ok(i) });
+        assert_eq!(err.unwrap_err(), 5);
     }
 }
