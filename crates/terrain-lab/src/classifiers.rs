@@ -13,7 +13,7 @@ use clap::Args;
 use terrain_cli::Progress;
 use terrain_cli::choices::{ClassifierItem, classifiers_of};
 use terrain_dsp::{Channel, FeatureConfig, FeatureKind};
-use terrain_eval::dataset::{Dataset, extract_windows, open};
+use terrain_eval::dataset::{Dataset, WindowSet, extract_windows, open};
 use terrain_eval::metrics::{ConfusionMatrix, average_tpr, per_class_tpr};
 use terrain_filter::PosteriorClassifier;
 use terrain_filter::model::{ClassifierKind, ClassifierParams};
@@ -83,6 +83,18 @@ pub fn configs() -> Vec<(String, FeatureConfig)> {
     v
 }
 
+/// The rows a classifier is trained on: the features of `set`, `labels`,
+/// the runs as groups.
+pub fn labelled_rows<'a>(set: &'a WindowSet, labels: &'a [u32]) -> LabelledRows<'a> {
+    LabelledRows {
+        x: &set.features,
+        d: set.dim(),
+        labels,
+        groups: &set.run,
+        n_classes: set.class_names.len(),
+    }
+}
+
 /// Leave-runs-out evaluation of one classifier on one window set.
 pub fn evaluate(
     data: &Dataset,
@@ -95,13 +107,7 @@ pub fn evaluate(
     let labels = set.labels()?;
     let k = set.class_names.len();
     let folds = grouped_k_fold(&set.run, &labels, &set.run, folds, seed)?;
-    let rows = LabelledRows {
-        x: &set.features,
-        d: set.dim(),
-        labels: &labels,
-        groups: &set.run,
-        n_classes: k,
-    };
+    let rows = labelled_rows(&set, &labels);
     let params = kind.default_params();
     let mut pred = vec![0u32; labels.len()];
     let (mut fit_s, mut predict_s, mut predicted, mut model_bytes) = (0.0, 0.0, 0usize, 0);

@@ -32,7 +32,8 @@ use terrain_eval::paths::{
 use crate::plots::{Axes, BLUE, RED, Series, line_chart};
 use crate::report::{create_parent, report_head, write_report};
 
-/// The options of every experiment on artificial BorealTC paths.
+/// The options every experiment on BorealTC paths shares (`clustering`,
+/// `selection`, `k`, `filter`).
 #[derive(Debug, Args)]
 pub struct PathArgs {
     /// A BorealTC folder (the full set: ../shared/data/borealtc).
@@ -50,6 +51,25 @@ pub struct PathArgs {
     /// The Markdown report (the SVG plot goes beside it).
     #[arg(long)]
     pub report: PathBuf,
+}
+
+/// The path of the experiments at one patch length (`selection`, `k`).
+#[derive(Debug, Args)]
+pub struct PatchArgs {
+    /// Patch length δ (windows).
+    #[arg(long, default_value_t = 16)]
+    pub patch_len: usize,
+    /// Keep only the first N windows of every path (whole patches), to bound
+    /// the cost; the report says so.
+    #[arg(long)]
+    pub max_path_windows: Option<usize>,
+}
+
+impl PatchArgs {
+    /// [`path_of`] with these options.
+    pub fn path_of(&self, pool: &WindowPool<'_>, seed: u64) -> Result<(Vec<usize>, Vec<u32>)> {
+        path_of(pool, self.patch_len, seed, self.max_path_windows)
+    }
 }
 
 /// Arguments of `terrain-lab clustering`.

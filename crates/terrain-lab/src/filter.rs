@@ -16,12 +16,12 @@
 //! threshold choice.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
+use terrain_cli::Progress;
 use terrain_cli::choices::{ClassifierItem, classifiers_of};
-use terrain_cli::{FeatureOpts, Progress};
 use terrain_dsp::FeatureConfig;
 use terrain_dsp::log_space::argmax;
 use terrain_eval::dataset::{Dataset, extract_windows, open};
@@ -36,38 +36,28 @@ use terrain_filter::bayes_filter::{
 };
 use terrain_filter::model::ClassifierKind;
 use terrain_filter::model_selection::grouped_k_fold;
-use terrain_filter::training::{LabelledRows, choose_filter};
+use terrain_filter::training::choose_filter;
 
+use crate::classifiers::labelled_rows;
+use crate::clustering::PathArgs;
 use crate::plots::{Axes, Series, class_timeline, line_chart};
 use crate::report::{create_parent, report_head, write_report};
 
 /// Arguments of `terrain-lab filter`.
 #[derive(Debug, Args)]
 pub struct FilterArgs {
-    /// A BorealTC folder (the full set for reports: ../shared/data/borealtc).
-    #[arg(long, short)]
-    pub input: PathBuf,
+    /// Input, reruns, seed, features and report.
+    #[command(flatten)]
+    pub common: PathArgs,
     /// Classifiers, comma-separated, or `all` for every kind.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "svm")]
     pub classifier: Vec<ClassifierItem>,
     /// Which evaluation paths.
     #[arg(long, value_enum, default_value_t = Paths::Artificial)]
     pub paths: Paths,
-    /// Random reruns per path setting.
-    #[arg(long, default_value_t = 50)]
-    pub reruns: usize,
     /// Folds of the leave-runs-out evaluation.
     #[arg(long, default_value_t = 5)]
     pub folds: usize,
-    /// Base seed.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Feature options.
-    #[command(flatten)]
-    pub feature: FeatureOpts,
-    /// The Markdown report to write (SVG plots go beside it).
-    #[arg(long)]
-    pub report: PathBuf,
 }
 
 /// The travel distances of Tables 4.3/4.4, as patch lengths in windows.
@@ -128,13 +118,7 @@ fn folds_for(
     let set = extract_windows(data, config)?;
     let labels = set.labels()?;
     let k = set.class_names.len();
-    let rows = LabelledRows {
-        x: &set.features,
-        d: set.dim(),
-        labels: &labels,
-        groups: &set.run,
-        n_classes: k,
-    };
+    let rows = labelled_rows(&set, &labels);
     let params = kind.default_params();
     let mut out = vec![];
     for f in grouped_k_fold(&set.run, &labels, &set.run, n_folds, seed)? {
@@ -203,13 +187,21 @@ fn run_path(
 /// Runs the experiment and writes its report with the plots beside it.
 pub fn run(a: &FilterArgs) -> Result<()> {
     let kinds = classifiers_of(&a.classifier)?;
-    let config = a.feature.config()?;
-    let data = open(std::slice::from_ref(&a.input))?;
-    create_parent(&a.report)?;
+    let config = a.common.feature.config()?;
+    let data = open(std::slice::from_ref(&a.common.input))?;
+    create_parent(&a.common.report)?;
     let md = experiment(
-        &data, &a.input, &config, &kinds, a.paths, a.reruns, a.folds, a.seed, &a.report,
+        &data,
+        &a.common.input,
+        &config,
+        &kinds,
+        a.paths,
+        a.common.reruns,
+        a.folds,
+        a.common.seed,
+        &a.common.report,
     )?;
-    write_report(&a.report, &md)
+    write_report(&a.common.report, &md)
 }
 
 /// Runs the experiment for each classifier, writes the plots beside

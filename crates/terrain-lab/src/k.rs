@@ -36,7 +36,7 @@ use terrain_eval::metrics::{
 };
 use terrain_eval::paths::{WindowPool, rerun_seeds};
 
-use crate::clustering::{PathArgs, gather_rows, path_of};
+use crate::clustering::{PatchArgs, PathArgs, gather_rows};
 use crate::plots::{Panel, score_panels};
 use crate::report::{
     create_parent, load_average, mean_sd, report_head, subsample_note, write_report,
@@ -48,13 +48,9 @@ pub struct KArgs {
     /// Input, reruns, seed, features and report.
     #[command(flatten)]
     pub paths: PathArgs,
-    /// Patch length δ (windows).
-    #[arg(long, default_value_t = 16)]
-    pub patch_len: usize,
-    /// Keep only the first N windows of every path (whole patches), to bound
-    /// the cost; the report says so.
-    #[arg(long)]
-    pub max_path_windows: Option<usize>,
+    /// Patch length and path cut.
+    #[command(flatten)]
+    pub patch: PatchArgs,
     /// The methods, comma-separated [default: all].
     #[arg(long, value_enum, value_delimiter = ',')]
     pub k_methods: Vec<KMethodArg>,
@@ -312,7 +308,7 @@ pub fn run(a: &KArgs) -> Result<()> {
         .iter()
         .enumerate()
         .map(|(r, &seed)| {
-            let (rows, truth) = path_of(&pool, a.patch_len, seed, a.max_path_windows)?;
+            let (rows, truth) = a.patch.path_of(&pool, seed)?;
             let (das, windows) = match &spectra {
                 Some(s) if r < consensus_reruns => (
                     gather_rows(&s.das, das_cols, &rows),
@@ -342,7 +338,7 @@ pub fn run(a: &KArgs) -> Result<()> {
     eprintln!(
         "terrain-lab k: k estimation on {} windows ({path_len} per path, δ = {}), {} jobs",
         set.len(),
-        a.patch_len,
+        a.patch.patch_len,
         jobs.len()
     );
     let setup = Setup {
@@ -454,7 +450,7 @@ fn report(
     md.push_str(&report_head(
         "Estimating the number of terrains on BorealTC paths (Tables 9.1–9.4)",
     ));
-    let subsample = subsample_note(path_len, a.max_path_windows);
+    let subsample = subsample_note(path_len, a.patch.max_path_windows);
     let _ = writeln!(
         md,
         "Features: {} of channels {} ({} columns), z-scored on each path. Paths: artificial, patches of \
@@ -473,7 +469,7 @@ fn report(
         config.features,
         config.channel_list(),
         config.dim(),
-        a.patch_len,
+        a.patch.patch_len,
         class_names.join(", "),
         a.k_max,
         a.paths.seed

@@ -33,7 +33,7 @@ use terrain_eval::dataset::{extract_windows, open};
 use terrain_eval::metrics::{adjusted_mutual_information, hungarian_tpr};
 use terrain_eval::paths::{WindowPool, rerun_seeds};
 
-use crate::clustering::{PathArgs, gather_rows, path_of};
+use crate::clustering::{PatchArgs, PathArgs, gather_rows};
 use crate::report::{load_average, mean_sd, report_head, subsample_note, write_report};
 
 /// Arguments of `terrain-lab selection`.
@@ -43,13 +43,9 @@ pub struct SelectionArgs {
     /// none) and report.
     #[command(flatten)]
     pub paths: PathArgs,
-    /// Patch length δ (windows).
-    #[arg(long, default_value_t = 16)]
-    pub patch_len: usize,
-    /// Keep only the first N windows of every path (whole patches), to bound
-    /// the cost; the report says so.
-    #[arg(long)]
-    pub max_path_windows: Option<usize>,
+    /// Patch length and path cut.
+    #[command(flatten)]
+    pub patch: PatchArgs,
     /// The methods, comma-separated (mi-backward-R for R in 1, 2, 4, 8, 56;
     /// j-sse, j-ll, j-mrf, j-cost, j-nip, j-mi; posterior-kl; le, ld, lb, pca,
     /// mi-binning, pca-mi, pca-mi-binning) [default: all].
@@ -341,7 +337,7 @@ pub fn run(a: &SelectionArgs) -> Result<()> {
     let paths: Vec<PathData> = seeds
         .iter()
         .map(|&seed| {
-            let (rows, truth) = path_of(&pool, a.patch_len, seed, a.max_path_windows)?;
+            let (rows, truth) = a.patch.path_of(&pool, seed)?;
             Ok(PathData {
                 das: gather_rows(&spectra.das, das_cols, &rows),
                 windows: gather_rows(&spectra.windows, win_cols, &rows),
@@ -364,7 +360,7 @@ pub fn run(a: &SelectionArgs) -> Result<()> {
         "terrain-lab selection: selection on {} windows ({} per path, δ = {}), {} jobs",
         set.len(),
         path_len,
-        a.patch_len,
+        a.patch.patch_len,
         jobs.len()
     );
     let done = std::sync::atomic::AtomicUsize::new(0);
@@ -393,7 +389,7 @@ pub fn run(a: &SelectionArgs) -> Result<()> {
     md.push_str(&report_head(
         "Feature selection to 6 features on BorealTC paths (Table 8.1)",
     ));
-    let subsample = subsample_note(path_len, a.max_path_windows);
+    let subsample = subsample_note(path_len, a.patch.max_path_windows);
     let _ = writeln!(
         md,
         "Candidates: the {das_cols} DAS bins of channel {} (window {}, hop {}, {} Hz; bin n ↔ n·fs/M). \
@@ -411,7 +407,7 @@ pub fn run(a: &SelectionArgs) -> Result<()> {
         base.window,
         base.hop,
         base.sample_rate_hz,
-        a.patch_len,
+        a.patch.patch_len,
         set.len(),
         set.class_names.join(", "),
         a.paths.seed
