@@ -215,18 +215,8 @@ fn features_and_train_cut_the_windows_replay_cuts() {
     // The clean runs give (n − 128)/100 + 1 windows each: 19 + 29 + 17.
     assert_eq!(labelled, batch.len() + 65);
     let trained = dir.join("two.json");
-    let o = terraind()
-        .args([
-            "train",
-            "--classifier",
-            "gmm",
-            "--no-filter-selection",
-            "--folds",
-            "2",
-            "--channels",
-            "az,ax",
-            "--input",
-        ])
+    let o = train_small("az,ax")
+        .args(["--folds", "2", "--input"])
         .args(&inputs)
         .arg("--out")
         .arg(&trained)

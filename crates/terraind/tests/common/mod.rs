@@ -25,18 +25,25 @@ pub fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// The small test model: GMM on the LB features of `channels`, no filter selection.
+/// `terraind train` of the small test model: GMM on the LB features of
+/// `channels`, no filter selection (input and output still to add).
+pub fn train_small(channels: &str) -> Command {
+    let mut c = terraind();
+    c.args([
+        "train",
+        "--classifier",
+        "gmm",
+        "--no-filter-selection",
+        "--channels",
+        channels,
+    ]);
+    c
+}
+
+/// The small test model of [`train_small`], trained on the mini data set.
 pub fn model(dir: &Path, channels: &str) -> PathBuf {
     let out = dir.join(format!("model-{}.json", channels.replace(',', "")));
-    let o = terraind()
-        .args([
-            "train",
-            "--classifier",
-            "gmm",
-            "--no-filter-selection",
-            "--channels",
-            channels,
-        ])
+    let o = train_small(channels)
         .arg("--input")
         .arg(mini())
         .arg("--out")
