@@ -5,6 +5,8 @@
 use std::path::Path;
 
 use anyhow::{Result, anyhow};
+use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// One line of a line chart.
@@ -49,6 +51,48 @@ pub struct Axes<'a> {
     pub x_span: &'a [f64],
 }
 
+/// The error of a plotters call on the plot at `path`, naming the file.
+fn plot_error(path: &Path) -> impl Fn(&dyn std::fmt::Display) -> anyhow::Error + '_ {
+    move |e| anyhow!("plot {}: {e}", path.display())
+}
+
+/// The chart of [`line_chart`] and [`class_timeline`]: f64 × f64 on an SVG file.
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Draws `pts` as a line of width 2 in colour `c`, with a legend entry `label`.
+fn labelled_line(
+    chart: &mut Chart<'_, '_>,
+    pts: Vec<(f64, f64)>,
+    c: RGBColor,
+    label: String,
+    err: &impl Fn(&dyn std::fmt::Display) -> anyhow::Error,
+) -> Result<()> {
+    chart
+        .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+        .map_err(|e| err(&e))?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+    Ok(())
+}
+
+/// Draws the legend at `position` and writes the file.
+fn legend_and_present<'a, 'b: 'a>(
+    chart: &mut Chart<'a, 'b>,
+    root: &DrawingArea<SVGBackend<'b>, Shift>,
+    position: SeriesLabelPosition,
+    err: &impl Fn(&dyn std::fmt::Display) -> anyhow::Error,
+) -> Result<()> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
 /// A line chart with markers.
 pub fn line_chart(path: &Path, title: &str, axes: &Axes<'_>, series: &[Series]) -> Result<()> {
     let Axes {
@@ -73,7 +117,7 @@ pub fn line_chart(path: &Path, title: &str, axes: &Axes<'_>, series: &[Series]) 
         (0.0, 1.0)
     };
     let root = SVGBackend::new(path, (760, 460)).into_drawing_area();
-    let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
+    let err = plot_error(path);
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 18))
@@ -98,24 +142,12 @@ pub fn line_chart(path: &Path, title: &str, axes: &Axes<'_>, series: &[Series]) 
     for (i, s) in series.iter().enumerate() {
         let c = s.colour.unwrap_or(COLOURS[i % COLOURS.len()]);
         let pts: Vec<(f64, f64)> = s.points.iter().map(|&(x, y)| (tx(x), y)).collect();
-        chart
-            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
-            .map_err(|e| err(&e))?
-            .label(s.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+        labelled_line(&mut chart, pts.clone(), c, s.label.clone(), &err)?;
         chart
             .draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))
             .map_err(|e| err(&e))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+    legend_and_present(&mut chart, &root, SeriesLabelPosition::LowerRight, &err)
 }
 
 /// Class over time as step lines: one series per row (true, single, filtered),
@@ -129,7 +161,7 @@ pub fn class_timeline(
     let n = rows.iter().map(|r| r.1.len()).max().unwrap_or(0);
     let k = class_names.len();
     let root = SVGBackend::new(path, (900, 160 + 90 * rows.len() as u32)).into_drawing_area();
-    let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
+    let err = plot_error(path);
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 18))
@@ -162,21 +194,9 @@ pub fn class_timeline(
             pts.push((t as f64, f64::from(cl) + off));
             pts.push((t as f64 + 1.0, f64::from(cl) + off));
         }
-        chart
-            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-            .map_err(|e| err(&e))?
-            .label(label.to_string())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+        labelled_line(&mut chart, pts, c, label.to_string(), &err)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+    legend_and_present(&mut chart, &root, SeriesLabelPosition::UpperRight, &err)
 }
 
 /// One panel of [`score_panels`]: a score against k.
@@ -198,7 +218,7 @@ pub fn score_panels(
     k_max: usize,
     panels: &[Panel],
 ) -> Result<()> {
-    let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
+    let err = plot_error(path);
     let cols = 2usize;
     let grid_rows = panels.len().max(1).div_ceil(cols);
     let root = SVGBackend::new(path, (900, 40 + 260 * grid_rows as u32)).into_drawing_area();
