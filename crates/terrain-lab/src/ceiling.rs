@@ -26,17 +26,13 @@ use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use rayon::prelude::*;
 use terrain_cli::{ChannelArg, channels_of};
-use terrain_cluster::{
-    GaussianMixture, GmmEm, GmmEmParams, Init, InitParams, InitialModel, MrfEm, MrfEmParams,
-    MrfLabels, NeighbourKernel, NeighbourSize, NeighbourSizeParams,
-};
+use terrain_cluster::{GaussianMixture, MrfEm, MrfEmParams, MrfLabels, NeighbourKernel};
 use terrain_dsp::log_space::argmax;
-use terrain_dsp::{DEFAULT_RIDGE, FeatureConfig, FeatureKind, ZScore};
+use terrain_dsp::{DEFAULT_RIDGE, FeatureConfig, FeatureKind};
 use terrain_eval::dataset::{extract_windows, open};
-use terrain_eval::metrics::{adjusted_mutual_information, hungarian_tpr};
-use terrain_eval::paths::{
-    ArtificialPathParams, Construction, WindowPool, artificial_path, rerun_seeds,
-};
+use terrain_eval::paths::{WindowPool, rerun_seeds};
+
+use crate::clustering::{PathFit, gather_rows, path_of, score};
 
 /// Arguments of `terrain-lab ceiling`.
 #[derive(Debug, Args)]
@@ -70,38 +66,15 @@ const ROWS: [&str; 12] = [
     "MRF-EM from the initial model (no GMM-EM first)",
 ];
 
-fn score(truth: &[u32], labels: &[u32]) -> Result<(f64, f64)> {
-    Ok((
-        hungarian_tpr(truth, labels)?.tpr(),
-        adjusted_mutual_information(truth, labels)?,
-    ))
-}
-
 fn one_path(x: &[f64], d: usize, truth: &[u32], k: usize, seed: u64) -> Result<Vec<(f64, f64)>> {
-    let z = ZScore::fit(x, d)?;
-    let mut x = x.to_vec();
-    z.transform(&mut x)?;
-    let seq = [truth.len()];
-    let start = InitialModel::fit(
-        &x,
-        d,
-        &seq,
-        &InitParams {
-            seed,
-            ..InitParams::new(k, Init::PcaMrf)
-        },
-    )?;
-    let gmm = GmmEm::fit(&x, d, &GmmEmParams::from_model(start.model.clone()))?;
-    let s = NeighbourSize::estimate(
-        &x,
-        d,
-        &seq,
-        &NeighbourSizeParams {
-            seed,
-            ..NeighbourSizeParams::new(k)
-        },
-    )?;
-    let mrf = MrfEm::fit(&x, d, &seq, &gmm.model, &MrfEmParams::new(s.size))?;
+    let PathFit {
+        x,
+        seq,
+        start,
+        gmm,
+        s,
+        mrf,
+    } = PathFit::new(x, d, truth.len(), k, seed)?;
     let oracle = GaussianMixture::from_labels(&x, d, truth, k, DEFAULT_RIDGE)?;
     let (post, _) = oracle.posteriors(&x, d)?;
     let oracle_labels: Vec<u32> = post
@@ -172,20 +145,9 @@ pub fn run(a: &CeilingArgs) -> Result<()> {
     let results: Vec<Result<Vec<(f64, f64)>>> = rerun_seeds(0, reruns)
         .par_iter()
         .map(|&seed| {
-            let path = artificial_path(
-                &pool,
-                &ArtificialPathParams {
-                    patch_len: delta,
-                    construction: Construction::Rounds,
-                    seed,
-                },
-            )?;
-            let x: Vec<f64> = path
-                .windows()
-                .iter()
-                .flat_map(|&w| set.row(w).iter().copied())
-                .collect();
-            one_path(&x, d, path.labels(), k, seed)
+            let (windows, truth) = path_of(&pool, delta, seed, None)?;
+            let x = gather_rows(&set.features, d, &windows);
+            one_path(&x, d, &truth, k, seed)
         })
         .collect();
     let (ok, failed): (Vec<_>, Vec<_>) = results.into_iter().partition(Result::is_ok);

@@ -100,11 +100,70 @@ struct Scores {
     inits: Vec<(f64, f64)>,
 }
 
-fn score(truth: &[u32], labels: &[u32]) -> Result<(f64, f64)> {
+/// The Hungarian-matched average per-class TPR and the AMI of `labels`
+/// against `truth`.
+pub fn score(truth: &[u32], labels: &[u32]) -> Result<(f64, f64)> {
     Ok((
         hungarian_tpr(truth, labels)?.tpr(),
         adjusted_mutual_information(truth, labels)?,
     ))
+}
+
+/// The report's pipeline on one path of `windows` windows (one sequence):
+/// the features z-scored on the path, the PCA-MRF initial model, GMM-EM from
+/// it, the estimated neighbour size S̄, and MRF-EM (S̄) from the converged GMM.
+pub struct PathFit {
+    /// The z-scored features.
+    pub x: Vec<f64>,
+    /// The sequence lengths: the whole path.
+    pub seq: [usize; 1],
+    /// The PCA-MRF initial model.
+    pub start: InitialModel,
+    /// GMM-EM from the initial model.
+    pub gmm: GmmEm,
+    /// The estimated neighbour size S̄.
+    pub s: NeighbourSize,
+    /// MRF-EM with S̄ from the GMM.
+    pub mrf: MrfEm,
+}
+
+impl PathFit {
+    /// Runs the pipeline on the row-major `windows × d` features `x` with k
+    /// clusters; `seed` seeds the initial model and the S̄ estimate.
+    pub fn new(x: &[f64], d: usize, windows: usize, k: usize, seed: u64) -> Result<Self> {
+        let z = ZScore::fit(x, d)?;
+        let mut x = x.to_vec();
+        z.transform(&mut x)?;
+        let seq = [windows];
+        let start = InitialModel::fit(
+            &x,
+            d,
+            &seq,
+            &InitParams {
+                seed,
+                ..InitParams::new(k, Init::PcaMrf)
+            },
+        )?;
+        let gmm = GmmEm::fit(&x, d, &GmmEmParams::from_model(start.model.clone()))?;
+        let s = NeighbourSize::estimate(
+            &x,
+            d,
+            &seq,
+            &NeighbourSizeParams {
+                seed,
+                ..NeighbourSizeParams::new(k)
+            },
+        )?;
+        let mrf = MrfEm::fit(&x, d, &seq, &gmm.model, &MrfEmParams::new(s.size))?;
+        Ok(PathFit {
+            x,
+            seq,
+            start,
+            gmm,
+            s,
+            mrf,
+        })
+    }
 }
 
 fn one_path(
@@ -115,30 +174,14 @@ fn one_path(
     seed: u64,
     with_inits: bool,
 ) -> Result<Scores> {
-    let z = ZScore::fit(x, d)?;
-    let mut x = x.to_vec();
-    z.transform(&mut x)?;
-    let seq = [truth.len()];
-    let start = InitialModel::fit(
-        &x,
-        d,
-        &seq,
-        &InitParams {
-            seed,
-            ..InitParams::new(k, Init::PcaMrf)
-        },
-    )?;
-    let gmm = GmmEm::fit(&x, d, &GmmEmParams::from_model(start.model))?;
-    let s = NeighbourSize::estimate(
-        &x,
-        d,
-        &seq,
-        &NeighbourSizeParams {
-            seed,
-            ..NeighbourSizeParams::new(k)
-        },
-    )?;
-    let mrf = MrfEm::fit(&x, d, &seq, &gmm.model, &MrfEmParams::new(s.size))?;
+    let PathFit {
+        x,
+        seq,
+        gmm,
+        s,
+        mrf,
+        ..
+    } = PathFit::new(x, d, truth.len(), k, seed)?;
     let mut out = Scores {
         gmm: score(truth, &gmm.labels)?,
         mrf_auto: score(truth, &mrf.labels)?,
