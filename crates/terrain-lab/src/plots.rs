@@ -59,6 +59,26 @@ fn plot_error(path: &Path) -> impl Fn(&dyn std::fmt::Display) -> anyhow::Error +
 /// The chart of [`line_chart`] and [`class_timeline`]: f64 × f64 on an SVG file.
 type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
+/// Fills `root` white and builds its chart: `title` on top, x labels below,
+/// y labels in a band `y_label_width` pixels wide, axes `x` × `y`.
+fn titled_chart<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    title: &str,
+    y_label_width: u32,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    err: &impl Fn(&dyn std::fmt::Display) -> anyhow::Error,
+) -> Result<Chart<'a, 'b>> {
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(y_label_width)
+        .build_cartesian_2d(x, y)
+        .map_err(|e| err(&e))
+}
+
 /// Draws `pts` as a line of width 2 in colour `c`, with a legend entry `label`.
 fn labelled_line(
     chart: &mut Chart<'_, '_>,
@@ -118,14 +138,7 @@ pub fn line_chart(path: &Path, title: &str, axes: &Axes<'_>, series: &[Series]) 
     };
     let root = SVGBackend::new(path, (760, 460)).into_drawing_area();
     let err = plot_error(path);
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 18))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(lo..hi, y_range.0..y_range.1)
-        .map_err(|e| err(&e))?;
+    let mut chart = titled_chart(&root, title, 55, lo..hi, y_range.0..y_range.1, &err)?;
     chart
         .configure_mesh()
         .x_desc(x_label)
@@ -162,14 +175,8 @@ pub fn class_timeline(
     let k = class_names.len();
     let root = SVGBackend::new(path, (900, 160 + 90 * rows.len() as u32)).into_drawing_area();
     let err = plot_error(path);
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 18))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(100)
-        .build_cartesian_2d(0f64..n as f64, -0.5f64..(k as f64 - 0.5))
-        .map_err(|e| err(&e))?;
+    let y_range = -0.5f64..(k as f64 - 0.5);
+    let mut chart = titled_chart(&root, title, 100, 0f64..n as f64, y_range, &err)?;
     let names = class_names.to_vec();
     chart
         .configure_mesh()
