@@ -76,4 +76,5 @@ pub use sample_checks::{
     DEFAULT_RESYNC_AFTER, Fault, RawSample, SampleChecker, SampleCounters, TIMESTAMP_LIMIT_NS,
     Verdict,
 };
+pub use terrain_math::CheckError;
 pub use zscore::ZScore;

@@ -32,7 +32,8 @@ use terrain_eval::paths::{
 use crate::plots::{Axes, BLUE, RED, Series, line_chart};
 use crate::report::{create_parent, report_head, write_report};
 
-/// The options of every experiment on artificial BorealTC paths.
+/// The options every experiment on BorealTC paths shares (`clustering`,
+/// `selection`, `k`, `filter`).
 #[derive(Debug, Args)]
 pub struct PathArgs {
     /// A BorealTC folder (the full set: ../shared/data/borealtc).
@@ -50,6 +51,25 @@ pub struct PathArgs {
     /// The Markdown report (the SVG plot goes beside it).
     #[arg(long)]
     pub report: PathBuf,
+}
+
+/// The path of the experiments at one patch length (`selection`, `k`).
+#[derive(Debug, Args)]
+pub struct PatchArgs {
+    /// Patch length δ (windows).
+    #[arg(long, default_value_t = 16)]
+    pub patch_len: usize,
+    /// Keep only the first N windows of every path (whole patches), to bound
+    /// the cost; the report says so.
+    #[arg(long)]
+    pub max_path_windows: Option<usize>,
+}
+
+impl PatchArgs {
+    /// [`path_of`] with these options.
+    pub fn path_of(&self, pool: &WindowPool<'_>, seed: u64) -> Result<(Vec<usize>, Vec<u32>)> {
+        path_of(pool, self.patch_len, seed, self.max_path_windows)
+    }
 }
 
 /// Arguments of `terrain-lab clustering`.
@@ -80,11 +100,70 @@ struct Scores {
     inits: Vec<(f64, f64)>,
 }
 
-fn score(truth: &[u32], labels: &[u32]) -> Result<(f64, f64)> {
+/// The Hungarian-matched average per-class TPR and the AMI of `labels`
+/// against `truth`.
+pub fn score(truth: &[u32], labels: &[u32]) -> Result<(f64, f64)> {
     Ok((
         hungarian_tpr(truth, labels)?.tpr(),
         adjusted_mutual_information(truth, labels)?,
     ))
+}
+
+/// The report's pipeline on one path of `windows` windows (one sequence):
+/// the features z-scored on the path, the PCA-MRF initial model, GMM-EM from
+/// it, the estimated neighbour size S̄, and MRF-EM (S̄) from the converged GMM.
+pub struct PathFit {
+    /// The z-scored features.
+    pub x: Vec<f64>,
+    /// The sequence lengths: the whole path.
+    pub seq: [usize; 1],
+    /// The PCA-MRF initial model.
+    pub start: InitialModel,
+    /// GMM-EM from the initial model.
+    pub gmm: GmmEm,
+    /// The estimated neighbour size S̄.
+    pub s: NeighbourSize,
+    /// MRF-EM with S̄ from the GMM.
+    pub mrf: MrfEm,
+}
+
+impl PathFit {
+    /// Runs the pipeline on the row-major `windows × d` features `x` with k
+    /// clusters; `seed` seeds the initial model and the S̄ estimate.
+    pub fn new(x: &[f64], d: usize, windows: usize, k: usize, seed: u64) -> Result<Self> {
+        let z = ZScore::fit(x, d)?;
+        let mut x = x.to_vec();
+        z.transform(&mut x)?;
+        let seq = [windows];
+        let start = InitialModel::fit(
+            &x,
+            d,
+            &seq,
+            &InitParams {
+                seed,
+                ..InitParams::new(k, Init::PcaMrf)
+            },
+        )?;
+        let gmm = GmmEm::fit(&x, d, &GmmEmParams::from_model(start.model.clone()))?;
+        let s = NeighbourSize::estimate(
+            &x,
+            d,
+            &seq,
+            &NeighbourSizeParams {
+                seed,
+                ..NeighbourSizeParams::new(k)
+            },
+        )?;
+        let mrf = MrfEm::fit(&x, d, &seq, &gmm.model, &MrfEmParams::new(s.size))?;
+        Ok(PathFit {
+            x,
+            seq,
+            start,
+            gmm,
+            s,
+            mrf,
+        })
+    }
 }
 
 fn one_path(
@@ -95,30 +174,14 @@ fn one_path(
     seed: u64,
     with_inits: bool,
 ) -> Result<Scores> {
-    let z = ZScore::fit(x, d)?;
-    let mut x = x.to_vec();
-    z.transform(&mut x)?;
-    let seq = [truth.len()];
-    let start = InitialModel::fit(
-        &x,
-        d,
-        &seq,
-        &InitParams {
-            seed,
-            ..InitParams::new(k, Init::PcaMrf)
-        },
-    )?;
-    let gmm = GmmEm::fit(&x, d, &GmmEmParams::from_model(start.model))?;
-    let s = NeighbourSize::estimate(
-        &x,
-        d,
-        &seq,
-        &NeighbourSizeParams {
-            seed,
-            ..NeighbourSizeParams::new(k)
-        },
-    )?;
-    let mrf = MrfEm::fit(&x, d, &seq, &gmm.model, &MrfEmParams::new(s.size))?;
+    let PathFit {
+        x,
+        seq,
+        gmm,
+        s,
+        mrf,
+        ..
+    } = PathFit::new(x, d, truth.len(), k, seed)?;
     let mut out = Scores {
         gmm: score(truth, &gmm.labels)?,
         mrf_auto: score(truth, &mrf.labels)?,

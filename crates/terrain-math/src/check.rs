@@ -34,7 +34,7 @@ pub enum CheckError {
         expected: usize,
     },
     /// A value that must be finite is NaN or ±∞.
-    #[error("{what} holds a non-finite value {value} at index {index} (row {}, column {})", index / width.max(&1), index % width.max(&1))]
+    #[error("{what} holds a non-finite value {value} at index {index}{}", row_column(*index, *width))]
     NonFinite {
         /// Which buffer.
         what: &'static str,
@@ -71,6 +71,17 @@ impl CheckError {
     }
 }
 
+/// The position of flat index `index` in rows of `width` values, for the
+/// message of [`CheckError::NonFinite`]: `" (row r, column c)"`, or nothing
+/// for a vector (width ≤ 1), where the index is the position.
+fn row_column(index: usize, width: usize) -> String {
+    if width > 1 {
+        format!(" (row {}, column {})", index / width, index % width)
+    } else {
+        String::new()
+    }
+}
+
 /// A [`CheckError::InvalidParam`]: `field` = `value` breaks `reason`.
 pub fn invalid(field: &'static str, value: impl ToString, reason: &'static str) -> CheckError {
     CheckError::InvalidParam {
@@ -89,6 +100,21 @@ pub fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), 
             what,
             got,
             expected,
+        })
+    }
+}
+
+/// Checks that `what` holds at most `max` items (rows, nodes, weights that
+/// are indexed by a `u32`); the error is a [`CheckError::Length`] with `max`
+/// as the expected length.
+pub fn check_at_most(what: &'static str, got: usize, max: usize) -> Result<(), CheckError> {
+    if got <= max {
+        Ok(())
+    } else {
+        Err(CheckError::Length {
+            what,
+            got,
+            expected: max,
         })
     }
 }
@@ -167,6 +193,9 @@ mod tests {
             "x holds a non-finite value NaN at index 3 (row 1, column 1)"
         );
         assert_eq!(e.position(), Some((1, 1)));
+        let e = check_finite("v", &[1.0, f64::INFINITY], 1).unwrap_err();
+        assert_eq!(e.to_string(), "v holds a non-finite value inf at index 1");
+        assert_eq!(e.position(), Some((1, 0)));
         let e = CheckError::TooFewRows {
             what: "PCA",
             got: 1,
@@ -201,6 +230,15 @@ mod tests {
             })
         ));
         assert!(check_len("x", 2, 2).is_ok());
+        assert!(check_at_most("rows", 7, 7).is_ok());
+        assert_eq!(
+            check_at_most("rows", 8, 7),
+            Err(CheckError::Length {
+                what: "rows",
+                got: 8,
+                expected: 7
+            })
+        );
     }
 
     #[test]

@@ -62,7 +62,9 @@ use crate::classifier::{
     ClassifierResult, Fit, PosteriorClassifier, TrainingSet, check_input, check_shape,
 };
 use crate::classifiers::vote::argmax_count;
-use crate::error::ClassifierError;
+use terrain_math::CheckError;
+
+use crate::error::{ClassifierError, check_at_most};
 use leaf_tables::{FernTable, build_lookup};
 use test_bank::{LinearTest, Subsample, TestBank, draw_features, draw_rows, item_seeds};
 
@@ -200,11 +202,12 @@ impl RandomFerns {
         self.params.check_dim(self.dim)?;
         self.tests.validate(self.params.n_tests, self.dim)?;
         if self.tables.len() != self.params.n_ferns() {
-            return Err(ClassifierError::Length {
+            return Err(CheckError::Length {
                 what: "random ferns leaf tables",
                 got: self.tables.len(),
                 expected: self.params.n_ferns(),
-            });
+            }
+            .into());
         }
         for (l, t) in self.tables.iter().enumerate() {
             t.validate(l, self.fern_tests(l).len(), self.n_classes)?;
@@ -321,13 +324,7 @@ impl Fit for RandomFerns {
     fn fit(data: &TrainingSet<'_>, params: &FernParams, seed: u64) -> ClassifierResult<Self> {
         params.validate()?;
         params.check_dim(data.dim())?;
-        if data.len() > u32::MAX as usize {
-            return Err(ClassifierError::Length {
-                what: "random ferns training rows",
-                got: data.len(),
-                expected: u32::MAX as usize,
-            });
-        }
+        check_at_most("random ferns training rows", data.len(), u32::MAX as usize)?;
         let pools = Pools::new(data);
         let seeds = item_seeds(seed, params.n_tests);
         let tests: Vec<LinearTest> = seeds
