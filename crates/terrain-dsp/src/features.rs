@@ -592,7 +592,9 @@ mod tests {
     #[test]
     fn limits_are_enforced() {
         let field_of = |c: &FeatureConfig| match c.validate() {
-            Err(DspError::InvalidParam { field, .. }) => Some(field),
+            Err(DspError::Check(terrain_math::CheckError::InvalidParam { field, .. })) => {
+                Some(field)
+            }
             _ => None,
         };
         // Issue #15: `--features le:64 --window 1000000000000` aborted

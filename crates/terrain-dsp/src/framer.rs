@@ -555,14 +555,20 @@ mod tests {
                 window,
                 ..FramerParams::default()
             }) {
-                Err(DspError::InvalidParam { field, value, .. }) => {
+                Err(DspError::Check(terrain_math::CheckError::InvalidParam {
+                    field,
+                    value,
+                    ..
+                })) => {
                     assert_eq!((field, value), ("window", window.to_string()));
                 }
                 other => panic!("window {window} gave {other:?}"),
             }
         }
         let field_of = |p: FramerParams| match p.validate() {
-            Err(DspError::InvalidParam { field, .. }) => Some(field),
+            Err(DspError::Check(terrain_math::CheckError::InvalidParam { field, .. })) => {
+                Some(field)
+            }
             _ => None,
         };
         let with = |window, hop, sample_rate_hz| FramerParams {

@@ -245,17 +245,33 @@ impl SampleCounters {
 /// Field by field: the counters of several checkers (one per run) as one.
 impl AddAssign<&SampleCounters> for SampleCounters {
     fn add_assign(&mut self, c: &SampleCounters) {
-        self.samples_in += c.samples_in;
-        self.accepted += c.accepted;
-        self.non_finite += c.non_finite;
-        self.time_backwards += c.time_backwards;
-        self.duplicate += c.duplicate;
-        self.gap += c.gap;
-        self.rate_drift += c.rate_drift;
-        self.invalid_flags += c.invalid_flags;
-        self.seq_lost += c.seq_lost;
-        self.seq_restarts += c.seq_restarts;
-        self.time_rebases += c.time_rebases;
+        // Destructured without `..`: a new counter must be added here too.
+        let SampleCounters {
+            samples_in,
+            accepted,
+            non_finite,
+            time_backwards,
+            time_out_of_range,
+            duplicate,
+            gap,
+            rate_drift,
+            invalid_flags,
+            seq_lost,
+            seq_restarts,
+            time_rebases,
+        } = *c;
+        self.samples_in += samples_in;
+        self.accepted += accepted;
+        self.non_finite += non_finite;
+        self.time_backwards += time_backwards;
+        self.time_out_of_range += time_out_of_range;
+        self.duplicate += duplicate;
+        self.gap += gap;
+        self.rate_drift += rate_drift;
+        self.invalid_flags += invalid_flags;
+        self.seq_lost += seq_lost;
+        self.seq_restarts += seq_restarts;
+        self.time_rebases += time_rebases;
     }
 }
 
@@ -433,6 +449,7 @@ mod tests {
             accepted: 90,
             non_finite: 1,
             time_backwards: 2,
+            time_out_of_range: 12,
             duplicate: 3,
             gap: 4,
             rate_drift: 5,
@@ -446,6 +463,7 @@ mod tests {
             accepted: 800,
             non_finite: 10,
             time_backwards: 20,
+            time_out_of_range: 120,
             duplicate: 30,
             gap: 40,
             rate_drift: 50,
@@ -459,6 +477,7 @@ mod tests {
             accepted: 890,
             non_finite: 11,
             time_backwards: 22,
+            time_out_of_range: 132,
             duplicate: 33,
             gap: 44,
             rate_drift: 55,
