@@ -15,5 +15,6 @@
 //! alphabetically (BorealTC: ASPHALT, FLOORING, ICE, SANDY_LOAM, SNOW).
 
 pub mod dataset;
+pub mod limits;
 pub mod metrics;
 pub mod paths;

@@ -189,3 +189,34 @@ fn broken_borealtc_folders_are_named() {
     let e = open(&[]).unwrap_err().to_string();
     assert!(e.contains("no input"), "{e}");
 }
+
+// Issue #15 row 6: `runs.csv` as an endless line (`/dev/zero`) or with a line
+// longer than the limit is an error naming it, not an abort on memory.
+#[cfg(unix)]
+#[test]
+fn an_endless_run_index_is_an_error() {
+    use terrain_eval::dataset::read_run_index;
+    use terrain_eval::limits::MAX_LINE_BYTES;
+    let dir = temp_dir("zero");
+    std::os::unix::fs::symlink("/dev/zero", dir.join("runs.csv")).unwrap();
+    let e = read_run_index(&dir).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            DataError::LineTooLong {
+                line: 1,
+                limit: MAX_LINE_BYTES,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    std::fs::remove_file(dir.join("runs.csv")).unwrap();
+    let long = format!(
+        "run_id,terrain,imu_file\nA/00,A,{}\n",
+        "a".repeat(MAX_LINE_BYTES)
+    );
+    std::fs::write(dir.join("runs.csv"), long).unwrap();
+    let e = read_run_index(&dir).unwrap_err().to_string();
+    assert!(e.contains("runs.csv:2") && e.contains("longer than"), "{e}");
+}

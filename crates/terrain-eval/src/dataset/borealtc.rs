@@ -7,9 +7,10 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use super::csv_imu::{FaultyRows, read_imu_csv_with};
+use super::csv_imu::{FaultyRows, csv_error, read_imu_csv_with};
 use super::error::DataError;
 use super::recording::{Dataset, Labels, Recording};
+use crate::limits::{LineLimit, MAX_HEADER_FIELDS, MAX_LINE_BYTES};
 
 /// One row of `runs.csv`.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -27,22 +28,23 @@ pub fn is_borealtc_dir(dir: &Path) -> bool {
     dir.is_dir() && dir.join("runs.csv").is_file()
 }
 
-/// Reads `runs.csv` of a BorealTC folder.
+/// Reads `runs.csv` of a BorealTC folder, with the limits of
+/// [`crate::limits`] on lines and header width.
 pub fn read_run_index(dir: &Path) -> Result<Vec<RunEntry>, DataError> {
     let path = dir.join("runs.csv");
-    let mut reader = csv::Reader::from_path(&path).map_err(|e| DataError::Csv {
+    let file = std::fs::File::open(&path).map_err(|error| DataError::Io {
         path: path.clone(),
-        line: 1,
-        message: e.to_string(),
+        error,
     })?;
-    let header = reader
-        .headers()
-        .map_err(|e| DataError::Csv {
-            path: path.clone(),
-            line: 1,
-            message: e.to_string(),
-        })?
-        .clone();
+    let mut reader = csv::Reader::from_reader(LineLimit::new(file, MAX_LINE_BYTES));
+    let header = reader.headers().map_err(|e| csv_error(&path, e))?.clone();
+    if header.len() > MAX_HEADER_FIELDS {
+        return Err(DataError::TooManyColumns {
+            path,
+            columns: header.len(),
+            limit: MAX_HEADER_FIELDS,
+        });
+    }
     let col = |name: &str| {
         header
             .iter()
@@ -56,11 +58,7 @@ pub fn read_run_index(dir: &Path) -> Result<Vec<RunEntry>, DataError> {
     let (c_run, c_terrain, c_imu) = (col("run_id")?, col("terrain")?, col("imu_file")?);
     let mut runs: Vec<RunEntry> = Vec::new();
     for record in reader.records() {
-        let record = record.map_err(|e| DataError::Csv {
-            path: path.clone(),
-            line: e.position().map_or(0, |p| p.line()),
-            message: e.to_string(),
-        })?;
+        let record = record.map_err(|e| csv_error(&path, e))?;
         let line = record.position().map_or(0, |p| p.line());
         let get = |i: usize, name: &str| -> Result<String, DataError> {
             let v = record.get(i).unwrap_or_default().trim();

@@ -14,12 +14,20 @@
 //! like a faulty sample of a live source: the sample checks in front of the
 //! framer (`terrain_dsp::SampleChecker`) reject and count it, the same way in
 //! each of them, so they all cut the same windows from the file.
+//!
+//! **Limits** ([`crate::limits`]): a line or record longer than
+//! [`MAX_LINE_BYTES`] or a header of more than [`MAX_HEADER_FIELDS`] columns
+//! is an error before it is held in memory, and so is a header that names one
+//! of the columns read here twice (e.g. `ax` at columns 2 and 5).
 
 use std::path::Path;
 
 use terrain_dsp::ImuReading;
 
 use super::error::DataError;
+use crate::limits::{
+    LineLimit, MAX_HEADER_FIELDS, MAX_LINE_BYTES, MAX_RECORD_BYTES, line_too_long,
+};
 
 const TIME_NAMES: [&str; 4] = ["time", "t", "t_s", "timestamp"];
 const LABEL_NAMES: [&str; 2] = ["terrain", "label"];
@@ -62,8 +70,40 @@ fn find(header: &[String], names: &[&str]) -> Option<usize> {
         .find_map(|n| header.iter().position(|h| h.eq_ignore_ascii_case(n)))
 }
 
+/// Every name this reader looks for; a header naming one twice is refused.
+fn is_read(name: &str) -> bool {
+    TIME_NAMES
+        .iter()
+        .chain(&LABEL_NAMES)
+        .chain(&["ax", "ay", "az", "gx", "gy", "gz", "wx", "wy", "wz"])
+        .any(|n| name.eq_ignore_ascii_case(n))
+}
+
 fn columns(path: &Path, header: &csv::StringRecord) -> Result<Columns, DataError> {
+    if header.len() > MAX_HEADER_FIELDS {
+        return Err(DataError::TooManyColumns {
+            path: path.to_path_buf(),
+            columns: header.len(),
+            limit: MAX_HEADER_FIELDS,
+        });
+    }
     let names: Vec<String> = header.iter().map(|h| h.trim().to_string()).collect();
+    for (second, name) in names.iter().enumerate() {
+        if !is_read(name) {
+            continue;
+        }
+        if let Some(first) = names[..second]
+            .iter()
+            .position(|n| n.eq_ignore_ascii_case(name))
+        {
+            return Err(DataError::DuplicateColumn {
+                path: path.to_path_buf(),
+                name: name.clone(),
+                first: first + 1,
+                second: second + 1,
+            });
+        }
+    }
     let missing = |wanted: &str| DataError::MissingColumn {
         path: path.to_path_buf(),
         wanted: wanted.to_string(),
@@ -91,6 +131,24 @@ fn columns(path: &Path, header: &csv::StringRecord) -> Result<Columns, DataError
     })
 }
 
+/// The error for a failure of the CSV layer over a [`LineLimit`] reader.
+pub(super) fn csv_error(path: &Path, e: csv::Error) -> DataError {
+    if let csv::ErrorKind::Io(io) = e.kind()
+        && let Some(long) = line_too_long(io)
+    {
+        return DataError::LineTooLong {
+            path: path.to_path_buf(),
+            line: long.line,
+            limit: long.limit,
+        };
+    }
+    DataError::Csv {
+        path: path.to_path_buf(),
+        line: e.position().map_or(1, |p| p.line()),
+        message: e.to_string(),
+    }
+}
+
 /// Reads one IMU CSV file; a faulty row is an error ([`FaultyRows::Refuse`]).
 pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
     read_imu_csv_with(path, FaultyRows::Refuse)
@@ -107,12 +165,8 @@ pub fn read_imu_csv_with(path: &Path, faulty: FaultyRows) -> Result<ImuCsv, Data
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(true)
         .buffer_capacity(1 << 20)
-        .from_reader(file);
-    let csv_err = |e: csv::Error| DataError::Csv {
-        path: path.to_path_buf(),
-        line: e.position().map_or(1, |p| p.line()),
-        message: e.to_string(),
-    };
+        .from_reader(LineLimit::new(file, MAX_LINE_BYTES));
+    let csv_err = |e: csv::Error| csv_error(path, e);
     let header = reader.headers().map_err(csv_err)?.clone();
     let cols = columns(path, &header)?;
 
@@ -122,6 +176,13 @@ pub fn read_imu_csv_with(path: &Path, faulty: FaultyRows) -> Result<ImuCsv, Data
     let mut previous: Option<(f64, u64)> = None;
     while reader.read_byte_record(&mut record).map_err(csv_err)? {
         let line = record.position().map_or(0, |p| p.line());
+        if record.as_slice().len() > MAX_RECORD_BYTES {
+            return Err(DataError::LineTooLong {
+                path: path.to_path_buf(),
+                line,
+                limit: MAX_RECORD_BYTES,
+            });
+        }
         let cell = |i: usize| -> Result<f64, DataError> {
             let raw = record.get(i).unwrap_or_default();
             let bad = |reason| DataError::BadValue {
@@ -314,5 +375,105 @@ mod tests {
         let missing = std::env::temp_dir().join("terrain-eval-no-such-file.csv");
         let e = read_imu_csv(&missing).unwrap_err().to_string();
         assert!(e.contains("terrain-eval-no-such-file.csv"), "{e}");
+    }
+
+    // Issue #15 row 6: an endless line without a newline (`/dev/zero` as
+    // input) is an error after MAX_LINE_BYTES, not an abort on memory.
+    #[cfg(unix)]
+    #[test]
+    fn an_endless_line_is_an_error() {
+        let e = read_imu_csv(Path::new("/dev/zero")).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                DataError::LineTooLong {
+                    line: 1,
+                    limit: MAX_LINE_BYTES,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        // A long data line names its own line.
+        let long = format!(
+            "time,ax,ay,az\n0,1,2,3\n0.01,{},2,3\n",
+            "1".repeat(MAX_LINE_BYTES)
+        );
+        let e = err("longline.csv", &long);
+        assert!(
+            e.contains("longline.csv:3") && e.contains("longer than"),
+            "{e}"
+        );
+    }
+
+    // Issue #15 row 5: a header of 52 M fields was collected into a
+    // Vec<String>; a header wider than MAX_HEADER_FIELDS is refused before,
+    // and one longer than a line too.
+    #[test]
+    fn a_wide_header_is_refused() {
+        let wide = format!("time,ax,ay,az{}\n0,1,2,3\n", ",x".repeat(MAX_HEADER_FIELDS));
+        let e = read_imu_csv(&temp_csv("wide.csv", &wide)).unwrap_err();
+        assert!(
+            matches!(e, DataError::TooManyColumns { columns, limit: MAX_HEADER_FIELDS, .. } if columns == MAX_HEADER_FIELDS + 4),
+            "{e}"
+        );
+        let huge = format!("time,ax,ay,az{}\n0,1,2,3\n", ",".repeat(MAX_LINE_BYTES));
+        let e = read_imu_csv(&temp_csv("huge.csv", &huge)).unwrap_err();
+        assert!(matches!(e, DataError::LineTooLong { line: 1, .. }), "{e}");
+        // At the limit it is read.
+        let at = format!(
+            "time,ax,ay,az{}\n0,1,2,3{}\n",
+            ",x".repeat(MAX_HEADER_FIELDS - 4),
+            ",".repeat(MAX_HEADER_FIELDS - 4)
+        );
+        assert_eq!(
+            read_imu_csv(&temp_csv("at.csv", &at))
+                .unwrap()
+                .samples
+                .len(),
+            1
+        );
+    }
+
+    // Issue #15 row 14b: duplicate header names were accepted, first wins.
+    #[test]
+    fn a_column_named_twice_is_refused_with_both_positions() {
+        let e = err("dupcol.csv", "time,ax,ay,az,AX\n0,1,2,3,4\n");
+        assert!(
+            e.contains("dupcol.csv") && e.contains("\"AX\"") && e.contains("positions 2 and 5"),
+            "{e}"
+        );
+        let e = err("duptime.csv", "time,ax,ay,az, time\n0,1,2,3,4\n");
+        assert!(e.contains("positions 1 and 5"), "{e}");
+        // Columns the reader does not read may repeat.
+        let c = read_imu_csv(&temp_csv(
+            "dupextra.csv",
+            "time,ax,ay,az,x,x,,\n0,1,2,3,4,5,,\n",
+        ))
+        .unwrap();
+        assert_eq!(c.samples[0].accel, [1.0, 2.0, 3.0]);
+    }
+
+    // Issue #15 row 10: a 100 MB cell was quoted whole on stderr; the
+    // message quotes MAX_QUOTED_CHARS characters and the length.
+    #[test]
+    fn a_long_bad_value_is_quoted_in_part() {
+        let cell = "y".repeat(200_000);
+        let e = err("bigcell.csv", &format!("time,ax,ay,az\n0,1,{cell},3\n"));
+        assert!(
+            e.len() < 300,
+            "{} bytes: {}",
+            e.len(),
+            &e[..300.min(e.len())]
+        );
+        assert!(
+            e.contains("bigcell.csv:2")
+                && e.contains("column ay")
+                && e.contains(&format!(
+                    "{:?}… (200000 bytes)",
+                    "y".repeat(crate::limits::MAX_QUOTED_CHARS)
+                )),
+            "{e}"
+        );
     }
 }

@@ -5,6 +5,8 @@ use std::path::PathBuf;
 
 use thiserror::Error;
 
+use crate::limits::Excerpt;
+
 /// Everything that can be wrong with an input file or folder.
 #[derive(Debug, Error)]
 #[non_exhaustive]
@@ -28,7 +30,7 @@ pub enum DataError {
         message: String,
     },
     /// A required column is absent from the header.
-    #[error("{}: no column {wanted} in header [{header}]", path.display())]
+    #[error("{}: no column {wanted} in header [{}]", path.display(), Excerpt::plain(header))]
     MissingColumn {
         /// The file.
         path: PathBuf,
@@ -38,7 +40,7 @@ pub enum DataError {
         header: String,
     },
     /// A cell does not hold a valid value.
-    #[error("{}:{line}: column {column}: value {value:?} {reason}", path.display())]
+    #[error("{}:{line}: column {column}: value {} {reason}", path.display(), Excerpt::quoted(value))]
     BadValue {
         /// The file.
         path: PathBuf,
@@ -50,6 +52,44 @@ pub enum DataError {
         value: String,
         /// What is wrong ("is not a number", "is not finite", …).
         reason: &'static str,
+    },
+    /// A line or record is longer than the readers accept
+    /// ([`crate::limits::MAX_LINE_BYTES`]).
+    #[error("{}:{line}: a line or record is longer than {limit} bytes", path.display())]
+    LineTooLong {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line where the long line starts.
+        line: u64,
+        /// The limit, bytes.
+        limit: usize,
+    },
+    /// The header has more columns than the readers accept
+    /// ([`crate::limits::MAX_HEADER_FIELDS`]).
+    #[error("{}: the header has {columns} columns, more than the {limit} accepted", path.display())]
+    TooManyColumns {
+        /// The file.
+        path: PathBuf,
+        /// Columns in the header.
+        columns: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// Two header columns have the same name (case-insensitively).
+    #[error(
+        "{}: column {} appears twice in the header, at positions {first} and {second}",
+        path.display(),
+        Excerpt::quoted(name)
+    )]
+    DuplicateColumn {
+        /// The file.
+        path: PathBuf,
+        /// The name as written in the second column.
+        name: String,
+        /// 1-based position of the first column with the name.
+        first: usize,
+        /// 1-based position of the second.
+        second: usize,
     },
     /// Time does not strictly increase.
     #[error(

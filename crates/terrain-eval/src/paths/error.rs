@@ -108,7 +108,11 @@ pub enum PathError {
         column: &'static str,
     },
     /// A numeric field is not a finite number.
-    #[error("{}, line {line}, column `{column}`: {value:?} is not a finite number", file.display())]
+    #[error(
+        "{}, line {line}, column `{column}`: {} is not a finite number",
+        file.display(),
+        crate::limits::Excerpt::quoted(value)
+    )]
     NotANumber {
         /// The file.
         file: PathBuf,

@@ -19,6 +19,7 @@ use std::io;
 use std::path::Path as FsPath;
 
 use super::{Dwell, PathError};
+use crate::limits::{LineLimit, MAX_HEADER_FIELDS, MAX_LINE_BYTES, line_too_long};
 
 /// Location of the mixed-run timeline inside a BorealTC folder.
 pub const BOREALTC_MIXED_TIMELINE: &str = "MIXED/pro_00.csv";
@@ -81,15 +82,27 @@ impl MixedTimeline {
     /// - [`PathError::NotANumber`] if a `time` is not a finite number;
     /// - [`PathError::TimeNotIncreasing`] if a `time` is not after the previous one;
     /// - [`PathError::Csv`] for malformed CSV (e.g. a row with a different number of
-    ///   fields than the header) and [`PathError::Io`] for read failures.
+    ///   fields than the header), a line longer than
+    ///   [`crate::limits::MAX_LINE_BYTES`] or a header of more than
+    ///   [`crate::limits::MAX_HEADER_FIELDS`] columns, and [`PathError::Io`] for
+    ///   read failures.
     pub fn from_reader<R: io::Read>(reader: R, file: &FsPath) -> Result<Self, PathError> {
         let mut csv = csv::ReaderBuilder::new()
             .has_headers(true)
             .trim(csv::Trim::All)
-            .from_reader(reader);
+            .from_reader(LineLimit::new(reader, MAX_LINE_BYTES));
         let csv_error = |err: csv::Error| -> PathError {
             let line = err.position().map_or(0, csv::Position::line);
             let message = err.to_string();
+            if let csv::ErrorKind::Io(source) = err.kind()
+                && let Some(long) = line_too_long(source)
+            {
+                return PathError::Csv {
+                    file: file.to_path_buf(),
+                    line: long.line,
+                    message: long.to_string(),
+                };
+            }
             match err.into_kind() {
                 csv::ErrorKind::Io(source) => PathError::Io {
                     file: file.to_path_buf(),
@@ -103,6 +116,16 @@ impl MixedTimeline {
             }
         };
         let headers = csv.headers().map_err(csv_error)?.clone();
+        if headers.len() > MAX_HEADER_FIELDS {
+            return Err(PathError::Csv {
+                file: file.to_path_buf(),
+                line: 1,
+                message: format!(
+                    "the header has {} columns, more than the {MAX_HEADER_FIELDS} accepted",
+                    headers.len()
+                ),
+            });
+        }
         let column = |name: &'static str| {
             headers
                 .iter()
@@ -430,5 +453,28 @@ mod tests {
             err.to_string().contains("terrain-eval-paths-missing"),
             "{err}"
         );
+    }
+
+    // Issue #15 row 6: an endless line (here `/dev/zero`) is an error after
+    // MAX_LINE_BYTES; a header wider than MAX_HEADER_FIELDS is refused.
+    #[test]
+    fn an_endless_line_and_a_wide_header_are_errors() {
+        let e = MixedTimeline::from_reader(std::io::repeat(0), FsPath::new("zero.csv"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("zero.csv, line 1") && e.contains("longer than"),
+            "{e}"
+        );
+        let wide = format!("time,terrain{}\n", ",x".repeat(MAX_HEADER_FIELDS));
+        let e = MixedTimeline::from_reader(wide.as_bytes(), FsPath::new("wide.csv"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("1026 columns"), "{e}");
+        let cell = "9".repeat(100_000) + "x";
+        let e = parse(&format!("{cell},0,0,0,0,SNOW\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.len() < 300 && e.contains("(100001 bytes)"), "{e}");
     }
 }
