@@ -10,6 +10,10 @@
 //! - [`metrics`]: average per-class TPR, Hungarian-matched TPR, RI, ARI, NMI and
 //!   AMI with geometric (sqrt) normalisation, purity-0.95 aggregation and Split
 //!   (ALGORITHMS.md §10).
+//! - [`limits`]: the bounds of the CSV readers (line length, header width,
+//!   how much of a bad value an error quotes).
+//! - [`output_file`]: output files that refuse to replace an existing file
+//!   unless asked, refuse to be an input, and appear only when complete.
 //!
 //! Class indices are `u32` indices into a class-name list that is sorted
 //! alphabetically (BorealTC: ASPHALT, FLOORING, ICE, SANDY_LOAM, SNOW).
@@ -17,4 +21,5 @@
 pub mod dataset;
 pub mod limits;
 pub mod metrics;
+pub mod output_file;
 pub mod paths;
