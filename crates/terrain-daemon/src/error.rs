@@ -7,6 +7,9 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
+    /// An output is refused (it exists, or is the input) or cannot be written.
+    #[error(transparent)]
+    Output(#[from] terrain_eval::output_file::OutputError),
     /// The configuration file cannot be read or parsed.
     #[error("{}: {detail}", path.display())]
     ConfigFile {

@@ -20,14 +20,14 @@
 //! Speed: as fast as possible unless [`ReplayJob::rate`] is set (1.0 = the
 //! recorded pace, by sample timestamps).
 
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime};
 
 use terrain_dsp::Channel;
 use terrain_eval::dataset::{FaultyRows, read_imu_csv_with};
+use terrain_eval::output_file::{OutputFile, Overwrite, check_output, rename_onto};
 use terrain_filter::model::Model;
 use terrain_log::{LogReader, LogWriter, ReadOptions, cdr::decode_imu, log_files};
 use terrain_msgs::{ImuSample, Status, TerrainEstimate};
@@ -96,6 +96,9 @@ pub struct ReplayJob {
     pub ingest: IngestConfig,
     /// Chunk compression of an MCAP output.
     pub compression: Compression,
+    /// Whether an existing output is replaced (`--force`); an output that is
+    /// the input is refused always.
+    pub overwrite: Overwrite,
 }
 
 impl ReplayJob {
@@ -110,6 +113,7 @@ impl ReplayJob {
             publish: None,
             ingest: IngestConfig::default(),
             compression: Compression::Zstd,
+            overwrite: Overwrite::Refuse,
         }
     }
 
@@ -281,7 +285,7 @@ impl ReplayReport {
 
 enum Sink {
     None,
-    Csv(BufWriter<File>, PathBuf),
+    Csv(OutputFile, PathBuf),
     Mcap(Box<McapSink>),
 }
 
@@ -337,13 +341,15 @@ pub fn run(job: &ReplayJob, stop: Option<&AtomicBool>) -> Result<ReplayReport, E
     let sink = match &job.output {
         ReplayOutput::None => Sink::None,
         ReplayOutput::Csv(path) => {
-            let file = File::create(path).map_err(io_err(path, "create"))?;
-            let mut w = BufWriter::with_capacity(1 << 20, file);
+            let mut w = OutputFile::create(path, job.overwrite, &[&job.input, &job.model])?;
             write_csv_header(&mut w, &class_names).map_err(io_err(path, "write"))?;
             Sink::Csv(w, path.clone())
         }
         ReplayOutput::Mcap(path) => Sink::Mcap(Box::new(McapSink {
-            writer: mcap_writer(path, job.compression)?,
+            writer: {
+                check_output(path, job.overwrite, &[&job.input, &job.model])?;
+                mcap_writer(path, job.compression)?
+            },
             ctx: RecordContext::new(class_names.clone(), model.features.column_names()),
             path: path.clone(),
         })),
@@ -609,8 +615,8 @@ impl Run<'_> {
     fn finish(mut self, started: Instant) -> Result<ReplayReport, Error> {
         match std::mem::replace(&mut self.sink, Sink::None) {
             Sink::None => {}
-            Sink::Csv(mut w, path) => {
-                w.flush().map_err(io_err(&path, "write"))?;
+            Sink::Csv(w, path) => {
+                w.commit()?;
                 self.report.outputs.push(path);
             }
             Sink::Mcap(m) => {
@@ -618,7 +624,7 @@ impl Run<'_> {
                 let files = writer.finish()?;
                 // One file (rotation is off): give it the requested name.
                 if let Some(first) = files.first() {
-                    std::fs::rename(first, &path).map_err(io_err(&path, "rename the log to"))?;
+                    rename_onto(first, &path, self.job.overwrite)?;
                     self.report.outputs.push(path);
                 }
             }

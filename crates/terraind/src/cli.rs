@@ -54,6 +54,10 @@ pub struct RunArgs {
     /// features and estimates).
     #[arg(long, value_name = "OUT", requires = "replay", help_heading = "Replay")]
     pub out: Option<PathBuf>,
+    /// Replace an existing --out file (an output that is an input is refused
+    /// always).
+    #[arg(long, requires = "out", help_heading = "Replay")]
+    pub force: bool,
     /// IMU topic of an MCAP input (default: the one sensor_msgs/msg/Imu topic).
     #[arg(
         long,
@@ -266,6 +270,10 @@ pub struct FeaturesArgs {
     /// Output CSV file, or `-` for standard output.
     #[arg(long, short)]
     pub out: PathBuf,
+    /// Replace an existing --out file (an output that is an input is refused
+    /// always).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Arguments of `terraind train`.
@@ -295,4 +303,8 @@ pub struct TrainArgs {
     /// Output model file (JSON).
     #[arg(long, short)]
     pub out: PathBuf,
+    /// Replace an existing --out file (an output that is an input is refused
+    /// always).
+    #[arg(long)]
+    pub force: bool,
 }

@@ -6,6 +6,7 @@ use std::io::Write;
 use anyhow::{Context, Result, bail};
 use terrain_daemon::config::{Config, ServiceNames};
 use terrain_daemon::replay::{PublishTarget, ReplayJob, ReplayOutput, ReplayReport};
+use terrain_eval::output_file::Overwrite;
 
 use crate::cli::{RecordChannel, RunArgs};
 
@@ -139,6 +140,7 @@ fn replay(
     job.rate = a.rate;
     job.ingest = cfg.ingest.clone();
     job.compression = cfg.record.compression;
+    job.overwrite = Overwrite::from_force(a.force);
     if a.publish {
         job.publish = Some(PublishTarget {
             names: cfg.services.clone(),

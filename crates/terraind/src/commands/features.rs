@@ -14,13 +14,13 @@
 //! is rejected and counted, see [`checks_note`]), so the rows are exactly the
 //! windows `terraind --replay FILE --out x.csv` estimates.
 
-use std::fs::File;
 use std::io::{self, BufWriter, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use terrain_dsp::FeatureConfig;
 use terrain_eval::dataset::{FaultyRows, WindowSet, extract_windows, open_with};
+use terrain_eval::output_file::{OutputFile, Overwrite, check_output};
 
 use crate::cli::FeaturesArgs;
 
@@ -33,17 +33,24 @@ pub struct FeaturesJob {
     pub config: FeatureConfig,
     /// Output path; `None` is standard output.
     pub out: Option<PathBuf>,
+    /// The `--feature-config` file, if any (an input too).
+    pub config_file: Option<PathBuf>,
+    /// Whether an existing output is replaced (`--force`).
+    pub overwrite: Overwrite,
 }
 
 impl FeaturesJob {
     /// Validates the arguments.
     pub fn from_args(a: FeaturesArgs) -> Result<Self> {
         let config = a.feature.config()?;
+        let config_file = a.feature.feature_config.clone();
         let out = (a.out.as_os_str() != "-").then_some(a.out);
         Ok(FeaturesJob {
             inputs: a.input,
             config,
             out,
+            config_file,
+            overwrite: Overwrite::from_force(a.force),
         })
     }
 }
@@ -77,6 +84,11 @@ pub fn checks_note(set: &WindowSet) -> Option<String> {
 
 /// Reads the input, computes the features and writes the CSV.
 pub fn run(job: &FeaturesJob) -> Result<()> {
+    // A refused output costs nothing: checked before the input is read.
+    let inputs = input_paths(&job.inputs, job.config_file.as_deref());
+    if let Some(path) = &job.out {
+        check_output(path, job.overwrite, &inputs)?;
+    }
     let data = open_with(&job.inputs, FaultyRows::Keep)?;
     let set = extract_windows(&data, &job.config)?;
     if let Some(note) = checks_note(&set) {
@@ -89,12 +101,21 @@ pub fn run(job: &FeaturesJob) -> Result<()> {
                 .context("writing to standard output")
         }
         Some(path) => {
-            let file =
-                File::create(path).with_context(|| format!("creating {}", path.display()))?;
-            write_csv(&set, &mut BufWriter::with_capacity(1 << 20, file))
-                .with_context(|| format!("writing {}", path.display()))
+            let mut inputs = inputs;
+            inputs.extend(data.recordings.iter().map(|r| r.path.clone()));
+            let mut file = OutputFile::create(path, job.overwrite, &inputs)?;
+            write_csv(&set, &mut file).with_context(|| format!("writing {}", path.display()))?;
+            Ok(file.commit()?)
         }
     }
+}
+
+/// The files and folders a command reads: `inputs` and the feature
+/// configuration file, if any (an output must be none of them).
+pub fn input_paths(inputs: &[PathBuf], config_file: Option<&Path>) -> Vec<PathBuf> {
+    let mut all = inputs.to_vec();
+    all.extend(config_file.map(Path::to_path_buf));
+    all
 }
 
 /// Writes a window set in the documented CSV layout.

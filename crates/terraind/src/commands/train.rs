@@ -2,18 +2,20 @@
 //! fit, written as a model file; prints the cross-validated TPR per class and
 //! the chosen hyper-parameters.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result, bail};
 use terrain_dsp::FeatureConfig;
 use terrain_eval::dataset::{Dataset, FaultyRows, extract_windows, open_with};
+use terrain_eval::output_file::{OutputFile, Overwrite, check_output};
 use terrain_filter::model::{
     ClassifierKind, CvSummary, InputFile, MODEL_FORMAT, MODEL_VERSION, Model, Provenance,
 };
 use terrain_filter::training::{TrainOptions, TrainOutcome, train};
 
-use super::features::checks_note;
+use super::features::{checks_note, input_paths};
 use crate::cli::TrainArgs;
 use terrain_cli::Progress;
 
@@ -28,6 +30,10 @@ pub struct TrainJob {
     pub options: TrainOptions,
     /// Output model file.
     pub out: PathBuf,
+    /// The `--feature-config` file, if any (an input too).
+    pub config_file: Option<PathBuf>,
+    /// Whether an existing output is replaced (`--force`).
+    pub overwrite: Overwrite,
 }
 
 impl TrainJob {
@@ -47,6 +53,8 @@ impl TrainJob {
             config: a.feature.config()?,
             options,
             out: a.out,
+            config_file: a.feature.feature_config,
+            overwrite: Overwrite::from_force(a.force),
         })
     }
 }
@@ -68,7 +76,11 @@ fn input_files(inputs: &[PathBuf], data: &Dataset) -> Result<Vec<InputFile>> {
 
 /// Trains and writes the model; returns it with the training outcome.
 pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
+    // Refused before the training, which takes minutes, rather than after.
+    let mut inputs = input_paths(&job.inputs, job.config_file.as_deref());
+    check_output(&job.out, job.overwrite, &inputs)?;
     let data = open_with(&job.inputs, FaultyRows::Keep)?;
+    inputs.extend(data.recordings.iter().map(|r| r.path.clone()));
     let set = extract_windows(&data, &job.config)?;
     let labelled = set.label.iter().filter(|l| l.is_some()).count();
     eprintln!(
@@ -117,9 +129,12 @@ pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
         filter: outcome.filter,
         provenance,
     };
-    model
-        .save(&job.out)
-        .with_context(|| format!("saving {}", job.out.display()))?;
+    let saving = || format!("saving {}", job.out.display());
+    model.validate(&job.out).with_context(saving)?;
+    let mut file = OutputFile::create(&job.out, job.overwrite, &inputs)?;
+    file.write_all(model.to_json().with_context(saving)?.as_bytes())
+        .with_context(saving)?;
+    file.commit()?;
     Ok((model, outcome))
 }
 
