@@ -91,6 +91,10 @@ struct ClusterArgs {
     /// and TPR/ARI/AMI when the inputs carry labels.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Replace existing --out and --report files (an output that is an input
+    /// is refused always).
+    #[arg(long)]
+    force: bool,
 }
 
 fn run_cluster(a: ClusterArgs) -> Result<()> {
@@ -101,6 +105,14 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
         bail!("--out is required (clusters.csv, clusters.mcap or -)");
     };
     let config = a.feature.config()?;
+    let outputs = output::Outputs::new(a.force, &a.input, a.feature.feature_config.as_deref());
+    outputs.check(&out)?;
+    if let Some(report) = &a.report {
+        if *report == out {
+            bail!("--report {}: the same file as --out", report.display());
+        }
+        outputs.check(report)?;
+    }
     let (model, init) = (a.model, a.init);
     let neighbours = match a.neighbours.as_str() {
         "auto" => cluster::Neighbours::Auto,
@@ -172,11 +184,10 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
         },
         &progress,
     )?;
-    let written = output::write_clusters(&set, &c, &out)?;
+    let written = output::write_clusters(&set, &c, &out, &outputs)?;
     let summary = output::summary(&set, &c, k_auto.as_ref())?;
     if let Some(report) = &a.report {
-        std::fs::write(report, serde_json::to_string_pretty(&summary)?)
-            .with_context(|| format!("writing {}", report.display()))?;
+        outputs.write(report, serde_json::to_string_pretty(&summary)?.as_bytes())?;
     }
     progress.finish();
     for f in &written {

@@ -1,7 +1,6 @@
 //! Outputs of terrain-cluster: the per-window CSV or MCAP `/terrain/cluster`
 //! channel, the JSON summary, and k estimation.
 
-use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
@@ -10,28 +9,78 @@ use serde::Serialize;
 use terrain_cluster::k_estimation::{KEstimate, KMethod, estimate_k as estimate};
 use terrain_eval::dataset::WindowSet;
 use terrain_eval::metrics::{adjusted_mutual_information, adjusted_rand_index, hungarian_tpr};
+use terrain_eval::output_file::{OutputFile, Overwrite, check_output, rename_onto};
 use terrain_log::{ClusterRecord, LogWriter, LogWriterParams};
 
 use crate::cluster::Clustering;
+
+/// How the outputs are written: whether an existing file is replaced
+/// (`--force`) and the files and folders read, which no output may be.
+#[derive(Debug, Clone)]
+pub struct Outputs {
+    /// `--force` or not.
+    pub overwrite: Overwrite,
+    /// `--input` and `--feature-config`.
+    pub inputs: Vec<PathBuf>,
+}
+
+impl Outputs {
+    /// `inputs` plus the feature file, replaced if `force`.
+    pub fn new(force: bool, inputs: &[PathBuf], feature_config: Option<&Path>) -> Self {
+        let mut all = inputs.to_vec();
+        all.extend(feature_config.map(Path::to_path_buf));
+        Self {
+            overwrite: Overwrite::from_force(force),
+            inputs: all,
+        }
+    }
+
+    /// Checks `path` (not `-`) before any work, so a refused output costs nothing.
+    pub fn check(&self, path: &Path) -> Result<()> {
+        if path.as_os_str() != "-" {
+            check_output(path, self.overwrite, &self.inputs)?;
+        }
+        Ok(())
+    }
+
+    /// Creates `path` through a temporary file ([`OutputFile`]).
+    pub fn create(&self, path: &Path) -> Result<OutputFile> {
+        Ok(OutputFile::create(path, self.overwrite, &self.inputs)?)
+    }
+
+    /// Writes `bytes` to `path` through a temporary file.
+    pub fn write(&self, path: &Path, bytes: &[u8]) -> Result<()> {
+        let mut f = self.create(path)?;
+        f.write_all(bytes)
+            .with_context(|| format!("writing {}", path.display()))?;
+        Ok(f.commit()?)
+    }
+}
 
 /// Writes one row per window, `window_start_ns,window_end_ns,[run_id,]cluster,q_0…`
 /// (run_id when there are several recordings; q for the models with a
 /// posterior, see [`Clustering::posteriors`]), to a CSV file or `-` (stdout);
 /// or, when the path ends in `.mcap`, the `/terrain/cluster` records of
 /// [`write_mcap`]. Returns the files written.
-pub fn write_clusters(set: &WindowSet, c: &Clustering, out: &Path) -> Result<Vec<PathBuf>> {
+pub fn write_clusters(
+    set: &WindowSet,
+    c: &Clustering,
+    out: &Path,
+    outputs: &Outputs,
+) -> Result<Vec<PathBuf>> {
     if out
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
     {
-        return write_mcap(set, c, out);
+        return write_mcap(set, c, out, outputs);
     }
     let k = c.sizes.len();
     let to_stdout = out.as_os_str() == "-";
-    let sink: Box<dyn Write> = if to_stdout {
+    let mut file = None;
+    let sink: Box<dyn Write + '_> = if to_stdout {
         Box::new(std::io::stdout().lock())
     } else {
-        Box::new(File::create(out).with_context(|| format!("creating {}", out.display()))?)
+        Box::new(file.insert(outputs.create(out)?))
     };
     let mut w = BufWriter::new(sink);
     let with_run = set.run_ids.len() > 1;
@@ -64,6 +113,10 @@ pub fn write_clusters(set: &WindowSet, c: &Clustering, out: &Path) -> Result<Vec
         w.flush()
     })();
     written.with_context(|| format!("writing {}", out.display()))?;
+    drop(w);
+    if let Some(f) = file {
+        f.commit()?;
+    }
     Ok(if to_stdout {
         Vec::new()
     } else {
@@ -91,7 +144,12 @@ fn file_part(run_id: &str) -> String {
 /// and every recording has its own clock (BorealTC runs all start at 0), so in
 /// one log-time ordered file the windows of different runs could not be told
 /// apart.
-pub fn write_mcap(set: &WindowSet, c: &Clustering, out: &Path) -> Result<Vec<PathBuf>> {
+pub fn write_mcap(
+    set: &WindowSet,
+    c: &Clustering,
+    out: &Path,
+    outputs: &Outputs,
+) -> Result<Vec<PathBuf>> {
     let dir = out
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -122,6 +180,9 @@ pub fn write_mcap(set: &WindowSet, c: &Clustering, out: &Path) -> Result<Vec<Pat
              that cannot be part of a file name",
             w[0].display()
         );
+    }
+    for target in &targets {
+        outputs.check(target)?;
     }
     let k = c.sizes.len();
     for (&r, target) in runs.iter().zip(&targets) {
@@ -158,8 +219,7 @@ pub fn write_mcap(set: &WindowSet, c: &Clustering, out: &Path) -> Result<Vec<Pat
                 files.len()
             );
         };
-        std::fs::rename(file, target)
-            .with_context(|| format!("moving {} to {}", file.display(), target.display()))?;
+        rename_onto(file, target, outputs.overwrite)?;
     }
     Ok(targets)
 }

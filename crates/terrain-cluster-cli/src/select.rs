@@ -15,7 +15,7 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 use terrain_cluster::feature_selection::{
@@ -27,6 +27,7 @@ use terrain_dsp::{FeatureConfig, FeatureKind};
 use terrain_cli::FeatureOpts;
 
 use crate::input;
+use crate::output::Outputs;
 
 /// Arguments of `terrain-cluster select`.
 #[derive(Debug, Args)]
@@ -61,6 +62,10 @@ pub struct SelectArgs {
     /// JSON report: the selection's steps and scores.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Replace existing --out and --report files (an output that is an input
+    /// is refused always).
+    #[arg(long)]
+    force: bool,
 }
 
 /// The selection methods.
@@ -160,6 +165,14 @@ pub fn run(a: SelectArgs) -> Result<()> {
             a.target
         );
     }
+    let outputs = Outputs::new(a.force, &a.input, a.feature.feature_config.as_deref());
+    outputs.check(&a.out)?;
+    if let Some(report) = &a.report {
+        if *report == a.out {
+            bail!("--report {}: the same file as --out", report.display());
+        }
+        outputs.check(report)?;
+    }
     let data = input::load(&a.input, a.topic.as_deref())?;
     let set = terrain_eval::dataset::extract_windows(&data, &base)?;
     let sequences: Vec<usize> = (0..set.run_ids.len() as u32)
@@ -245,7 +258,7 @@ pub fn run(a: SelectArgs) -> Result<()> {
     };
     let header = header_text(&a, &selected, set.len());
     let text = config.to_toml_string(&header)?;
-    std::fs::write(&a.out, text).with_context(|| format!("writing {}", a.out.display()))?;
+    outputs.write(&a.out, text.as_bytes())?;
     println!("{}", bands_text(&selected));
     eprintln!("terrain-cluster select: wrote {}", a.out.display());
     if let Some(path) = &a.report {
@@ -257,8 +270,7 @@ pub fn run(a: SelectArgs) -> Result<()> {
             selected: &selected,
             steps,
         };
-        std::fs::write(path, serde_json::to_string_pretty(&report)?)
-            .with_context(|| format!("writing {}", path.display()))?;
+        outputs.write(path, serde_json::to_string_pretty(&report)?.as_bytes())?;
     }
     Ok(())
 }
