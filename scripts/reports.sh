@@ -17,10 +17,10 @@ for r in "${reports[@]}"; do
     echo "== $r"
     case "$r" in
     classifiers) "${lab[@]}" classifiers --input "$data" --classifier all \
-        --report docs/results/classifiers.md ;;
+        --force --report docs/results/classifiers.md ;;
     filter) "${lab[@]}" filter --input "$data" --classifier gmm,mlp,forest,svm \
-        --channels all --features lb --reruns 50 --report docs/results/filter.md ;;
-    clustering) "${lab[@]}" clustering --input "$data" --reruns 50 --report docs/results/clustering.md ;;
+        --channels all --features lb --reruns 50 --force --report docs/results/filter.md ;;
+    clustering) "${lab[@]}" clustering --input "$data" --reruns 50 --force --report docs/results/clustering.md ;;
     ceiling)
         # The ceiling prints Markdown tables; clustering-ceiling.md holds them
         # with their discussion, so its numbers are checked, not overwritten.
@@ -28,10 +28,10 @@ for r in "${reports[@]}"; do
             "${lab[@]}" ceiling --input "$data" --channels "$ch" --reruns 50 --patch-len 16
         done ;;
     selection) "${lab[@]}" selection --input "$data" --reruns 12 --wrapper-reruns 3 \
-        --report docs/results/selection.md ;;
-    k) "${lab[@]}" k --input "$data" --reruns 50 --report docs/results/k.md ;;
+        --force --report docs/results/selection.md ;;
+    k) "${lab[@]}" k --input "$data" --reruns 50 --force --report docs/results/k.md ;;
     k-six) "${lab[@]}" k --input "$data" --channels all \
-        --k-methods bic,xmeans,gmeans,pgmeans --reruns 50 --report docs/results/k-six-channels.md ;;
+        --k-methods bic,xmeans,gmeans,pgmeans --reruns 50 --force --report docs/results/k-six-channels.md ;;
     *) echo "reports.sh: unknown report $r (classifiers filter clustering ceiling selection k k-six)" >&2; exit 2 ;;
     esac
 done

@@ -20,7 +20,7 @@ use terrain_filter::model::{ClassifierKind, ClassifierParams};
 use terrain_filter::model_selection::grouped_k_fold;
 use terrain_filter::training::LabelledRows;
 
-use crate::report::{report_head, write_report};
+use crate::report::{check_report, report_head, write_report};
 
 /// Arguments of `terrain-lab classifiers`.
 #[derive(Debug, Args)]
@@ -40,6 +40,9 @@ pub struct ClassifiersArgs {
     /// The Markdown report to write.
     #[arg(long)]
     pub report: PathBuf,
+    /// Replace an existing report (the input is never replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// One classifier on one feature configuration.
@@ -143,10 +146,11 @@ pub fn evaluate(
 
 /// Runs the experiment and writes the report.
 pub fn run(a: &ClassifiersArgs) -> Result<()> {
+    check_report(&a.report, a.force, &a.input)?;
     let kinds = classifiers_of(&a.classifier)?;
     let data = open(std::slice::from_ref(&a.input))?;
     let md = experiment(&data, &kinds, a.folds, a.seed)?;
-    write_report(&a.report, &md)
+    write_report(&a.report, &md, a.force, &a.input)
 }
 
 /// Evaluates every kind on every configuration and returns the report.

@@ -30,7 +30,7 @@ use terrain_eval::paths::{
 };
 
 use crate::plots::{Axes, BLUE, RED, Series, line_chart};
-use crate::report::{create_parent, report_head, write_report};
+use crate::report::{check_report, create_parent, report_head, write_report};
 
 /// The options of every experiment on artificial BorealTC paths.
 #[derive(Debug, Args)]
@@ -50,6 +50,9 @@ pub struct PathArgs {
     /// The Markdown report (the SVG plot goes beside it).
     #[arg(long)]
     pub report: PathBuf,
+    /// Replace an existing report (the input is never replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Arguments of `terrain-lab clustering`.
@@ -174,6 +177,7 @@ fn mean(v: &[Scores]) -> Scores {
 /// writes the report with its plot.
 pub fn run(a: &ClusteringArgs) -> Result<()> {
     let a = &a.paths;
+    check_report(&a.report, a.force, &a.input)?;
     let config = a.feature.config()?;
     let data = open(std::slice::from_ref(&a.input))?;
     let set = extract_windows(&data, &config)?;
@@ -316,7 +320,7 @@ pub fn run(a: &ClusteringArgs) -> Result<()> {
         svg.file_name()
             .map_or(String::new(), |f| f.to_string_lossy().into_owned())
     );
-    write_report(&a.report, &md)
+    write_report(&a.report, &md, a.force, &a.input)
 }
 
 /// One patch length's results: δ, mean scores, paths used, errors of the failed ones.

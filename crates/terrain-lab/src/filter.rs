@@ -39,7 +39,7 @@ use terrain_filter::model_selection::grouped_k_fold;
 use terrain_filter::training::{LabelledRows, choose_filter};
 
 use crate::plots::{Axes, Series, class_timeline, line_chart};
-use crate::report::{create_parent, report_head, write_report};
+use crate::report::{check_report, create_parent, report_head, write_report};
 
 /// Arguments of `terrain-lab filter`.
 #[derive(Debug, Args)]
@@ -68,6 +68,9 @@ pub struct FilterArgs {
     /// The Markdown report to write (SVG plots go beside it).
     #[arg(long)]
     pub report: PathBuf,
+    /// Replace an existing report (the input is never replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// The travel distances of Tables 4.3/4.4, as patch lengths in windows.
@@ -202,6 +205,7 @@ fn run_path(
 
 /// Runs the experiment and writes its report with the plots beside it.
 pub fn run(a: &FilterArgs) -> Result<()> {
+    check_report(&a.report, a.force, &a.input)?;
     let kinds = classifiers_of(&a.classifier)?;
     let config = a.feature.config()?;
     let data = open(std::slice::from_ref(&a.input))?;
@@ -209,7 +213,7 @@ pub fn run(a: &FilterArgs) -> Result<()> {
     let md = experiment(
         &data, &a.input, &config, &kinds, a.paths, a.reruns, a.folds, a.seed, &a.report,
     )?;
-    write_report(&a.report, &md)
+    write_report(&a.report, &md, a.force, &a.input)
 }
 
 /// Runs the experiment for each classifier, writes the plots beside

@@ -39,7 +39,7 @@ use terrain_eval::paths::{WindowPool, rerun_seeds};
 use crate::clustering::{PathArgs, gather_rows, path_of};
 use crate::plots::{Panel, score_panels};
 use crate::report::{
-    create_parent, load_average, mean_sd, report_head, subsample_note, write_report,
+    check_report, create_parent, load_average, mean_sd, report_head, subsample_note, write_report,
 };
 
 /// Arguments of `terrain-lab k`.
@@ -272,6 +272,7 @@ impl Row {
 
 /// Runs the k experiment and writes the report and the plot.
 pub fn run(a: &KArgs) -> Result<()> {
+    check_report(&a.paths.report, a.paths.force, &a.paths.input)?;
     let wall = Instant::now();
     let load = load_average();
     let methods = methods_of(&a.k_methods);
@@ -435,7 +436,7 @@ pub fn run(a: &KArgs) -> Result<()> {
             .map_or(String::new(), |f| f.to_string_lossy().into_owned()),
         wall.elapsed().as_secs_f64() / 60.0
     );
-    write_report(&a.paths.report, &md)
+    write_report(&a.paths.report, &md, a.paths.force, &a.paths.input)
 }
 
 #[allow(clippy::too_many_arguments)]

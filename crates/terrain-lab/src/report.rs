@@ -3,7 +3,10 @@
 
 use std::path::Path;
 
+use std::io::Write;
+
 use anyhow::{Context, Result};
+use terrain_eval::output_file::{OutputFile, Overwrite, check_output};
 
 /// The title line and the command that regenerates the report, as every
 /// report starts.
@@ -31,10 +34,21 @@ pub fn create_parent(report: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Writes the report, creating its folder.
-pub fn write_report(path: &Path, md: &str) -> Result<()> {
+/// Checks the report path before the experiment, so that a refused report
+/// costs nothing: an existing file only with `force`, never inside `input`.
+pub fn check_report(path: &Path, force: bool, input: &Path) -> Result<()> {
+    check_output(path, Overwrite::from_force(force), &[input])?;
+    Ok(())
+}
+
+/// Writes the report through a temporary file ([`OutputFile`]), creating its
+/// folder; `force` and `input` as in [`check_report`].
+pub fn write_report(path: &Path, md: &str, force: bool, input: &Path) -> Result<()> {
     create_parent(path)?;
-    std::fs::write(path, md).with_context(|| format!("writing {}", path.display()))?;
+    let mut file = OutputFile::create(path, Overwrite::from_force(force), &[input])?;
+    file.write_all(md.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    file.commit()?;
     println!("report written to {}", path.display());
     Ok(())
 }

@@ -34,7 +34,9 @@ use terrain_eval::metrics::{adjusted_mutual_information, hungarian_tpr};
 use terrain_eval::paths::{WindowPool, rerun_seeds};
 
 use crate::clustering::{PathArgs, gather_rows, path_of};
-use crate::report::{load_average, mean_sd, report_head, subsample_note, write_report};
+use crate::report::{
+    check_report, load_average, mean_sd, report_head, subsample_note, write_report,
+};
 
 /// Arguments of `terrain-lab selection`.
 #[derive(Debug, Args)]
@@ -307,6 +309,7 @@ fn one(method: Method, p: &PathData, das_bins: usize, k: usize, seed: u64) -> Re
 
 /// Runs the selection experiment and writes the report.
 pub fn run(a: &SelectionArgs) -> Result<()> {
+    check_report(&a.paths.report, a.paths.force, &a.paths.input)?;
     let wall = Instant::now();
     let load = load_average();
     let methods = methods_of(&a.selection_methods);
@@ -596,7 +599,7 @@ pub fn run(a: &SelectionArgs) -> Result<()> {
         wall.elapsed().as_secs_f64() / 60.0,
         load
     );
-    write_report(&a.paths.report, &md)
+    write_report(&a.paths.report, &md, a.paths.force, &a.paths.input)
 }
 
 fn hz(freqs: &[f64], c: usize) -> String {

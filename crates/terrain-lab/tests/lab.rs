@@ -245,3 +245,41 @@ fn bad_choices_are_usage_errors_and_bad_settings_errors() {
     }
     assert!(!Path::new(report).exists(), "no failing run wrote a report");
 }
+
+// Issue #15 row 8: a report that exists is refused without --force (before
+// the experiment runs) and replaced with it; a file of the input folder is
+// refused always.
+#[test]
+fn an_existing_report_is_refused_unless_force_and_an_input_always() {
+    let dir = scratch("force");
+    let path = dir.join("classifiers.md");
+    let path_s = path.to_str().unwrap();
+    std::fs::write(&path, "keep").unwrap();
+    let m = mini();
+    let args = |report: &str, force: bool| {
+        let mut a = vec!["classifiers", "--input", &m, "--classifier", "gmm"];
+        a.extend(["--folds", "2", "--report", report]);
+        if force {
+            a.push("--force");
+        }
+        lab(&a)
+    };
+    let o = args(path_s, false);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("exists") && err.contains("--force"), "{err}");
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), "keep");
+
+    let runs = format!("{m}/runs.csv");
+    let before = std::fs::read(&runs).unwrap();
+    let o = args(&runs, true);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("destroy the input"), "{err}");
+    assert_eq!(std::fs::read(&runs).unwrap(), before);
+
+    let o = args(path_s, true);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(&path).unwrap();
+    assert!(md.starts_with("# ") && md.contains("--force"), "{md}");
+}
