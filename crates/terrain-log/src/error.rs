@@ -50,6 +50,18 @@ pub enum LogError {
         /// The first bytes (up to 8).
         found: Vec<u8>,
     },
+    /// A file of a rosbag2 bag folder is refused: `metadata.yaml` names a
+    /// path outside the folder, or the file is not a regular file.
+    #[error("{}: bag file {entry:?} {reason}", bag.display())]
+    BagFile {
+        /// The bag folder.
+        bag: PathBuf,
+        /// The entry as `metadata.yaml` (or the folder) names it, cut to 64
+        /// characters.
+        entry: String,
+        /// What is wrong with it.
+        reason: &'static str,
+    },
     /// The file ends inside a record: a recording that was killed or cut.
     #[error(
         "{path}: truncated: the {record} record at file offset {offset} needs {needed} bytes but the file ends at {file_len} \
