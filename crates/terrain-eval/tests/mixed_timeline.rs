@@ -165,22 +165,12 @@ fn mixed_timeline_errors_name_file_line_column_and_value() {
 }
 
 /// The real BorealTC timeline (README: 1151.8 s, 15 labelled segments of 9–84 s,
-/// FLOORING first, then ASPHALT/SNOW). Runs only where the shared data exists:
-/// `BOREALTC_DIR`, else `../../../shared/data/borealtc` from this crate. The
-/// required coverage of the reader is the temp-file tests above.
+/// FLOORING first, then ASPHALT/SNOW), from the copy bundled in
+/// `data/borealtc-mini` (the same file as the full set's), so it runs on
+/// every checkout.
 #[test]
-fn mixed_timeline_of_the_real_file_when_present() {
-    let root = std::env::var_os("BOREALTC_DIR").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/borealtc"),
-        PathBuf::from,
-    );
-    if !root
-        .join(terrain_eval::paths::BOREALTC_MIXED_TIMELINE)
-        .is_file()
-    {
-        eprintln!("skipping: no BorealTC data at {}", root.display());
-        return;
-    }
+fn mixed_timeline_of_the_real_file() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/borealtc-mini");
     let timeline = MixedTimeline::read_borealtc(&root).unwrap();
     let segments = timeline.segments();
     assert_eq!(segments.len(), 15);

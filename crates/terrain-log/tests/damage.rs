@@ -110,20 +110,24 @@ fn truncated_files_read_up_to_the_last_complete_chunk() {
     assert!(previous == 2000);
 }
 
-/// Child mode of `killed_writer_leaves_a_readable_file`: writes forever,
-/// flushing every 100 samples and saying so, until killed.
+/// The writer of `killed_writer_leaves_a_readable_file`, flushing every 100
+/// samples and saying so. As that test's child (`TERRAIN_LOG_CHILD_DIR` set)
+/// it writes until killed; as a test of its own it writes 2000 samples and
+/// checks, with the file still open, that every flushed sample reads back.
 #[test]
 fn child_writer_until_killed() {
-    let Ok(dir) = std::env::var("TERRAIN_LOG_CHILD_DIR") else {
-        return; // only meaningful as the child process
-    };
+    let child_dir = std::env::var_os("TERRAIN_LOG_CHILD_DIR");
+    let own = child_dir.is_none();
+    let dir = child_dir.map_or_else(|| scratch("flushed-open"), PathBuf::from);
     let mut log = LogWriter::create(LogWriterParams {
-        dir: dir.into(),
+        dir,
         ..LogWriterParams::default()
     })
     .unwrap();
-    println!("file {}", log.current_path().unwrap().display());
-    for i in 0.. {
+    let file = log.current_path().unwrap().to_path_buf();
+    println!("file {}", file.display());
+    let samples = if own { 2000 } else { u64::MAX };
+    for i in 0..samples {
         let (t, a, g) = reading(i);
         log.write_imu_reading(t, a, g).unwrap();
         if i % 100 == 99 {
@@ -135,6 +139,16 @@ fn child_writer_until_killed() {
             log.write_record(e.window_end_ns, &e).unwrap();
         }
     }
+    // Only reached as a test of its own: the writer is still open.
+    let got = imu_times(&LogReader::open(&file, &lenient()).unwrap());
+    assert_eq!(got.len(), 2000, "every flushed sample reads back");
+    assert_eq!(
+        got,
+        (0..got.len() as u64)
+            .map(|i| reading(i).0)
+            .collect::<Vec<_>>()
+    );
+    drop(log);
 }
 
 #[test]
