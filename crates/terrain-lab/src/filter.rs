@@ -41,7 +41,7 @@ use terrain_filter::training::choose_filter;
 use crate::classifiers::labelled_rows;
 use crate::clustering::PathArgs;
 use crate::plots::{Axes, Series, class_timeline, line_chart};
-use crate::report::{create_parent, report_head, write_report};
+use crate::report::{check_report, create_parent, report_head, write_report};
 
 /// Arguments of `terrain-lab filter`.
 #[derive(Debug, Args)]
@@ -186,6 +186,7 @@ fn run_path(
 
 /// Runs the experiment and writes its report with the plots beside it.
 pub fn run(a: &FilterArgs) -> Result<()> {
+    check_report(&a.common.report, a.common.force, &a.common.input)?;
     let kinds = classifiers_of(&a.classifier)?;
     let config = a.common.feature.config()?;
     let data = open(std::slice::from_ref(&a.common.input))?;
@@ -201,7 +202,7 @@ pub fn run(a: &FilterArgs) -> Result<()> {
         a.common.seed,
         &a.common.report,
     )?;
-    write_report(&a.common.report, &md)
+    write_report(&a.common.report, &md, a.common.force, &a.common.input)
 }
 
 /// Runs the experiment for each classifier, writes the plots beside
