@@ -289,3 +289,59 @@ pub fn mcap_files(dir: &Path) -> Vec<PathBuf> {
     files.sort();
     files
 }
+
+/// How long the shared service helpers below wait for a daemon.
+pub const SERVICE_WAIT: Duration = Duration::from_secs(25);
+
+/// The bundled snow run the daemon tests publish.
+pub fn snow_run() -> PathBuf {
+    bundled_borealtc().join("SNOW/imu_01.csv")
+}
+
+/// Opens the status subscriber once the daemon on `base` has created it.
+pub fn status_subscriber(
+    node: &iceoryx2::node::Node<terrain_daemon::services::Ipc>,
+    base: &str,
+) -> terrain_daemon::services::ListeningSubscriber<terrain_msgs::Status> {
+    use terrain_daemon::config::{ServiceLimits, ServiceNames};
+    let names = ServiceNames::with_base(base);
+    wait_for(SERVICE_WAIT, || {
+        terrain_daemon::services::status_subscriber(node, &names, &ServiceLimits::default()).ok()
+    })
+    .unwrap_or_else(|| panic!("the daemon on {base} creates no status service"))
+}
+
+/// The newest status once one satisfies `until`; panics after
+/// [`SERVICE_WAIT`] with the last status received.
+pub fn latest_status(
+    sub: &terrain_daemon::services::ListeningSubscriber<terrain_msgs::Status>,
+    until: impl Fn(&terrain_msgs::Status) -> bool,
+) -> terrain_msgs::Status {
+    let mut last = terrain_msgs::Status::default();
+    let start = Instant::now();
+    while start.elapsed() < SERVICE_WAIT {
+        while let Some(s) = sub
+            .try_receive()
+            .unwrap_or_else(|e| panic!("status receive: {e:?}"))
+        {
+            last = s;
+        }
+        if until(&last) {
+            return last;
+        }
+        sub.wait(Duration::from_millis(20))
+            .unwrap_or_else(|e| panic!("status wait: {e:?}"));
+    }
+    panic!("no status satisfied the condition; last: {last:?}");
+}
+
+/// The estimate records of a recording or replay MCAP.
+pub fn estimates_of(path: &Path) -> Vec<terrain_log::EstimateRecord> {
+    let read = || -> Result<Vec<terrain_log::EstimateRecord>, terrain_log::LogError> {
+        let log = terrain_log::LogReader::open(path, &terrain_log::ReadOptions::default())?;
+        log.json::<terrain_log::EstimateRecord>(terrain_log::ESTIMATE_TOPIC)?
+            .map(|r| r.map(|(_, e)| e))
+            .collect()
+    };
+    read().unwrap_or_else(|e| panic!("estimates of {}: {e}", path.display()))
+}

@@ -9,21 +9,17 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
 use terrain_daemon::config::{ServiceLimits, ServiceNames};
 use terrain_daemon::services::{self, ListeningSubscriber, ModelAttributes};
-use terrain_log::{EstimateRecord, LogReader, ReadOptions};
-use terrain_msgs::{Status, TerrainEstimate};
+use terrain_log::{LogReader, ReadOptions};
+use terrain_msgs::TerrainEstimate;
 use terrain_tests::*;
 
 const LIMIT: Duration = Duration::from_secs(25);
-
-fn snow() -> PathBuf {
-    bundled_borealtc().join("SNOW/imu_01.csv")
-}
 
 fn daemon(base: &str, model: &Path, record: Option<&Path>, wd: &Watchdog, extra: &[&str]) -> Proc {
     let mut cmd = Command::new(terraind_bin());
@@ -47,7 +43,9 @@ fn daemon(base: &str, model: &Path, record: Option<&Path>, wd: &Watchdog, extra:
 
 fn publisher(base: &str, wd: &Watchdog, extra: &[&str]) -> Proc {
     let mut cmd = Command::new(imu_publisher_bin());
-    cmd.args(["--base", base, "--csv"]).arg(snow()).args(extra);
+    cmd.args(["--base", base, "--csv"])
+        .arg(snow_run())
+        .args(extra);
     Proc::spawn(cmd, "imu-publisher", wd)
 }
 
@@ -70,17 +68,6 @@ fn subscribe(
     .expect("the daemon creates the estimate service")
 }
 
-fn status_subscriber(
-    node: &iceoryx2::node::Node<services::Ipc>,
-    base: &str,
-) -> ListeningSubscriber<Status> {
-    let names = ServiceNames::with_base(base);
-    wait_for(LIMIT, || {
-        services::status_subscriber(node, &names, &ServiceLimits::default()).ok()
-    })
-    .expect("the daemon creates the status service")
-}
-
 /// Receives estimates until `done()` says so (or the limit).
 fn collect(
     sub: &ListeningSubscriber<TerrainEstimate>,
@@ -94,21 +81,6 @@ fn collect(
             None => sub.wait(Duration::from_millis(20)).unwrap(),
         }
     }
-}
-
-fn latest_status(sub: &ListeningSubscriber<Status>, until: impl Fn(&Status) -> bool) -> Status {
-    let mut last = Status::default();
-    let start = std::time::Instant::now();
-    while start.elapsed() < LIMIT {
-        while let Some(s) = sub.try_receive().unwrap() {
-            last = s;
-        }
-        if until(&last) {
-            return last;
-        }
-        sub.wait(Duration::from_millis(50)).unwrap();
-    }
-    panic!("no status satisfied the condition; last: {last:?}");
 }
 
 fn stop(d: Proc) -> String {
@@ -126,14 +98,6 @@ fn stop_with(d: Proc, signal: &str) -> String {
         "terraind after SIG{signal}:\n{err}"
     );
     err
-}
-
-fn estimates_of(path: &Path) -> Vec<EstimateRecord> {
-    let log = LogReader::open(path, &ReadOptions::default()).unwrap();
-    log.json::<EstimateRecord>(terrain_log::ESTIMATE_TOPIC)
-        .unwrap()
-        .map(|r| r.unwrap().1)
-        .collect()
 }
 
 #[test]
@@ -438,7 +402,7 @@ fn a_replay_with_publish_sends_its_estimates_over_iceoryx2() {
     let base = unique_base("replay-publish");
     let mut cmd = Command::new(terraind_bin());
     cmd.arg("--replay")
-        .arg(snow())
+        .arg(snow_run())
         .arg("--model")
         .arg(&model)
         .args(["--publish", "--rate", "20", "--service-base", &base]);

@@ -5,7 +5,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
@@ -16,10 +16,6 @@ use terrain_msgs::Status;
 use terrain_tests::*;
 
 const LIMIT: Duration = Duration::from_secs(25);
-
-fn snow() -> PathBuf {
-    bundled_borealtc().join("SNOW/imu_01.csv")
-}
 
 /// A daemon with the default flush interval (the one under test).
 fn daemon(base: &str, model: &Path, record: Option<&Path>, wd: &Watchdog) -> Proc {
@@ -37,32 +33,6 @@ fn daemon(base: &str, model: &Path, record: Option<&Path>, wd: &Watchdog) -> Pro
         None => cmd.arg("--no-record"),
     };
     Proc::spawn(cmd, "terraind", wd)
-}
-
-fn status_subscriber(
-    node: &iceoryx2::node::Node<services::Ipc>,
-    base: &str,
-) -> ListeningSubscriber<Status> {
-    let names = ServiceNames::with_base(base);
-    wait_for(LIMIT, || {
-        services::status_subscriber(node, &names, &ServiceLimits::default()).ok()
-    })
-    .expect("the daemon creates the status service")
-}
-
-fn latest_status(sub: &ListeningSubscriber<Status>, until: impl Fn(&Status) -> bool) -> Status {
-    let mut last = Status::default();
-    let start = std::time::Instant::now();
-    while start.elapsed() < LIMIT {
-        while let Some(s) = sub.try_receive().unwrap() {
-            last = s;
-        }
-        if until(&last) {
-            return last;
-        }
-        sub.wait(Duration::from_millis(20)).unwrap();
-    }
-    panic!("no status satisfied the condition; last: {last:?}");
 }
 
 /// The first status received that satisfies `until`.
@@ -110,7 +80,7 @@ fn a_sigkilled_recording_loses_at_most_a_flush_interval_and_recovers_into_a_fini
     const RATE_HZ: u64 = 1000;
     const SAMPLES: u64 = 3000;
     let mut cmd = Command::new(imu_publisher_bin());
-    cmd.args(["--base", &base, "--csv"]).arg(snow()).args([
+    cmd.args(["--base", &base, "--csv"]).arg(snow_run()).args([
         "--rate",
         &RATE_HZ.to_string(),
         "--to",
@@ -266,14 +236,6 @@ fn a_second_daemon_on_the_same_services_is_refused_until_the_first_is_killed() {
     wd.disarm();
 }
 
-fn estimates_of(path: &Path) -> Vec<terrain_log::EstimateRecord> {
-    let log = LogReader::open(path, &ReadOptions::default()).unwrap();
-    log.json::<terrain_log::EstimateRecord>(terrain_log::ESTIMATE_TOPIC)
-        .unwrap()
-        .map(|r| r.unwrap().1)
-        .collect()
-}
-
 #[test]
 fn a_timestamp_no_ros_stamp_carries_is_one_fault_live_and_in_the_replay_of_the_recording() {
     let wd = Watchdog::new(Duration::from_secs(120));
@@ -286,7 +248,7 @@ fn a_timestamp_no_ros_stamp_carries_is_one_fault_live_and_in_the_replay_of_the_r
     let status = status_subscriber(&node, &base);
     let mut cmd = Command::new(imu_publisher_bin());
     cmd.args(["--base", &base, "--csv"])
-        .arg(snow())
+        .arg(snow_run())
         .args(["--rate", "3000", "--to", "3000", "--faults", "far:1000"]);
     let out = Proc::spawn(cmd, "imu-publisher", &wd).wait();
     assert!(out.status.success());
@@ -359,7 +321,7 @@ fn a_subscriber_that_never_reads_does_not_hold_back_the_estimates_of_one_that_do
 
     let mut cmd = Command::new(imu_publisher_bin());
     cmd.args(["--base", &base, "--csv"])
-        .arg(snow())
+        .arg(snow_run())
         .args(["--rate", "3000", "--to", "3000"]);
     assert!(
         Proc::spawn(cmd, "imu-publisher", &wd)
