@@ -345,3 +345,16 @@ pub fn estimates_of(path: &Path) -> Vec<terrain_log::EstimateRecord> {
     };
     read().unwrap_or_else(|e| panic!("estimates of {}: {e}", path.display()))
 }
+
+/// Runs `terraind --replay INPUT --model MODEL --out OUT` and returns its output.
+pub fn replay_to(input: &Path, model: &Path, out: &Path) -> Output {
+    Command::new(terraind_bin())
+        .arg("--replay")
+        .arg(input)
+        .arg("--model")
+        .arg(model)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap_or_else(|e| panic!("run terraind --replay: {e}"))
+}

@@ -203,15 +203,7 @@ fn live_estimates_reach_rust_and_python_and_a_replay_reproduces_them() {
     // Replaying the recording with the same model reproduces every live
     // estimate exactly (all fields, floats bit for bit).
     let replayed = dir.join("replay.mcap");
-    let o = Command::new(terraind_bin())
-        .arg("--replay")
-        .arg(&files[0])
-        .arg("--model")
-        .arg(&model)
-        .arg("--out")
-        .arg(&replayed)
-        .output()
-        .unwrap();
+    let o = replay_to(&files[0], &model, &replayed);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let live = estimates_of(&files[0]);
     let again = estimates_of(&replayed);

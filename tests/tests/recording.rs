@@ -269,15 +269,7 @@ fn a_timestamp_no_ros_stamp_carries_is_one_fault_live_and_in_the_replay_of_the_r
     assert_eq!(files.len(), 1, "{files:?}");
     assert_eq!(imu_count(&files[0], &ReadOptions::default()), 3000);
     let replayed = dir.join("replay.mcap");
-    let o = Command::new(terraind_bin())
-        .arg("--replay")
-        .arg(&files[0])
-        .arg("--model")
-        .arg(&model)
-        .arg("--out")
-        .arg(&replayed)
-        .output()
-        .unwrap();
+    let o = replay_to(&files[0], &model, &replayed);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(err.contains("time out of range"), "{err}");
