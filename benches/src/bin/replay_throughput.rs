@@ -73,6 +73,8 @@ fn main() -> ExitCode {
                 let mut job = ReplayJob::new(&input, &model);
                 job.output = output.clone();
                 job.compression = compression;
+                // Each repeat writes the same output again (as `--force`).
+                job.overwrite = terrain_eval::output_file::Overwrite::Replace;
                 let r = run(&job, None).map_err(|e| e.to_string())?;
                 if r.samples != n as u64 {
                     return Err(format!(
