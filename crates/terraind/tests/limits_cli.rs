@@ -41,17 +41,6 @@ fn edited(name: &str, edit: impl Fn(&mut serde_json::Value)) -> PathBuf {
     path
 }
 
-fn replay(input: &Path, model: &Path, extra: &[&str]) -> Output {
-    terraind()
-        .arg("--replay")
-        .arg(input)
-        .arg("--model")
-        .arg(model)
-        .args(extra)
-        .output()
-        .unwrap()
-}
-
 /// The daemon started with `model`: it must exit by itself (the model is
 /// refused before any service exists); killed after two minutes otherwise.
 fn daemon_start(model: &Path) -> Output {

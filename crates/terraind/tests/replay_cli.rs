@@ -17,17 +17,6 @@ fn snow() -> PathBuf {
     mini().join("SNOW/imu_01.csv")
 }
 
-fn replay(input: &Path, model: &Path, extra: &[&str]) -> std::process::Output {
-    terraind()
-        .arg("--replay")
-        .arg(input)
-        .arg("--model")
-        .arg(model)
-        .args(extra)
-        .output()
-        .unwrap()
-}
-
 #[test]
 fn csv_replay_prints_a_timeline_and_writes_the_estimate_csv() {
     let dir = scratch("replay-csv");

@@ -89,3 +89,15 @@ pub fn python_mcap(path: &Path, mode: &str) -> serde_json::Value {
     );
     serde_json::from_slice(&out.stdout).unwrap()
 }
+
+/// `terraind --replay INPUT --model MODEL EXTRA…`, run to completion.
+pub fn replay(input: &Path, model: &Path, extra: &[&str]) -> Output {
+    terraind()
+        .arg("--replay")
+        .arg(input)
+        .arg("--model")
+        .arg(model)
+        .args(extra)
+        .output()
+        .unwrap()
+}
