@@ -11,53 +11,20 @@
 //! `terrain_fuzz::mutate_text(seed_json, seed, max_len)`.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::sync::OnceLock;
 
+use common::{mini, trained};
 use proptest::prelude::*;
 use terrain_dsp::{FeatureConfig, ImuReading, RawSample};
-use terrain_eval::dataset::{extract_windows, open};
+use terrain_eval::dataset::open;
 use terrain_filter::EngineParams;
-use terrain_filter::model::{ClassifierKind, MODEL_FORMAT, MODEL_VERSION, Model, Provenance};
-use terrain_filter::training::{TrainOptions, train};
+use terrain_filter::model::{ClassifierKind, Model};
 
 const CASES: u32 = 350;
 const MAX_LEN: usize = 8 << 20;
-
-fn mini() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/borealtc-mini")
-}
-
-/// A model of `kind` on LB of `az`, the cheapest to train, with the
-/// classifier's default hyper-parameters.
-fn trained(kind: ClassifierKind) -> Model {
-    let data = open(&[mini()]).unwrap();
-    let config = FeatureConfig::default();
-    let set = extract_windows(&data, &config).unwrap();
-    let mut opts = TrainOptions::new(kind);
-    opts.points = Some(vec![kind.default_params()]);
-    opts.folds = 3;
-    let out = train(&set, &opts, &|_, _| {}).unwrap();
-    Model {
-        format: MODEL_FORMAT.into(),
-        version: MODEL_VERSION,
-        class_names: set.class_names.clone(),
-        features: config,
-        normaliser: out.normaliser,
-        hyper_parameters: out.params,
-        classifier: out.classifier,
-        filter: out.filter,
-        provenance: Provenance {
-            tool: "fuzz".into(),
-            created_unix_s: 0,
-            command: "fuzz".into(),
-            inputs: vec![],
-            windows: out.rows.len(),
-            cv: None,
-            filter_selection: out.filter_choice,
-        },
-    }
-}
 
 /// The JSON text of a model of each kind, in `ClassifierKind::ALL` order.
 fn seeds() -> &'static [String] {
@@ -65,7 +32,7 @@ fn seeds() -> &'static [String] {
     SEEDS.get_or_init(|| {
         ClassifierKind::ALL
             .iter()
-            .map(|&k| serde_json::to_string_pretty(&trained(k)).unwrap())
+            .map(|&k| serde_json::to_string_pretty(&trained(k, FeatureConfig::default())).unwrap())
             .collect()
     })
 }

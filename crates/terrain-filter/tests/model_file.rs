@@ -3,50 +3,24 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
+use common::mini;
 use terrain_dsp::{Channel, FeatureConfig, ImuReading, RawSample};
-use terrain_eval::dataset::{extract_windows, open};
+use terrain_eval::dataset::open;
 use terrain_filter::EngineParams;
-use terrain_filter::model::{
-    ClassifierKind, MODEL_FORMAT, MODEL_VERSION, Model, ModelError, Provenance,
-};
-use terrain_filter::training::{TrainOptions, train};
-
-fn mini() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/borealtc-mini")
-}
+use terrain_filter::model::{ClassifierKind, Model, ModelError};
 
 fn trained(kind: ClassifierKind) -> Model {
-    let data = open(&[mini()]).unwrap();
-    let config = FeatureConfig {
-        channels: vec![Channel::Az, Channel::Ax],
-        ..FeatureConfig::default()
-    };
-    let set = extract_windows(&data, &config).unwrap();
-    let mut opts = TrainOptions::new(kind);
-    opts.points = Some(vec![kind.default_params()]);
-    opts.folds = 3;
-    let out = train(&set, &opts, &|_, _| {}).unwrap();
-    Model {
-        format: MODEL_FORMAT.into(),
-        version: MODEL_VERSION,
-        class_names: set.class_names.clone(),
-        features: config,
-        normaliser: out.normaliser,
-        hyper_parameters: out.params,
-        classifier: out.classifier,
-        filter: out.filter,
-        provenance: Provenance {
-            tool: "test".into(),
-            created_unix_s: 0,
-            command: "test".into(),
-            inputs: vec![],
-            windows: out.rows.len(),
-            cv: None,
-            filter_selection: out.filter_choice,
+    common::trained(
+        kind,
+        FeatureConfig {
+            channels: vec![Channel::Az, Channel::Ax],
+            ..FeatureConfig::default()
         },
-    }
+    )
 }
 
 fn estimates(model: &Model, samples: &[ImuReading]) -> Vec<(Vec<f64>, Vec<f64>, usize)> {
