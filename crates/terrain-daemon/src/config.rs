@@ -382,9 +382,11 @@ impl Config {
 
     /// Reads and parses a TOML file (without validating it).
     pub fn load(path: &Path) -> Result<Config, Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::ConfigFile {
-            path: path.to_path_buf(),
-            detail: e.to_string(),
+        let text = terrain_eval::input_file::read_regular_to_string(path).map_err(|e| {
+            Error::ConfigFile {
+                path: path.to_path_buf(),
+                detail: e.to_string(),
+            }
         })?;
         Config::from_toml_str(&text).map_err(|e| Error::ConfigFile {
             path: path.to_path_buf(),

@@ -19,6 +19,7 @@
 //! alphabetically (BorealTC: ASPHALT, FLOORING, ICE, SANDY_LOAM, SNOW).
 
 pub mod dataset;
+pub mod input_file;
 pub mod limits;
 pub mod metrics;
 pub mod output_file;

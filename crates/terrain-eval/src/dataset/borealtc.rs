@@ -10,6 +10,7 @@ use rayon::prelude::*;
 use super::csv_imu::{FaultyRows, csv_error, read_imu_csv_with};
 use super::error::DataError;
 use super::recording::{Dataset, Labels, Recording};
+use crate::input_file::open_regular;
 use crate::limits::{LineLimit, MAX_HEADER_FIELDS, MAX_LINE_BYTES};
 
 /// One row of `runs.csv`.
@@ -32,7 +33,7 @@ pub fn is_borealtc_dir(dir: &Path) -> bool {
 /// [`crate::limits`] on lines and header width.
 pub fn read_run_index(dir: &Path) -> Result<Vec<RunEntry>, DataError> {
     let path = dir.join("runs.csv");
-    let file = std::fs::File::open(&path).map_err(|error| DataError::Io {
+    let file = open_regular(&path).map_err(|error| DataError::Io {
         path: path.clone(),
         error,
     })?;

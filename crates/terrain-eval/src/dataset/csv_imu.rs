@@ -25,6 +25,7 @@ use std::path::Path;
 use terrain_dsp::ImuReading;
 
 use super::error::DataError;
+use crate::input_file::open_regular;
 use crate::limits::{
     LineLimit, MAX_HEADER_FIELDS, MAX_LINE_BYTES, MAX_RECORD_BYTES, line_too_long,
 };
@@ -157,7 +158,7 @@ pub fn read_imu_csv(path: &Path) -> Result<ImuCsv, DataError> {
 /// Reads one IMU CSV file, faulty rows as `faulty` says.
 pub fn read_imu_csv_with(path: &Path, faulty: FaultyRows) -> Result<ImuCsv, DataError> {
     let keep = faulty == FaultyRows::Keep;
-    let file = std::fs::File::open(path).map_err(|error| DataError::Io {
+    let file = open_regular(path).map_err(|error| DataError::Io {
         path: path.to_path_buf(),
         error,
     })?;

@@ -19,6 +19,7 @@ use std::io;
 use std::path::Path as FsPath;
 
 use super::{Dwell, PathError};
+use crate::input_file::open_regular;
 use crate::limits::{LineLimit, MAX_HEADER_FIELDS, MAX_LINE_BYTES, line_too_long};
 
 /// Location of the mixed-run timeline inside a BorealTC folder.
@@ -55,7 +56,7 @@ impl MixedTimeline {
     /// [`PathError::Io`] if the file cannot be opened, and every error of
     /// [`MixedTimeline::from_reader`], naming this file.
     pub fn read(file: &FsPath) -> Result<Self, PathError> {
-        let reader = std::fs::File::open(file).map_err(|source| PathError::Io {
+        let reader = open_regular(file).map_err(|source| PathError::Io {
             file: file.to_path_buf(),
             source,
         })?;

@@ -354,7 +354,7 @@ impl Model {
                 max: MAX_MODEL_BYTES,
             });
         }
-        let text = std::fs::read_to_string(path).map_err(io)?;
+        let text = terrain_eval::input_file::read_regular_to_string(path).map_err(io)?;
         Model::from_json(&text, path)
     }
 

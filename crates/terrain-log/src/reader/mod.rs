@@ -128,6 +128,16 @@ impl LogReader {
             op,
             error,
         };
+        // Only a regular file is opened: opening a FIFO blocks until a
+        // writer comes (`is_mcap_file` and `log_files` check the same).
+        let meta = std::fs::metadata(&path).map_err(|e| io("stat", e))?;
+        if !meta.is_file() {
+            let e = std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "not a regular file (a FIFO or a device is not read)",
+            );
+            return Err(io("open", e));
+        }
         let file = File::open(&path).map_err(|e| io("open", e))?;
         let file_len = file.metadata().map_err(|e| io("stat", e))?.len();
         let ctx = Ctx {
