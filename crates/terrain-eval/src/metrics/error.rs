@@ -37,6 +37,28 @@ pub enum MetricsError {
         /// The rejected threshold.
         value: f64,
     },
+    /// A parameter of the coherence measures is out of range.
+    #[error("coherence parameter {field} = {value}: {reason}")]
+    InvalidCoherenceParameter {
+        /// The field of [`CoherenceParams`](super::CoherenceParams).
+        field: &'static str,
+        /// Its value.
+        value: usize,
+        /// What it must be.
+        reason: &'static str,
+    },
+    /// A window time of the coherence measures is not finite or goes back.
+    #[error(
+        "window time {index} is {value} s, not finite or before the previous window's {previous} s"
+    )]
+    InvalidWindowTime {
+        /// Index of the window.
+        index: usize,
+        /// Its time, s.
+        value: f64,
+        /// The previous window's time, s (its own for the first).
+        previous: f64,
+    },
 }
 
 #[cfg(test)]

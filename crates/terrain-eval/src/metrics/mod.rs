@@ -14,6 +14,10 @@
 //! - clustering, information-theoretic: [`mutual_information`], [`entropy`],
 //!   [`normalized_mutual_information`] (NMI_sqrt), [`expected_mutual_information`]
 //!   (Vinh–Epps–Bailey, E49) and [`adjusted_mutual_information`] (AMI_sqrt);
+//! - temporal coherence (issue #13): [`Coherence`] counts the changes of an
+//!   estimated class sequence against the true ones, its short wrong segments
+//!   and the detection delay at each true change ([`DelayQuantiles`]); it takes
+//!   window times too.
 //! - §9.3.2: [`cluster_purities`], [`purity_aggregation`] (A55) and [`split`] (E50).
 //!
 //! The clustering metrics depend only on the two partitions: labels are arbitrary
@@ -43,6 +47,7 @@
 //! ```
 
 mod aggregation;
+mod coherence;
 mod contingency;
 mod error;
 mod mutual_information;
@@ -55,6 +60,9 @@ mod properties;
 pub use aggregation::{
     AggregatedGroup, Aggregation, AggregationParams, ClassSplit, ClusterPurity, cluster_purities,
     purity_aggregation, split,
+};
+pub use coherence::{
+    ChangeDelay, Coherence, CoherenceParams, DEFAULT_HOLD, DEFAULT_SHORT_SEGMENT, DelayQuantiles,
 };
 pub use contingency::{Cell, Contingency, MAX_SAMPLES};
 pub use error::MetricsError;
