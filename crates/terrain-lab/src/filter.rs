@@ -1,9 +1,14 @@
-//! `terrain-lab filter`: the dissertation's Tables 4.3, 4.4 and
-//! 5.5 on BorealTC with runs held out — single-observation vs filtered TPR per
-//! travel distance (patches of 2..32 windows) and per scheme (static, w =
-//! 2..32, adaptive), and the mean adaptive window size per distance, per
-//! classifier; with SVG plots and a plain statement of whether each claim of
-//! chapter 4 holds.
+//! `terrain-lab filter`: temporally coherent filtering on BorealTC with runs
+//! held out. First, as the primary evaluation, **natural paths** (ALGORITHMS.md
+//! §1.2): the held-out runs of a fold joined end to end in a random order at
+//! their real lengths, many reruns, each filtered by every scheme; reported
+//! are the filtered and single-observation TPR and the coherence measures of
+//! [`Coherence`] (segments against the true ones, short wrong windows,
+//! detection delay). Then the dissertation's Tables 4.3, 4.4 and 5.5 as a
+//! reproduction: single-observation vs filtered TPR per travel distance
+//! (artificial patches of 2..32 windows) and per scheme (static, w = 2..32,
+//! adaptive), the mean adaptive window size per distance, and a plain
+//! statement of whether each claim of chapter 4 holds; with SVG plots.
 //!
 //! Protocol, per classifier: grouped k-fold by run. In each fold the training
 //! runs go through training's own filter selection
@@ -25,7 +30,9 @@ use terrain_cli::choices::{ClassifierItem, classifiers_of};
 use terrain_dsp::FeatureConfig;
 use terrain_dsp::log_space::argmax;
 use terrain_eval::dataset::{Dataset, extract_windows, open};
-use terrain_eval::metrics::average_tpr;
+use terrain_eval::metrics::{
+    Coherence, CoherenceParams, DEFAULT_HOLD, DEFAULT_SHORT_SEGMENT, average_tpr,
+};
 use terrain_eval::paths::{
     ArtificialPathParams, Construction, Dwell, GOLDEN_GAMMA, MixedTimeline, NaturalPathParams,
     Path as EvalPath, VarPathParams, WindowPool, artificial_path, natural_path, reruns, var_path,
@@ -52,12 +59,23 @@ pub struct FilterArgs {
     /// Classifiers, comma-separated, or `all` for every kind.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "svm")]
     pub classifier: Vec<ClassifierItem>,
-    /// Which evaluation paths.
-    #[arg(long, value_enum, default_value_t = Paths::Artificial)]
-    pub paths: Paths,
+    /// Which evaluation paths, comma-separated, in report order.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "natural,artificial"
+    )]
+    pub paths: Vec<Paths>,
     /// Folds of the leave-runs-out evaluation.
     #[arg(long, default_value_t = 5)]
     pub folds: usize,
+    /// Coherence: a wrong segment shorter than this many windows is flicker.
+    #[arg(long, default_value_t = DEFAULT_SHORT_SEGMENT)]
+    pub short_segment: usize,
+    /// Coherence: windows the estimate must hold a new class to detect a change.
+    #[arg(long, default_value_t = DEFAULT_HOLD)]
+    pub hold: usize,
 }
 
 /// The travel distances of Tables 4.3/4.4, as patch lengths in windows.
@@ -66,13 +84,37 @@ pub const PATCH_LENS: [usize; 5] = [2, 4, 8, 16, 32];
 /// Which evaluation paths.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Paths {
-    /// Constant patch lengths 2..32.
+    /// Held-out runs joined end to end in a random order, at their real
+    /// lengths (the primary evaluation).
+    Natural,
+    /// Held-out runs cut to the dwell times of BorealTC's MIXED timeline.
+    Mixed,
+    /// Constant patch lengths 2..32 (Tables 4.3/4.4).
     Artificial,
     /// Patch lengths cycling 2, 4, 8, 16, 32.
     Var,
-    /// Held-out runs joined end to end, cut to the MIXED timeline's dwell times
-    /// when the input folder has it.
-    Natural,
+}
+
+impl Paths {
+    fn title(self) -> &'static str {
+        match self {
+            Paths::Natural => "Natural paths: held-out runs end to end",
+            Paths::Mixed => "Held-out runs cut to the MIXED timeline's dwell times",
+            Paths::Artificial => {
+                "Artificial paths: the dissertation's Tables 4.3/4.4 (reproduction)"
+            }
+            Paths::Var => "Var paths: patches of 2, 4, 8, 16, 32 windows in turn",
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Paths::Natural => "natural",
+            Paths::Mixed => "mixed",
+            Paths::Artificial => "artificial",
+            Paths::Var => "var",
+        }
+    }
 }
 
 struct Fold {
@@ -83,21 +125,60 @@ struct Fold {
     filters: Vec<BayesFilterParams>,
 }
 
-/// Mean results of one path setting for one classifier.
+/// One estimate (single observation or a scheme) over the paths of a setting.
 #[derive(Debug, Clone)]
-pub struct Row {
+struct Scores {
+    /// TPR per path.
+    tpr: Vec<f64>,
+    /// Coherence measures, pooled over the paths.
+    coherence: Option<Coherence>,
+}
+
+impl Scores {
+    fn new() -> Self {
+        Scores {
+            tpr: vec![],
+            coherence: None,
+        }
+    }
+
+    fn add(&mut self, e: &Estimate) {
+        self.tpr.push(e.tpr);
+        match &mut self.coherence {
+            Some(c) => c.merge(&e.coherence),
+            None => self.coherence = Some(e.coherence.clone()),
+        }
+    }
+
+    fn mean(&self) -> f64 {
+        self.tpr.iter().sum::<f64>() / self.tpr.len().max(1) as f64
+    }
+
+    fn sd(&self) -> f64 {
+        let m = self.mean();
+        let n = self.tpr.len();
+        if n < 2 {
+            return 0.0;
+        }
+        (self.tpr.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+    }
+}
+
+/// Results of one path setting for one classifier.
+#[derive(Debug, Clone)]
+struct Row {
     /// Label of the setting (`8`, `var`, `natural`).
-    pub setting: String,
+    setting: String,
     /// Patch length for artificial paths.
-    pub patch_len: Option<usize>,
-    /// Single-observation TPR.
-    pub single: f64,
-    /// Filtered TPR per scheme, in `TransitionScheme::CANDIDATES` order.
-    pub filtered: Vec<f64>,
+    patch_len: Option<usize>,
+    /// Single observation.
+    single: Scores,
+    /// Per scheme, in `TransitionScheme::CANDIDATES` order.
+    filtered: Vec<Scores>,
     /// Mean adaptive window size.
-    pub adaptive_window: f64,
+    adaptive_window: f64,
     /// Paths evaluated.
-    pub paths: usize,
+    paths: usize,
 }
 
 fn scheme_name(s: TransitionScheme) -> String {
@@ -138,21 +219,41 @@ fn folds_for(
     Ok((labels, set.run.clone(), out))
 }
 
-struct PathResult {
-    single: f64,
-    filtered: Vec<f64>,
-    adaptive_window: f64,
-    classes: Option<(Vec<u32>, Vec<u32>, Vec<u32>)>,
+/// One estimate of one path.
+struct Estimate {
+    tpr: f64,
+    coherence: Coherence,
 }
 
+/// The classes of an example path: truth, single observation, adaptive.
+type Example = (Vec<u32>, Vec<u32>, Vec<u32>);
+
+struct PathResult {
+    single: Estimate,
+    filtered: Vec<Estimate>,
+    adaptive_window: f64,
+    classes: Option<Example>,
+}
+
+/// Filters `path` with every scheme of `fold`; the window times of the
+/// coherence measures are the positions × `hop_s` (a joined path has no
+/// common clock).
 fn run_path(
     path: &EvalPath,
     fold: &Fold,
     pos: &[usize],
     k: usize,
+    eval: &Evaluation,
     keep: bool,
 ) -> Result<PathResult> {
     let truth = path.labels();
+    let times: Vec<f64> = (0..path.len()).map(|i| i as f64 * eval.hop_s).collect();
+    let estimate = |classes: &[u32]| -> Result<Estimate> {
+        Ok(Estimate {
+            tpr: average_tpr(truth, classes)?,
+            coherence: Coherence::new(truth, classes, &times, &eval.coherence)?,
+        })
+    };
     // Rows of the fold's posterior matrix, in path order.
     let rows: Vec<usize> = path.windows().iter().map(|&w| pos[w]).collect();
     let single: Vec<u32> = rows
@@ -170,18 +271,28 @@ fn run_path(
             classes.push(step.filtered_class as u32);
             wsum += step.window_size;
         })?;
-        filtered.push(average_tpr(truth, &classes)?);
+        filtered.push(estimate(&classes)?);
         if params.scheme == TransitionScheme::AdaptiveWindow {
             adaptive_window = wsum as f64 / path.len().max(1) as f64;
             adaptive_classes = classes;
         }
     }
     Ok(PathResult {
-        single: average_tpr(truth, &single)?,
+        single: estimate(&single)?,
         filtered,
         adaptive_window,
         classes: keep.then(|| (truth.to_vec(), single, adaptive_classes)),
     })
+}
+
+/// What is fixed for the whole experiment.
+struct Evaluation {
+    n_reruns: usize,
+    n_folds: usize,
+    seed: u64,
+    /// Seconds per window step (hop / sample rate).
+    hop_s: f64,
+    coherence: CoherenceParams,
 }
 
 /// Runs the experiment and writes its report with the plots beside it.
@@ -189,34 +300,164 @@ pub fn run(a: &FilterArgs) -> Result<()> {
     check_report(&a.common.report, a.common.force, &a.common.input)?;
     let kinds = classifiers_of(&a.classifier)?;
     let config = a.common.feature.config()?;
+    let coherence = CoherenceParams {
+        short_segment: a.short_segment,
+        hold: a.hold,
+    };
+    coherence.validate()?;
     let data = open(std::slice::from_ref(&a.common.input))?;
     create_parent(&a.common.report)?;
+    let eval = Evaluation {
+        n_reruns: a.common.reruns,
+        n_folds: a.folds,
+        seed: a.common.seed,
+        hop_s: config.hop as f64 / config.sample_rate_hz,
+        coherence,
+    };
+    let mut paths = a.paths.clone();
+    paths.dedup();
     let md = experiment(
         &data,
         &a.common.input,
         &config,
         &kinds,
-        a.paths,
-        a.common.reruns,
-        a.folds,
-        a.common.seed,
+        &paths,
+        &eval,
         &a.common.report,
     )?;
     write_report(&a.common.report, &md, a.common.force, &a.common.input)
 }
 
+/// Builds the path of one (setting, fold, rerun).
+fn build_path(
+    pool: &WindowPool<'_>,
+    paths: Paths,
+    patch_len: Option<usize>,
+    mixed: Option<&Dwell>,
+    seed: u64,
+) -> Result<EvalPath, terrain_eval::paths::PathError> {
+    match (paths, patch_len, mixed) {
+        (Paths::Artificial, Some(d), _) => artificial_path(
+            pool,
+            &ArtificialPathParams {
+                patch_len: d,
+                construction: Construction::Rounds,
+                seed,
+            },
+        ),
+        (Paths::Var, _, _) => var_path(
+            pool,
+            &VarPathParams {
+                seed,
+                ..VarPathParams::default()
+            },
+        ),
+        (Paths::Mixed, _, Some(dwell)) => natural_path(
+            pool,
+            &NaturalPathParams {
+                dwell: dwell.clone(),
+                seed,
+            },
+        ),
+        _ => natural_path(
+            pool,
+            &NaturalPathParams {
+                dwell: Dwell::WholeRuns,
+                seed,
+            },
+        ),
+    }
+}
+
+/// Runs every setting of `paths` on the folds of one classifier. Returns
+/// the rows, the paths skipped, and the example path (rerun 0, fold 0; δ = 8
+/// for artificial paths).
+#[allow(clippy::too_many_arguments)]
+fn evaluate(
+    labels: &[u32],
+    runs: &[u32],
+    folds: &[Fold],
+    k: usize,
+    paths: Paths,
+    mixed: Option<&Dwell>,
+    eval: &Evaluation,
+    bar: &dyn Fn(),
+) -> Result<(Vec<Row>, usize, Option<Example>)> {
+    let settings: Vec<(String, Option<usize>)> = match paths {
+        Paths::Artificial => PATCH_LENS
+            .iter()
+            .map(|&d| (d.to_string(), Some(d)))
+            .collect(),
+        p => vec![(p.name().into(), None)],
+    };
+    let n_schemes = TransitionScheme::CANDIDATES.len();
+    let mut rows = vec![];
+    let mut example = None;
+    let mut skipped = 0usize;
+    for (setting, patch_len) in &settings {
+        let keep_setting = matches!(patch_len, Some(8) | None);
+        let results = reruns(
+            eval.n_reruns,
+            eval.seed,
+            |r, rseed| -> Vec<Result<PathResult>> {
+                folds
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(fi, fold)| {
+                        let pool = WindowPool::new(labels, runs, &fold.test).ok()?;
+                        let pseed = rseed ^ (fi as u64).wrapping_mul(GOLDEN_GAMMA);
+                        // A fold whose held-out runs cannot supply a patch of
+                        // this length for every class is skipped and counted.
+                        let path = build_path(&pool, paths, *patch_len, mixed, pseed).ok()?;
+                        let mut pos = vec![usize::MAX; labels.len()];
+                        for (j, &w) in fold.test.iter().enumerate() {
+                            pos[w] = j;
+                        }
+                        let keep = keep_setting && r == 0 && fi == 0;
+                        Some(run_path(&path, fold, &pos, k, eval, keep))
+                    })
+                    .collect()
+            },
+        );
+        let mut n = 0usize;
+        let mut single = Scores::new();
+        let mut filtered = vec![Scores::new(); n_schemes];
+        let mut window = 0.0;
+        for r in results.into_iter().flatten() {
+            let r = r?;
+            n += 1;
+            single.add(&r.single);
+            window += r.adaptive_window;
+            for (a, b) in filtered.iter_mut().zip(&r.filtered) {
+                a.add(b);
+            }
+            if example.is_none() {
+                example = r.classes;
+            }
+        }
+        skipped += eval.n_reruns * folds.len() - n;
+        rows.push(Row {
+            setting: setting.clone(),
+            patch_len: *patch_len,
+            single,
+            filtered,
+            adaptive_window: window / n.max(1) as f64,
+            paths: n,
+        });
+        bar();
+    }
+    Ok((rows, skipped, example))
+}
+
 /// Runs the experiment for each classifier, writes the plots beside
 /// `report` and returns the report.
-#[allow(clippy::too_many_arguments)]
 fn experiment(
     data: &Dataset,
     input: &Path,
     config: &FeatureConfig,
     kinds: &[ClassifierKind],
-    paths: Paths,
-    n_reruns: usize,
-    n_folds: usize,
-    seed: u64,
+    paths: &[Paths],
+    eval: &Evaluation,
     report: &Path,
 ) -> Result<String> {
     let k = data.class_names.len();
@@ -224,22 +465,23 @@ fn experiment(
     let stem = report
         .file_stem()
         .map_or("filter".into(), |s| s.to_string_lossy().into_owned());
-    let settings: Vec<(String, Option<usize>)> = match paths {
-        Paths::Artificial => PATCH_LENS
-            .iter()
-            .map(|&d| (d.to_string(), Some(d)))
-            .collect(),
-        Paths::Var => vec![("var".into(), None)],
-        Paths::Natural => vec![("natural".into(), None)],
-    };
-    let dwell = match MixedTimeline::read_borealtc(input) {
-        Ok(t) => t.dwell(1.0).unwrap_or(Dwell::WholeRuns),
-        Err(_) => Dwell::WholeRuns,
+    let mixed = if paths.contains(&Paths::Mixed) {
+        let t = MixedTimeline::read_borealtc(input).with_context(|| {
+            format!("{}: the MIXED timeline for --paths mixed", input.display())
+        })?;
+        Some(t.dwell(eval.hop_s)?)
+    } else {
+        None
     };
     let schemes: Vec<String> = TransitionScheme::CANDIDATES
         .iter()
         .map(|s| scheme_name(*s))
         .collect();
+    let (n_folds, n_reruns, seed) = (eval.n_folds, eval.n_reruns, eval.seed);
+    let CoherenceParams {
+        short_segment,
+        hold,
+    } = eval.coherence;
     let mut md = report_head("Temporally coherent filtering on BorealTC, runs held out");
     let _ = writeln!(
         md,
@@ -249,172 +491,331 @@ fn experiment(
          (grid 0.51..0.96, estimation paths with patches 2..32), and the classifier fitted on \
          all training runs classifies the held-out runs. Evaluation paths are built from the \
          held-out runs only; {n_reruns} random reruns per setting and fold; TPR is the average \
-         per-class TPR of a path, averaged over paths. Classifiers use their default \
+         per-class TPR of a path over the classes on it. Classifiers use their default \
          hyper-parameters. Caveat (data README): BorealTC runs are single-terrain, so every \
-         transition in these paths is an artificial join of two runs.\n",
+         transition in these paths is a join of two runs.\n",
         config.features,
         config.channel_list()
     );
-    let bar = Progress::bar((kinds.len() * settings.len()) as u64, "filter experiment");
-    let mut done = 0;
+    let _ = writeln!(
+        md,
+        "Coherence measures (`terrain_eval::metrics::Coherence`), pooled over all paths of a \
+         setting: *segments* are maximal stretches of one class (of the estimate, and of the \
+         truth; two joined runs of the same class make one true segment); *short wrong* is the \
+         share of windows that are wrong and lie in an estimate segment shorter than \
+         N = {short_segment} windows (flicker); the *delay* at a true change is the number of \
+         windows until the estimate first shows the new class for H = {hold} windows in a row, \
+         *censored* if that never happens before the next true change; median and 90th \
+         percentile by nearest rank over all changes, censored ones counted as longer than any \
+         (\"cens.\" when the quantile falls on one); seconds are windows × the hop \
+         ({:.2} s).\n",
+        eval.hop_s
+    );
+    let n_settings: usize = paths
+        .iter()
+        .map(|p| {
+            if *p == Paths::Artificial {
+                PATCH_LENS.len()
+            } else {
+                1
+            }
+        })
+        .sum();
+    let bar = Progress::bar((kinds.len() * n_settings) as u64, "filter experiment");
+    let done = std::cell::Cell::new(0u64);
+    let tick = || {
+        done.set(done.get() + 1);
+        bar.set(done.get());
+    };
+    // One section per path kind, in the order asked; in each, a summary
+    // (natural-style kinds) and one subsection per classifier.
+    let mut sections: Vec<(String, String, String)> = paths
+        .iter()
+        .map(|p| {
+            (
+                format!("## {}\n\n", p.title()),
+                String::new(),
+                String::new(),
+            )
+        })
+        .collect();
     for &kind in kinds {
         let (labels, runs, folds) = folds_for(data, config, kind, n_folds, seed)
             .with_context(|| format!("{kind}: fitting the folds"))?;
-        let mut rows = vec![];
-        let mut example: Option<(Vec<u32>, Vec<u32>, Vec<u32>)> = None;
-        let mut skipped = 0usize;
-        for (setting, patch_len) in &settings {
-            let results = reruns(n_reruns, seed, |r, rseed| -> Vec<Result<PathResult>> {
-                folds
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(fi, fold)| {
-                        let pool = WindowPool::new(&labels, &runs, &fold.test).ok()?;
-                        let pseed = rseed ^ (fi as u64).wrapping_mul(GOLDEN_GAMMA);
-                        let path = match (paths, patch_len) {
-                            (Paths::Artificial, Some(d)) => artificial_path(
-                                &pool,
-                                &ArtificialPathParams {
-                                    patch_len: *d,
-                                    construction: Construction::Rounds,
-                                    seed: pseed,
-                                },
-                            ),
-                            (Paths::Var, _) => var_path(
-                                &pool,
-                                &VarPathParams {
-                                    seed: pseed,
-                                    ..VarPathParams::default()
-                                },
-                            ),
-                            _ => natural_path(
-                                &pool,
-                                &NaturalPathParams {
-                                    dwell: dwell.clone(),
-                                    seed: pseed,
-                                },
-                            ),
-                        };
-                        // A fold whose held-out runs cannot supply a patch of
-                        // this length for every class is skipped and counted.
-                        let path = path.ok()?;
-                        let mut pos = vec![usize::MAX; labels.len()];
-                        for (j, &w) in fold.test.iter().enumerate() {
-                            pos[w] = j;
-                        }
-                        Some(run_path(&path, fold, &pos, k, r == 0 && fi == 0))
-                    })
-                    .collect()
-            });
-            let mut n = 0usize;
-            let mut single = 0.0;
-            let mut filtered = vec![0.0; schemes.len()];
-            let mut window = 0.0;
-            for r in results.into_iter().flatten() {
-                let r = r?;
-                n += 1;
-                single += r.single;
-                window += r.adaptive_window;
-                for (a, b) in filtered.iter_mut().zip(&r.filtered) {
-                    *a += b;
-                }
-                // The example path plotted: δ = 8 for artificial paths; var
-                // and natural paths have one setting (no patch length).
-                if example.is_none() && matches!(patch_len, Some(8) | None) {
-                    example = r.classes;
+        for (pi, &p) in paths.iter().enumerate() {
+            let (rows, skipped, example) =
+                evaluate(&labels, &runs, &folds, k, p, mixed.as_ref(), eval, &tick)?;
+            let (_, summary, body) = &mut sections[pi];
+            if p == Paths::Artificial {
+                write_classifier_section(body, kind, &rows, &schemes, skipped);
+                write_coherence_grid(body, &rows, &schemes);
+                tpr_plot(dir, &stem, kind, &rows, &schemes)?;
+                let _ = writeln!(
+                    body,
+                    "![TPR against distance, {kind}]({stem}_{kind}_tpr.svg)\n"
+                );
+            } else if let Some(row) = rows.first() {
+                write_summary_row(summary, kind, row, &schemes);
+                let _ = writeln!(body, "### {kind}\n");
+                write_coherence_table(body, row, &schemes, eval.coherence);
+                if skipped > 0 {
+                    let _ = writeln!(
+                        body,
+                        "{skipped} (fold, rerun) paths could not be built and were skipped.\n"
+                    );
                 }
             }
-            skipped += n_reruns * folds.len() - n;
-            let nn = n.max(1) as f64;
-            rows.push(Row {
-                setting: setting.clone(),
-                patch_len: *patch_len,
-                single: single / nn,
-                filtered: filtered.iter().map(|v| v / nn).collect(),
-                adaptive_window: window / nn,
-                paths: n,
-            });
-            done += 1;
-            bar.set(done);
-        }
-        write_classifier_section(&mut md, kind, &rows, &schemes, skipped, paths);
-        if paths == Paths::Artificial {
-            let idx = |name: &str| schemes.iter().position(|s| s == name).unwrap_or(0);
-            let series = vec![
-                Series {
-                    label: "single observation".into(),
-                    points: rows
-                        .iter()
-                        .map(|r| (r.patch_len.unwrap_or(1) as f64, r.single))
-                        .collect(),
-                    colour: None,
-                },
-                Series {
-                    label: "static".into(),
-                    points: rows
-                        .iter()
-                        .map(|r| (r.patch_len.unwrap_or(1) as f64, r.filtered[idx("static")]))
-                        .collect(),
-                    colour: None,
-                },
-                Series {
-                    label: "w=8".into(),
-                    points: rows
-                        .iter()
-                        .map(|r| (r.patch_len.unwrap_or(1) as f64, r.filtered[idx("w=8")]))
-                        .collect(),
-                    colour: None,
-                },
-                Series {
-                    label: "adaptive".into(),
-                    points: rows
-                        .iter()
-                        .map(|r| (r.patch_len.unwrap_or(1) as f64, r.filtered[idx("adaptive")]))
-                        .collect(),
-                    colour: None,
-                },
-            ];
-            let svg = dir.join(format!("{stem}_{kind}_tpr.svg"));
-            line_chart(
-                &svg,
-                &format!("{kind}: TPR against travel distance"),
-                &Axes {
-                    x_label: "patch length (windows ≈ s)",
-                    y_label: "average per-class TPR",
-                    y_range: (0.0, 1.0),
-                    log2_x: true,
-                    x_span: &[],
-                },
-                &series,
-            )?;
-            let _ = writeln!(
-                md,
-                "![TPR against distance, {kind}]({stem}_{kind}_tpr.svg)\n"
-            );
-        }
-        if let Some((truth, single, filtered)) = &example {
-            let svg = dir.join(format!("{stem}_{kind}_path.svg"));
-            class_timeline(
-                &svg,
-                &format!(
-                    "{kind}: one held-out path ({})",
-                    settings
-                        .iter()
-                        .find(|s| s.1 == Some(8))
-                        .map_or(settings[0].0.clone(), |s| s.0.clone())
-                ),
-                &data.class_names,
-                &[
-                    ("true", truth),
-                    ("single observation", single),
-                    ("filtered (adaptive)", filtered),
-                ],
-            )?;
-            let _ = writeln!(md, "![A filtered path, {kind}]({stem}_{kind}_path.svg)\n");
+            if let Some((truth, single, filtered)) = &example {
+                let (file, what) = match p {
+                    Paths::Artificial => {
+                        (format!("{stem}_{kind}_path.svg"), "δ = 8 path".to_string())
+                    }
+                    p => (
+                        format!("{stem}_{kind}_{}.svg", p.name()),
+                        format!("{} path", p.name()),
+                    ),
+                };
+                class_timeline(
+                    &dir.join(&file),
+                    &format!("{kind}: one held-out {what} (fold 0, rerun 0)"),
+                    &data.class_names,
+                    &[
+                        ("true", truth),
+                        ("single observation", single),
+                        ("filtered (adaptive)", filtered),
+                    ],
+                )?;
+                let _ = writeln!(body, "![A filtered {what}, {kind}]({file})\n");
+            }
         }
     }
     bar.finish();
+    for (p, (title, summary, body)) in paths.iter().zip(sections) {
+        md.push_str(&title);
+        if *p != Paths::Artificial && !summary.is_empty() {
+            let _ = writeln!(
+                md,
+                "Per classifier: the single observation beside the scheme with the highest \
+                 filtered TPR and the adaptive scheme (ALGORITHMS.md's default); Δ is filtered \
+                 minus single TPR, segments are per path against the true segments per path.\n"
+            );
+            let _ = writeln!(
+                md,
+                "| classifier | single TPR | single segments | true segments | best scheme | its TPR | Δ | its segments | its median delay | adaptive TPR | Δ | adaptive segments | adaptive median delay |"
+            );
+            let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+            md.push_str(&summary);
+            md.push('\n');
+        }
+        md.push_str(&body);
+    }
     Ok(md)
+}
+
+/// "2 (2.0 s)", or "cens." for a censored quantile.
+fn delay(w: Option<usize>, s: Option<f64>) -> String {
+    match (w, s) {
+        (Some(w), Some(s)) => format!("{w} ({s:.1} s)"),
+        _ => "cens.".into(),
+    }
+}
+
+fn per_path(c: &Coherence, n: usize) -> f64 {
+    n as f64 / c.sequences.max(1) as f64
+}
+
+fn write_summary_row(md: &mut String, kind: ClassifierKind, row: &Row, schemes: &[String]) {
+    let Some(sc) = &row.single.coherence else {
+        return;
+    };
+    let best = (0..schemes.len())
+        .max_by(|&a, &b| row.filtered[a].mean().total_cmp(&row.filtered[b].mean()))
+        .unwrap_or(0);
+    let ai = schemes.iter().position(|s| s == "adaptive").unwrap_or(0);
+    let cell = |i: usize| -> String {
+        let f = &row.filtered[i];
+        let Some(c) = &f.coherence else {
+            return "— | — | — | —".into();
+        };
+        let q = c.delay_quantiles();
+        format!(
+            "{:.3} | {:+.3} | {:.1} | {}",
+            f.mean(),
+            f.mean() - row.single.mean(),
+            per_path(c, c.pred_segments()),
+            delay(q.median_windows, q.median_seconds)
+        )
+    };
+    let _ = writeln!(
+        md,
+        "| {kind} | {:.3} | {:.1} | {:.1} | {} | {} | {} |",
+        row.single.mean(),
+        per_path(sc, sc.pred_segments()),
+        per_path(sc, sc.true_segments()),
+        schemes[best],
+        cell(best),
+        cell(ai)
+    );
+}
+
+/// The table of one natural-style setting: TPR and coherence of the single
+/// observation and of each scheme, and the plain verdicts.
+fn write_coherence_table(md: &mut String, row: &Row, schemes: &[String], p: CoherenceParams) {
+    let _ = writeln!(
+        md,
+        "| estimate | TPR (sd over paths) | Δ TPR | paths above single | segments / path | true segments / path | segments ÷ true | short wrong (N = {}) | median delay (H = {}) | p90 delay | censored changes |",
+        p.short_segment, p.hold
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let single_tpr = &row.single.tpr;
+    let line = |name: &str, s: &Scores, is_single: bool| -> String {
+        let Some(c) = &s.coherence else {
+            return format!("| {name} | — | — | — | — | — | — | — | — | — | — |");
+        };
+        let q = c.delay_quantiles();
+        let (gain, above) = if is_single {
+            ("—".to_string(), "—".to_string())
+        } else {
+            let above = s.tpr.iter().zip(single_tpr).filter(|(f, o)| f > o).count();
+            (
+                format!("{:+.3}", s.mean() - row.single.mean()),
+                format!("{above}/{}", s.tpr.len()),
+            )
+        };
+        format!(
+            "| {name} | {:.3} ({:.3}) | {gain} | {above} | {:.1} | {:.1} | {:.2}× | {:.1} % | {} | {} | {}/{} |",
+            s.mean(),
+            s.sd(),
+            per_path(c, c.pred_segments()),
+            per_path(c, c.true_segments()),
+            c.pred_segments() as f64 / c.true_segments().max(1) as f64,
+            100.0 * c.short_wrong_fraction(),
+            delay(q.median_windows, q.median_seconds),
+            delay(q.p90_windows, q.p90_seconds),
+            q.censored,
+            q.changes
+        )
+    };
+    let _ = writeln!(md, "{}", line("single observation", &row.single, true));
+    for (name, s) in schemes.iter().zip(&row.filtered) {
+        let _ = writeln!(md, "{}", line(name, s, false));
+    }
+    let _ = writeln!(md, "\nOn {} paths:", row.paths);
+    let losers: Vec<String> = schemes
+        .iter()
+        .zip(&row.filtered)
+        .filter(|(_, s)| s.mean() < row.single.mean())
+        .map(|(n, s)| format!("{n} ({:+.3})", s.mean() - row.single.mean()))
+        .collect();
+    let _ = writeln!(
+        md,
+        "- Schemes whose filtered TPR is below the single observation's: {}.",
+        if losers.is_empty() {
+            "none".to_string()
+        } else {
+            losers.join(", ")
+        }
+    );
+    let meets = |pred: &dyn Fn(&Scores, &Coherence) -> bool| -> String {
+        let v: Vec<&str> = schemes
+            .iter()
+            .zip(&row.filtered)
+            .filter(|(_, s)| s.coherence.as_ref().is_some_and(|c| pred(s, c)))
+            .map(|(n, _)| n.as_str())
+            .collect();
+        if v.is_empty() {
+            "none".into()
+        } else {
+            v.join(", ")
+        }
+    };
+    let single = row.single.mean();
+    let _ = writeln!(
+        md,
+        "- Issue #13 targets: filtered TPR ≥ single + 0.05: {}; segments ≤ 1.5 × true: {}; median delay ≤ 3 windows: {}.\n",
+        meets(&|s, _| s.mean() >= single + 0.05),
+        meets(&|_, c| c.pred_segments() as f64 <= 1.5 * c.true_segments() as f64),
+        meets(&|_, c| c.delay_quantiles().median_windows.is_some_and(|d| d <= 3)),
+    );
+}
+
+/// Artificial paths: segments ÷ true segments and median delay per patch
+/// length and estimate.
+fn write_coherence_grid(md: &mut String, rows: &[Row], schemes: &[String]) {
+    let _ = writeln!(
+        md,
+        "Coherence on these paths: estimate segments ÷ true segments, and the median delay in \
+         windows (\"cens.\": more than half the changes never detected; a patch shorter than \
+         the hold H is always censored).\n"
+    );
+    let _ = writeln!(md, "| patches | single | {} |", schemes.join(" | "));
+    let _ = writeln!(md, "|---|---|{}", "---|".repeat(schemes.len()));
+    let cell = |s: &Scores| -> String {
+        let Some(c) = &s.coherence else {
+            return "—".into();
+        };
+        let q = c.delay_quantiles();
+        format!(
+            "{:.2}× · {}",
+            c.pred_segments() as f64 / c.true_segments().max(1) as f64,
+            q.median_windows.map_or("cens.".into(), |d| d.to_string())
+        )
+    };
+    for r in rows {
+        let f: Vec<String> = r.filtered.iter().map(cell).collect();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} |",
+            r.setting,
+            cell(&r.single),
+            f.join(" | ")
+        );
+    }
+    let _ = writeln!(md);
+}
+
+fn tpr_plot(
+    dir: &Path,
+    stem: &str,
+    kind: ClassifierKind,
+    rows: &[Row],
+    schemes: &[String],
+) -> Result<()> {
+    let idx = |name: &str| schemes.iter().position(|s| s == name).unwrap_or(0);
+    let x = |r: &Row| r.patch_len.unwrap_or(1) as f64;
+    let mut series = vec![Series {
+        label: "single observation".into(),
+        points: rows
+            .iter()
+            .filter(|r| r.paths > 0)
+            .map(|r| (x(r), r.single.mean()))
+            .collect(),
+        colour: None,
+    }];
+    for name in ["static", "w=8", "adaptive"] {
+        series.push(Series {
+            label: name.into(),
+            points: rows
+                .iter()
+                .filter(|r| r.paths > 0)
+                .map(|r| (x(r), r.filtered[idx(name)].mean()))
+                .collect(),
+            colour: None,
+        });
+    }
+    let svg = dir.join(format!("{stem}_{kind}_tpr.svg"));
+    line_chart(
+        &svg,
+        &format!("{kind}: TPR against travel distance"),
+        &Axes {
+            x_label: "patch length (windows ≈ s)",
+            y_label: "average per-class TPR",
+            y_range: (0.0, 1.0),
+            log2_x: true,
+            x_span: &[],
+        },
+        &series,
+    )
 }
 
 fn write_classifier_section(
@@ -423,9 +824,8 @@ fn write_classifier_section(
     rows: &[Row],
     schemes: &[String],
     skipped: usize,
-    paths: Paths,
 ) {
-    let _ = writeln!(md, "## {kind}\n");
+    let _ = writeln!(md, "### {kind}\n");
     let _ = writeln!(
         md,
         "| patches | single | {} | mean adaptive |W| | paths |",
@@ -442,12 +842,16 @@ fn write_classifier_section(
             );
             continue;
         }
-        let f: Vec<String> = r.filtered.iter().map(|v| format!("{v:.3}")).collect();
+        let f: Vec<String> = r
+            .filtered
+            .iter()
+            .map(|v| format!("{:.3}", v.mean()))
+            .collect();
         let _ = writeln!(
             md,
             "| {} | {:.3} | {} | {:.1} | {} |",
             r.setting,
-            r.single,
+            r.single.mean(),
             f.join(" | "),
             r.adaptive_window,
             r.paths
@@ -459,37 +863,34 @@ fn write_classifier_section(
             "\n{skipped} (fold, rerun) paths were skipped because a fold's held-out runs could not supply a patch of that length for every class."
         );
     }
-    if paths != Paths::Artificial {
-        let _ = writeln!(md);
-        return;
-    }
     let ai = schemes.iter().position(|s| s == "adaptive").unwrap_or(0);
     // Settings no fold could build a path for say nothing about the claims.
-    let rows: Vec<Row> = rows.iter().filter(|r| r.paths > 0).cloned().collect();
-    let rows = rows.as_slice();
+    let rows: Vec<&Row> = rows.iter().filter(|r| r.paths > 0).collect();
     let fixed: Vec<usize> = (0..schemes.len())
         .filter(|&i| schemes[i].starts_with("w="))
         .collect();
     let holds = |b: bool| if b { "holds" } else { "does not hold" };
-    let from4: Vec<&Row> = rows
+    let from4: Vec<&&Row> = rows
         .iter()
         .filter(|r| r.patch_len.unwrap_or(0) >= 4)
         .collect();
-    let c1 = from4.iter().all(|r| r.filtered[ai] > r.single);
+    let c1 = from4
+        .iter()
+        .all(|r| r.filtered[ai].mean() > r.single.mean());
     let gaps: Vec<f64> = rows
         .iter()
         .map(|r| {
             fixed
                 .iter()
-                .map(|&i| r.filtered[i])
+                .map(|&i| r.filtered[i].mean())
                 .fold(f64::NEG_INFINITY, f64::max)
-                - r.filtered[ai]
+                - r.filtered[ai].mean()
         })
         .collect();
     let max_gap = gaps.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let c3 = rows
         .windows(2)
-        .all(|w| w[1].filtered[ai] >= w[0].filtered[ai] - 1e-9);
+        .all(|w| w[1].filtered[ai].mean() >= w[0].filtered[ai].mean() - 1e-9);
     let c4 = rows
         .windows(2)
         .all(|w| w[1].adaptive_window >= w[0].adaptive_window);
@@ -503,7 +904,11 @@ fn write_classifier_section(
         holds(c1),
         from4
             .iter()
-            .map(|r| format!("{}: {:+.3}", r.setting, r.filtered[ai] - r.single))
+            .map(|r| format!(
+                "{}: {:+.3}",
+                r.setting,
+                r.filtered[ai].mean() - r.single.mean()
+            ))
             .collect::<Vec<_>>()
             .join(", ")
     );
@@ -523,7 +928,7 @@ fn write_classifier_section(
         "- TPR rising with distance: **{}** ({}).",
         holds(c3),
         rows.iter()
-            .map(|r| format!("{:.3}", r.filtered[ai]))
+            .map(|r| format!("{:.3}", r.filtered[ai].mean()))
             .collect::<Vec<_>>()
             .join(" → ")
     );
