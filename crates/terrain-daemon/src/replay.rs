@@ -17,6 +17,18 @@
 //! [`Timeline`] of filtered-class segments. `--publish` also sends every
 //! estimate (and a status per second) on iceoryx2 like the daemon.
 //!
+//! Labels: when the input carries terrain labels — a CSV label column
+//! (`terrain` or `label`), a BorealTC run (`<dir>/<CLASS>/imu_XX.csv` listed
+//! in `<dir>/runs.csv`), or `/terrain/label` records in our MCAP logs — the
+//! report has [`ReplayCoherence`]: the average per-class TPR and the
+//! coherence measures of `terrain_eval::metrics::Coherence` (changes and
+//! segments against the true ones, short wrong windows, detection delay),
+//! for the filtered class and for the single observation. The true class of
+//! a window is the majority label (ALGORITHMS.md A4) of the input samples
+//! whose timestamps lie in `[window_start_ns, window_end_ns]`; windows
+//! without one are left out, and label names the model does not know are
+//! unlabelled (with a warning).
+//!
 //! Speed: as fast as possible unless [`ReplayJob::rate`] is set (1.0 = the
 //! recorded pace, by sample timestamps).
 
@@ -26,10 +38,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime};
 
 use terrain_dsp::Channel;
-use terrain_eval::dataset::{FaultyRows, read_imu_csv_with};
+use terrain_eval::dataset::{FaultyRows, is_borealtc_dir, read_imu_csv_with, read_run_index};
+use terrain_eval::metrics::{Coherence, CoherenceParams, DelayQuantiles, average_tpr};
 use terrain_eval::output_file::{OutputFile, Overwrite, check_output, rename_onto};
 use terrain_filter::model::{MAX_CLASS_NAME_BYTES, Model};
-use terrain_log::{LogReader, LogWriter, ReadOptions, cdr::decode_imu, log_files};
+use terrain_log::{
+    LABEL_TOPIC, LabelRecord, LogReader, LogWriter, ReadOptions, cdr::decode_imu, log_files,
+};
 use terrain_msgs::{ImuSample, Status, TerrainEstimate};
 
 use crate::config::{Compression, IngestConfig, ServiceLimits, ServiceNames};
@@ -286,6 +301,189 @@ pub struct ReplayReport {
     pub elapsed: Duration,
     /// The terrain timeline.
     pub timeline: Timeline,
+    /// TPR and coherence against the input's labels, when it has labels.
+    pub coherence: Option<ReplayCoherence>,
+}
+
+/// The estimates of a replay against the input's labels (see the module
+/// docs for the true class of a window). `Display` prints two lines, the
+/// filtered class's and the single observation's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayCoherence {
+    /// Windows with a true class (the measures are over these, in order).
+    pub labelled_windows: usize,
+    /// All windows.
+    pub windows: usize,
+    /// The parameters (defaults of `CoherenceParams`).
+    pub params: CoherenceParams,
+    /// Average per-class TPR of the filtered class.
+    pub filtered_tpr: f64,
+    /// Average per-class TPR of the single observation.
+    pub single_tpr: f64,
+    /// Coherence of the filtered class.
+    pub filtered: Coherence,
+    /// Coherence of the single observation (the classifier's argmax).
+    pub single: Coherence,
+}
+
+fn delay_text(q: &DelayQuantiles) -> String {
+    if q.changes == 0 {
+        return "none (no true change)".to_string();
+    }
+    let one = |w: Option<usize>, s: Option<f64>| match (w, s) {
+        (Some(w), Some(s)) => format!("{w} windows ({s:.2} s)"),
+        _ => "censored".to_string(),
+    };
+    format!(
+        "median {}, p90 {}, {}/{} censored",
+        one(q.median_windows, q.median_seconds),
+        one(q.p90_windows, q.p90_seconds),
+        q.censored,
+        q.changes
+    )
+}
+
+impl std::fmt::Display for ReplayCoherence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "against the labels: {} of {} windows labelled, {} true segments ({} changes); short = wrong in a segment < {} windows, delay = until the new class holds {} windows",
+            self.labelled_windows,
+            self.windows,
+            self.filtered.true_segments(),
+            self.filtered.true_changes,
+            self.params.short_segment,
+            self.params.hold
+        )?;
+        for (name, tpr, c) in [
+            ("filtered", self.filtered_tpr, &self.filtered),
+            ("single observation", self.single_tpr, &self.single),
+        ] {
+            writeln!(
+                f,
+                "{name}: TPR {tpr:.3}, {} segments ({} changes), short wrong {}/{} windows ({:.1} %), delay {}",
+                c.pred_segments(),
+                c.pred_changes,
+                c.short_wrong_windows,
+                c.windows,
+                100.0 * c.short_wrong_fraction(),
+                delay_text(&c.delay_quantiles())
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// The labels of a labelled input while it replays.
+#[derive(Default)]
+struct Truth {
+    /// Timestamp and class of every sample, in arrival order.
+    samples: Vec<(u64, Option<u32>)>,
+    /// `/terrain/label` spans `(start, end, class)` of MCAP inputs, which
+    /// give the samples' classes at the end.
+    spans: Vec<(u64, Option<u64>, Option<u32>)>,
+    /// Every window: start, end, single-observation class, filtered class.
+    windows: Vec<(u64, u64, u32, u32)>,
+    /// Label names the model does not know, for the warning.
+    unknown: Vec<String>,
+}
+
+impl Truth {
+    /// The model's class for a label name: exact, else ignoring case.
+    fn class_of(&mut self, names: &[String], label: &str) -> Option<u32> {
+        let found = names
+            .iter()
+            .position(|n| n == label)
+            .or_else(|| names.iter().position(|n| n.eq_ignore_ascii_case(label)));
+        if found.is_none() && !self.unknown.iter().any(|u| u == label) && self.unknown.len() < 16 {
+            self.unknown.push(label.to_string());
+        }
+        found.map(|c| c as u32)
+    }
+
+    /// Gives the samples the classes of the label spans (a span without an
+    /// end holds until the next one starts).
+    fn apply_spans(&mut self) {
+        if self.spans.is_empty() {
+            return;
+        }
+        self.spans.sort_by_key(|s| s.0);
+        let ends: Vec<u64> = (0..self.spans.len())
+            .map(|i| {
+                self.spans[i]
+                    .1
+                    .unwrap_or_else(|| self.spans.get(i + 1).map_or(u64::MAX, |next| next.0))
+            })
+            .collect();
+        for (t, class) in &mut self.samples {
+            // The last span starting at or before t.
+            let i = self.spans.partition_point(|s| s.0 <= *t);
+            *class = (i > 0 && *t < ends[i - 1])
+                .then(|| self.spans[i - 1].2)
+                .flatten();
+        }
+    }
+
+    /// The measures, or why there are none.
+    fn measure(mut self, k: usize, origin_ns: u64) -> Result<ReplayCoherence, String> {
+        self.apply_spans();
+        self.samples.sort_by_key(|s| s.0);
+        let mut truth = vec![];
+        let mut single = vec![];
+        let mut filtered = vec![];
+        let mut times = vec![];
+        let mut votes = vec![0usize; k];
+        for &(start, end, class, filtered_class) in &self.windows {
+            let lo = self.samples.partition_point(|s| s.0 < start);
+            let hi = self.samples.partition_point(|s| s.0 <= end);
+            if let Some(c) = majority(&self.samples[lo..hi], &mut votes) {
+                truth.push(c);
+                single.push(class);
+                filtered.push(filtered_class);
+                times.push(end.saturating_sub(origin_ns) as f64 / 1e9);
+            }
+        }
+        if truth.is_empty() {
+            return Err(format!(
+                "the input has labels but none of its {} windows has a true class (more than half of its samples labelled with a class of the model)",
+                self.windows.len()
+            ));
+        }
+        let params = CoherenceParams::default();
+        let err = |e: terrain_eval::metrics::MetricsError| format!("coherence measures: {e}");
+        Ok(ReplayCoherence {
+            labelled_windows: truth.len(),
+            windows: self.windows.len(),
+            params,
+            filtered_tpr: average_tpr(&truth, &filtered).map_err(err)?,
+            single_tpr: average_tpr(&truth, &single).map_err(err)?,
+            filtered: Coherence::new(&truth, &filtered, &times, &params).map_err(err)?,
+            single: Coherence::new(&truth, &single, &times, &params).map_err(err)?,
+        })
+    }
+}
+
+/// A4: the label of most samples, ties to the lowest class; unlabelled
+/// samples do not vote, and more than half must be labelled.
+fn majority(samples: &[(u64, Option<u32>)], votes: &mut [usize]) -> Option<u32> {
+    votes.iter_mut().for_each(|v| *v = 0);
+    let mut labelled = 0;
+    for &(_, c) in samples {
+        if let Some(v) = c.and_then(|c| votes.get_mut(c as usize)) {
+            *v += 1;
+            labelled += 1;
+        }
+    }
+    if 2 * labelled <= samples.len() {
+        return None;
+    }
+    let mut best = 0;
+    for (c, &v) in votes.iter().enumerate() {
+        if v > votes[best] {
+            best = c;
+        }
+    }
+    Some(best as u32)
 }
 
 impl ReplayReport {
@@ -331,6 +529,8 @@ struct Run<'a> {
     seq: u64,
     /// The first undecodable message, for the error when none decodes.
     first_bad: Option<String>,
+    /// The labels, when the input has them.
+    truth: Option<Truth>,
 }
 
 fn io_err<'p>(path: &'p Path, op: &'static str) -> impl Fn(std::io::Error) -> Error + 'p {
@@ -392,6 +592,7 @@ pub fn run(job: &ReplayJob, stop: Option<&AtomicBool>) -> Result<ReplayReport, E
                 class_names: class_names.clone(),
                 ..Timeline::default()
             },
+            coherence: None,
         },
         pipeline,
         class_names,
@@ -402,6 +603,7 @@ pub fn run(job: &ReplayJob, stop: Option<&AtomicBool>) -> Result<ReplayReport, E
         stop,
         seq: 0,
         first_bad: None,
+        truth: None,
     };
     if is_mcap(&job.input) {
         run.read_mcap()?;
@@ -441,6 +643,7 @@ impl Run<'_> {
             });
         }
         self.report.inputs.push(path.clone());
+        let sample_labels = self.csv_labels(path, &csv)?;
         let flags = ImuSample::ACCEL_VALID
             | if csv.has_gyro {
                 ImuSample::GYRO_VALID
@@ -459,9 +662,38 @@ impl Run<'_> {
                 flags,
                 reserved: 0,
             };
+            if let (Some(t), Some(labels)) = (self.truth.as_mut(), sample_labels.as_ref()) {
+                t.samples
+                    .push((r.timestamp_ns, labels.get(i).copied().flatten()));
+            }
             self.sample(&s, r.timestamp_ns)?;
         }
         Ok(())
+    }
+
+    /// The class of every sample of a CSV input: its label column, or a
+    /// BorealTC run's terrain; `None` (and no truth) for an unlabelled file.
+    fn csv_labels(
+        &mut self,
+        path: &Path,
+        csv: &terrain_eval::dataset::ImuCsv,
+    ) -> Result<Option<Vec<Option<u32>>>, Error> {
+        let mut truth = Truth::default();
+        let names = &self.class_names;
+        let labels = if let Some(cells) = &csv.labels {
+            cells
+                .iter()
+                .map(|c| c.as_deref().and_then(|c| truth.class_of(names, c)))
+                .collect()
+        } else {
+            let Some(terrain) = borealtc_terrain(path)? else {
+                return Ok(None);
+            };
+            let class = truth.class_of(names, &terrain);
+            vec![class; csv.samples.len()]
+        };
+        self.truth = Some(truth);
+        Ok(Some(labels))
     }
 
     fn read_mcap(&mut self) -> Result<(), Error> {
@@ -488,6 +720,14 @@ impl Run<'_> {
                     .push(format!("reading the complete chunks only: {t}"));
             }
             let topic = reader.imu_channel(self.job.topic.as_deref())?.topic.clone();
+            if reader.channel(LABEL_TOPIC).is_some() {
+                let truth = self.truth.get_or_insert_with(Truth::default);
+                for r in reader.records::<LabelRecord>()? {
+                    let (_, label) = r?;
+                    let class = truth.class_of(&self.class_names, &label.label);
+                    truth.spans.push((label.start_ns, label.end_ns, class));
+                }
+            }
             self.report.inputs.push(file.clone());
             self.report.topic.get_or_insert_with(|| topic.clone());
             let mut cursor = reader.messages_on(&[topic.as_str()])?;
@@ -522,6 +762,9 @@ impl Run<'_> {
                     continue;
                 };
                 let s = imu_sample_of(&imu, t, self.seq);
+                if let Some(truth) = self.truth.as_mut() {
+                    truth.samples.push((t, None));
+                }
                 let log_time = m.log_time;
                 self.sample(&s, log_time)?;
             }
@@ -602,6 +845,14 @@ impl Run<'_> {
         self.report.windows += 1;
         self.report.degraded += u64::from(estimate.degraded());
         self.report.timeline.add(&estimate);
+        if let Some(t) = self.truth.as_mut() {
+            t.windows.push((
+                estimate.window_start_ns,
+                estimate.window_end_ns,
+                estimate.class,
+                estimate.filtered_class,
+            ));
+        }
         match &mut self.sink {
             Sink::None => {}
             Sink::Csv(w, path) => {
@@ -680,6 +931,20 @@ impl Run<'_> {
                 1e9 / self.pipeline_period_ns()
             ));
         }
+        if let Some(truth) = self.truth.take() {
+            if !truth.unknown.is_empty() {
+                self.report.warnings.push(format!(
+                    "labels that are not classes of the model (their samples count as unlabelled): {}",
+                    truth.unknown.join(", ")
+                ));
+            }
+            let k = self.class_names.len();
+            match truth.measure(k, self.report.timeline.origin_ns) {
+                Ok(c) => self.report.coherence = Some(c),
+                Err(w) if self.report.windows > 0 => self.report.warnings.push(w),
+                Err(_) => {}
+            }
+        }
         self.report.elapsed = started.elapsed();
         Ok(self.report)
     }
@@ -687,6 +952,25 @@ impl Run<'_> {
     fn pipeline_period_ns(&self) -> f64 {
         1e9 / self.pipeline.engine().features().sample_rate_hz
     }
+}
+
+/// The terrain of a BorealTC run file (`<dir>/<CLASS>/imu_XX.csv` listed in
+/// `<dir>/runs.csv`), or `None` for any other file.
+fn borealtc_terrain(path: &Path) -> Result<Option<String>, Error> {
+    let (Some(class_dir), Some(file)) = (path.parent(), path.file_name()) else {
+        return Ok(None);
+    };
+    let (Some(root), Some(class)) = (class_dir.parent(), class_dir.file_name()) else {
+        return Ok(None);
+    };
+    if !is_borealtc_dir(root) {
+        return Ok(None);
+    }
+    let rel = Path::new(class).join(file);
+    Ok(read_run_index(root)?
+        .into_iter()
+        .find(|r| Path::new(&r.imu_file) == rel)
+        .map(|r| r.terrain))
 }
 
 /// When a sample `dt_ns` after the first (sent at `t0_wall`) is due at
@@ -863,6 +1147,49 @@ mod tests {
                 other => panic!("{dt} ns at {rate} gave {other:?}"),
             }
         }
+    }
+
+    #[test]
+    fn label_spans_and_majorities() {
+        let names: Vec<String> = ["ASPHALT", "SNOW"].map(String::from).to_vec();
+        let mut t = Truth::default();
+        // ASPHALT 10..20 (end given), a gap, snow (any case) from 30 on;
+        // "grass" is not a class of the model.
+        let a = t.class_of(&names, "ASPHALT");
+        let s = t.class_of(&names, "snow");
+        let g = t.class_of(&names, "grass");
+        assert_eq!((a, s, g), (Some(0), Some(1), None));
+        assert_eq!(t.unknown, vec!["grass".to_string()]);
+        t.spans = vec![(30, None, s), (10, Some(20), a), (40, None, g)];
+        t.samples = [5, 10, 19, 20, 25, 30, 39, 40, 99]
+            .map(|ts| (ts, Some(7)))
+            .to_vec();
+        t.apply_spans();
+        let classes: Vec<Option<u32>> = t.samples.iter().map(|s| s.1).collect();
+        assert_eq!(
+            classes,
+            vec![
+                None,
+                Some(0),
+                Some(0),
+                None,
+                None,
+                Some(1),
+                Some(1),
+                None,
+                None
+            ]
+        );
+        let mut votes = vec![0; 2];
+        // 2 of 3 labelled: the majority; ties to the lowest class.
+        assert_eq!(
+            majority(&[(0, Some(1)), (1, None), (2, Some(1))], &mut votes),
+            Some(1)
+        );
+        assert_eq!(majority(&[(0, Some(1)), (1, Some(0))], &mut votes), Some(0));
+        // Half labelled is not enough; no sample is no class.
+        assert_eq!(majority(&[(0, Some(1)), (1, None)], &mut votes), None);
+        assert_eq!(majority(&[], &mut votes), None);
     }
 
     fn segment(class: u32) -> Segment {

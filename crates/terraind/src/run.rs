@@ -191,6 +191,11 @@ fn print_report(r: &ReplayReport, timeline: bool) -> Result<()> {
             faults.join(", ")
         }
     )?;
+    if let Some(c) = &r.coherence {
+        for line in c.to_string().lines() {
+            writeln!(err, "terraind: {line}")?;
+        }
+    }
     for o in &r.outputs {
         writeln!(err, "terraind: wrote {}", o.display())?;
     }
