@@ -592,6 +592,19 @@ fn experiment(
     bar.finish();
     for (p, (title, summary, body)) in paths.iter().zip(sections) {
         md.push_str(&title);
+        if *p == Paths::Natural {
+            let _ = writeln!(
+                md,
+                "Each path is all held-out runs of one fold, each run whole, in a random order \
+                 (`Dwell::WholeRuns`): the {} paths per classifier are the {} folds' window sets, \
+                 each in {} run orders, so the spread over paths is mostly between folds. A short \
+                 median delay with many segments means an estimate that switches readily, to the \
+                 right class and to wrong ones alike: read the delay beside the segments.\n",
+                n_folds * n_reruns,
+                n_folds,
+                n_reruns
+            );
+        }
         if *p != Paths::Artificial && !summary.is_empty() {
             let _ = writeln!(
                 md,
