@@ -118,6 +118,7 @@ fn steps<M: Measurement>(c: &mut Criterion<M>, name: &str, mode: SamplingMode) {
             TransitionScheme::ConstantWindow(8),
             TransitionScheme::ConstantWindow(32),
             TransitionScheme::AdaptiveWindow,
+            TransitionScheme::ExpectedDwell(30),
         ] {
             let params = BayesFilterParams::new(k)
                 .with_scheme(scheme)

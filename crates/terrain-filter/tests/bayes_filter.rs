@@ -51,6 +51,23 @@ fn matrix(scheme: TransitionScheme, window: &[usize], k: usize) -> Vec<Vec<f64>>
     if scheme == TransitionScheme::Static {
         return vec![vec![1.0 / k as f64; k]; k];
     }
+    if let TransitionScheme::ExpectedDwell(d) = scheme {
+        // m_ii = 1 − 1/D, the rest shared alike by the other classes.
+        let stay = 1.0 - 1.0 / d as f64;
+        return (0..k)
+            .map(|i| {
+                (0..k)
+                    .map(|j| {
+                        if i == j {
+                            stay
+                        } else {
+                            (1.0 - stay) / (k as f64 - 1.0)
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+    }
     let len = window.len() as f64;
     let diag: Vec<f64> = (0..k)
         .map(|j| (window.iter().filter(|&&a| a == j).count() as f64 + 1.0) / (len + k as f64))
@@ -84,7 +101,10 @@ fn oracle(
     let mut window = vec![held];
     let mut w = 1usize; // Algorithm 1's bare integer
     let size = |window: &Vec<usize>| {
-        if scheme == TransitionScheme::Static {
+        if matches!(
+            scheme,
+            TransitionScheme::Static | TransitionScheme::ExpectedDwell(_)
+        ) {
             0
         } else {
             window.len()
@@ -226,6 +246,9 @@ fn schemes() -> Vec<TransitionScheme> {
         TransitionScheme::ConstantWindow(5),
         TransitionScheme::ConstantWindow(32),
         TransitionScheme::AdaptiveWindow,
+        TransitionScheme::ExpectedDwell(2),
+        TransitionScheme::ExpectedDwell(10),
+        TransitionScheme::ExpectedDwell(300),
     ]
 }
 
@@ -545,6 +568,7 @@ fn scheme_strategy() -> impl Strategy<Value = TransitionScheme> {
         Just(TransitionScheme::Static),
         (1usize..40).prop_map(TransitionScheme::ConstantWindow),
         Just(TransitionScheme::AdaptiveWindow),
+        (2usize..400).prop_map(TransitionScheme::ExpectedDwell),
     ]
 }
 
@@ -575,7 +599,7 @@ proptest! {
             prop_assert!(s.filtered[k..].iter().all(|&p| p == 0.0));
             prop_assert!(s.filtered_class < k && s.single_class < k && s.max_class < k);
             let cap = match scheme {
-                TransitionScheme::Static => 0,
+                TransitionScheme::Static | TransitionScheme::ExpectedDwell(_) => 0,
                 TransitionScheme::ConstantWindow(w) => w,
                 TransitionScheme::AdaptiveWindow => max_window,
             };

@@ -121,8 +121,29 @@ struct Fold {
     test: Vec<usize>,
     /// Held-out posteriors, row `j` for window `test[j]`, checked once.
     posteriors: Posteriors,
-    /// Each scheme of `TransitionScheme::CANDIDATES` at its best threshold.
+    /// Each scheme of `TransitionScheme::CANDIDATES` at its best threshold,
+    /// then the expected-dwell scheme (see [`dwell_filter`]).
     filters: Vec<BayesFilterParams>,
+    /// D of the expected-dwell scheme, windows.
+    dwell: usize,
+}
+
+/// The expected-dwell scheme of a fold (issue #13 item 5, beyond the
+/// dissertation's candidates, so not in training's selection): D is the mean
+/// length in windows of the fold's training runs (BorealTC runs are
+/// single-terrain, so a run is a dwell), at least 2; the MSPRT threshold is
+/// the one the selection chose for the adaptive scheme on the same training
+/// runs. Nothing of the held-out runs goes into either.
+fn dwell_filter(
+    adaptive: BayesFilterParams,
+    runs: &[u32],
+    train: &[usize],
+) -> (BayesFilterParams, usize) {
+    let mut ids: Vec<u32> = train.iter().map(|&i| runs[i]).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    let d = ((train.len() as f64 / ids.len().max(1) as f64).round() as usize).max(2);
+    (adaptive.with_scheme(TransitionScheme::ExpectedDwell(d)), d)
 }
 
 /// One estimate (single observation or a scheme) over the paths of a setting.
@@ -186,6 +207,7 @@ fn scheme_name(s: TransitionScheme) -> String {
         TransitionScheme::Static => "static".into(),
         TransitionScheme::ConstantWindow(w) => format!("w={w}"),
         TransitionScheme::AdaptiveWindow => "adaptive".into(),
+        TransitionScheme::ExpectedDwell(_) => "dwell".into(),
     }
 }
 
@@ -204,16 +226,23 @@ fn folds_for(
     let mut out = vec![];
     for f in grouped_k_fold(&set.run, &labels, &set.run, n_folds, seed)? {
         let choice = choose_filter(&rows, &set.run, &f.train, &params, seed)?;
-        let filters = TransitionScheme::CANDIDATES
+        let mut filters: Vec<BayesFilterParams> = TransitionScheme::CANDIDATES
             .iter()
             .map(|&s| choice.params_for(s))
             .collect();
+        let (dwell_params, dwell) = dwell_filter(
+            choice.params_for(TransitionScheme::AdaptiveWindow),
+            &set.run,
+            &f.train,
+        );
+        filters.push(dwell_params);
         let (z, m) = rows.fit(&f.train, &params, seed)?;
         let posteriors = Posteriors::new(rows.predict(&f.test, &z, &m)?, k, DEFAULT_SUM_TOLERANCE)?;
         out.push(Fold {
             test: f.test,
             posteriors,
             filters,
+            dwell,
         });
     }
     Ok((labels, set.run.clone(), out))
@@ -390,7 +419,7 @@ fn evaluate(
             .collect(),
         p => vec![(p.name().into(), None)],
     };
-    let n_schemes = TransitionScheme::CANDIDATES.len();
+    let n_schemes = folds.first().map_or(0, |f| f.filters.len());
     let mut rows = vec![];
     let mut example = None;
     let mut skipped = 0usize;
@@ -476,6 +505,7 @@ fn experiment(
     let schemes: Vec<String> = TransitionScheme::CANDIDATES
         .iter()
         .map(|s| scheme_name(*s))
+        .chain(["dwell".to_string()])
         .collect();
     let (n_folds, n_reruns, seed) = (eval.n_folds, eval.n_reruns, eval.seed);
     let CoherenceParams {
@@ -493,7 +523,11 @@ fn experiment(
          held-out runs only; {n_reruns} random reruns per setting and fold; TPR is the average \
          per-class TPR of a path over the classes on it. Classifiers use their default \
          hyper-parameters. Caveat (data README): BorealTC runs are single-terrain, so every \
-         transition in these paths is a join of two runs.\n",
+         transition in these paths is a join of two runs. Beside the dissertation's schemes, \
+         *dwell* is the expected-dwell HMM filter (`TransitionScheme::ExpectedDwell`, issue #13 \
+         item 5): stay probability 1 − 1/D with D the mean length in windows of the fold's \
+         training runs, at the MSPRT threshold the selection chose for the adaptive scheme \
+         (it is not among training's candidates).\n",
         config.features,
         config.channel_list()
     );
@@ -558,6 +592,15 @@ fn experiment(
                 write_summary_row(summary, kind, row, &schemes);
                 let _ = writeln!(body, "### {kind}\n");
                 write_coherence_table(body, row, &schemes, eval.coherence);
+                let _ = writeln!(
+                    body,
+                    "dwell: D per fold = {} windows.\n",
+                    folds
+                        .iter()
+                        .map(|f| f.dwell.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
                 if skipped > 0 {
                     let _ = writeln!(
                         body,

@@ -3,6 +3,7 @@
 
 use terrain_dsp::log_space::{argmax, normalize};
 
+use super::dwell::predict_dwell;
 use super::msprt::{Msprt, MsprtDecision, WindowAction};
 use super::params::{MAX_CLASSES, MsprtScope, WindowReading};
 use super::posterior::{Posterior, check_posterior};
@@ -103,7 +104,7 @@ impl PosteriorBayesFilter {
     pub fn new(params: BayesFilterParams) -> Result<Self, FilterError> {
         params.validate()?;
         let capacity = match params.scheme {
-            TransitionScheme::Static => 1,
+            TransitionScheme::Static | TransitionScheme::ExpectedDwell(_) => 1,
             TransitionScheme::ConstantWindow(w) => w,
             TransitionScheme::AdaptiveWindow => params.max_window,
         };
@@ -221,19 +222,25 @@ impl PosteriorBayesFilter {
         match scheme {
             // M p = 1/k: the filter is memoryless, p_t = P_t (§3.2).
             TransitionScheme::Static => filtered = observed,
-            TransitionScheme::ConstantWindow(_) | TransitionScheme::AdaptiveWindow => {
-                self.window.push(single_class);
-                if scheme == TransitionScheme::AdaptiveWindow
-                    && self.params.window_reading == WindowReading::BareInteger
-                {
-                    self.window.keep_last(self.bare_w);
+            TransitionScheme::ConstantWindow(_)
+            | TransitionScheme::AdaptiveWindow
+            | TransitionScheme::ExpectedDwell(_) => {
+                if let TransitionScheme::ExpectedDwell(d) = scheme {
+                    predict_dwell(d, &self.filtered[..k], &mut filtered[..k]);
+                } else {
+                    self.window.push(single_class);
+                    if scheme == TransitionScheme::AdaptiveWindow
+                        && self.params.window_reading == WindowReading::BareInteger
+                    {
+                        self.window.keep_last(self.bare_w);
+                    }
+                    predict(
+                        &self.window.counts()[..k],
+                        self.window.len(),
+                        &self.filtered[..k],
+                        &mut filtered[..k],
+                    );
                 }
-                predict(
-                    &self.window.counts()[..k],
-                    self.window.len(),
-                    &self.filtered[..k],
-                    &mut filtered[..k],
-                );
                 for (f, o) in filtered[..k].iter_mut().zip(&observed[..k]) {
                     *f *= o;
                 }

@@ -18,6 +18,9 @@
 //!   and A25 options [`WindowReading`] and [`MsprtScope`].
 //! - [`TransitionScheme`] (`transition.rs`): static (1/k), constant window w,
 //!   adaptive window; [`predict`] computes `M·p` in O(k).
+//! - [`TransitionScheme::ExpectedDwell`] (`dwell.rs`, beyond the
+//!   dissertation): an HMM forward filter with a fixed stay probability
+//!   `1 − 1/D` from an expected dwell of D windows; [`predict_dwell`].
 //! - [`Msprt`] (`msprt.rs`): the hold of Fig. 4.2 and its [`MsprtDecision`]s.
 //! - [`threshold_split`] (`split.rs`): the 2/3 : 1/3 split by runs of §4.4.2.
 //! - [`select_filter`] (`selection.rs`): the joint choice of scheme, window and
@@ -57,6 +60,7 @@
 //! # Ok::<(), terrain_filter::bayes_filter::FilterError>(())
 //! ```
 
+mod dwell;
 mod error;
 mod filter;
 mod msprt;
@@ -67,6 +71,7 @@ mod split;
 mod transition;
 mod window;
 
+pub use dwell::{dwell_stay_probability, predict_dwell};
 pub use error::FilterError;
 pub use filter::{FilterStep, PosteriorBayesFilter};
 pub use msprt::{Msprt, MsprtDecision, WindowAction};

@@ -4,7 +4,7 @@
 //! | field | default | rule checked by [`BayesFilterParams::validate`] |
 //! |---|---|---|
 //! | `n_classes` (k) | – (required) | 2 ≤ k ≤ [`MAX_CLASSES`] = 16 |
-//! | `scheme` | [`TransitionScheme::AdaptiveWindow`] | `ConstantWindow(w)`: 1 ≤ w ≤ [`MAX_WINDOW_LIMIT`] |
+//! | `scheme` | [`TransitionScheme::AdaptiveWindow`] | `ConstantWindow(w)`: 1 ≤ w ≤ [`MAX_WINDOW_LIMIT`]; `ExpectedDwell(D)`: 2 ≤ D ≤ [`MAX_WINDOW_LIMIT`] |
 //! | `threshold` (T) | [`DEFAULT_THRESHOLD`] = 0.51 | finite, 0 < T < 1 |
 //! | `window_reading` (A24) | [`WindowReading::Deque`] | – |
 //! | `msprt_scope` (A25) | [`MsprtScope::AllSchemes`] | – |
@@ -182,6 +182,15 @@ pub(crate) fn check_scheme(scheme: TransitionScheme) -> Result<(), FilterError> 
             "the constant window w must be in 1..=1048576",
         ));
     }
+    if let TransitionScheme::ExpectedDwell(d) = scheme
+        && !(2..=MAX_WINDOW_LIMIT).contains(&d)
+    {
+        return Err(FilterError::invalid(
+            "scheme",
+            format!("ExpectedDwell({d})"),
+            "the expected dwell D must be in 2..=1048576 windows",
+        ));
+    }
     Ok(())
 }
 
@@ -258,6 +267,14 @@ mod tests {
         assert!(err.to_string().contains("ConstantWindow(0)"), "{err}");
         let p = p.with_scheme(TransitionScheme::ConstantWindow(MAX_WINDOW_LIMIT + 1));
         assert_eq!(field_of(p), "scheme");
+        for d in [0, 1, MAX_WINDOW_LIMIT + 1] {
+            let q = BayesFilterParams::new(3).with_scheme(TransitionScheme::ExpectedDwell(d));
+            let err = q.validate().unwrap_err();
+            assert!(
+                err.to_string().contains(&format!("ExpectedDwell({d})")),
+                "{err}"
+            );
+        }
         p.with_scheme(TransitionScheme::ConstantWindow(1))
             .validate()
             .unwrap();

@@ -37,6 +37,10 @@ pub enum TransitionScheme {
     /// user parameter.
     #[default]
     AdaptiveWindow,
+    /// An HMM forward filter with the fixed stay probability `1 − 1/D` of an
+    /// expected dwell of D windows, D ≥ 2 (`dwell.rs`; beyond the
+    /// dissertation, not among [`CANDIDATES`](Self::CANDIDATES)). No window.
+    ExpectedDwell(usize),
 }
 
 impl TransitionScheme {
@@ -54,7 +58,10 @@ impl TransitionScheme {
 
     /// Whether the scheme keeps a window of predictions.
     pub fn uses_window(self) -> bool {
-        !matches!(self, TransitionScheme::Static)
+        !matches!(
+            self,
+            TransitionScheme::Static | TransitionScheme::ExpectedDwell(_)
+        )
     }
 }
 
@@ -65,6 +72,7 @@ impl fmt::Display for TransitionScheme {
             TransitionScheme::Static => f.write_str("static"),
             TransitionScheme::ConstantWindow(w) => write!(f, "w={w}"),
             TransitionScheme::AdaptiveWindow => f.write_str("adapt"),
+            TransitionScheme::ExpectedDwell(d) => write!(f, "dwell={d}"),
         }
     }
 }
@@ -192,6 +200,10 @@ mod tests {
             ["static", "w=2", "w=4", "w=8", "w=16", "w=32", "adapt"]
         );
         assert!(!TransitionScheme::Static.uses_window());
+        assert!(!TransitionScheme::ExpectedDwell(30).uses_window());
+        assert_eq!(TransitionScheme::ExpectedDwell(30).to_string(), "dwell=30");
+        let json = serde_json::to_string(&TransitionScheme::ExpectedDwell(30)).unwrap();
+        assert_eq!(json, r#"{"ExpectedDwell":30}"#);
         assert_eq!(
             TransitionScheme::default(),
             TransitionScheme::AdaptiveWindow
