@@ -18,7 +18,7 @@ for r in "${reports[@]}"; do
     case "$r" in
     classifiers) "${lab[@]}" classifiers --input "$data" --classifier all \
         --force --report docs/results/classifiers.md ;;
-    filter) "${lab[@]}" filter --input "$data" --classifier gmm,mlp,forest,svm --paths natural,artificial \
+    filter) "${lab[@]}" filter --input "$data" --classifier gmm,mlp,forest,svm --paths natural,mixed,artificial \
         --channels all --features lb --reruns 50 --force --report docs/results/filter.md ;;
     clustering) "${lab[@]}" clustering --input "$data" --reruns 50 --force --report docs/results/clustering.md ;;
     ceiling)
