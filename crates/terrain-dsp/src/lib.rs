@@ -77,4 +77,4 @@ pub use sample_checks::{
     Verdict,
 };
 pub use terrain_math::CheckError;
-pub use zscore::ZScore;
+pub use zscore::{ZScore, ZScoreParams};

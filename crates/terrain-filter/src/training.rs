@@ -6,11 +6,24 @@
 //! `terraind train` and by the reports.
 //!
 //! The z-score normaliser is fitted inside every fold on that fold's training
-//! rows only (ALGORITHMS.md §1.7: fit on the training data).
+//! rows only (ALGORITHMS.md §1.7: fit on the training data), with the sd floor
+//! of [`ZScoreParams::CLASSIFICATION`] (issue 12).
+//!
+//! **When CV cannot see drive-to-drive shift** (one recording, or a class with
+//! fewer than three runs; [`DriveShiftCheck`]) the outcome carries a
+//! [`DriveShiftWarning`] and, by default ([`BlindCvRule::RobustDefault`]), the
+//! hyper-parameters are the kind's documented defaults
+//! ([`ClassifierKind::default_params`]; for the SVM C = 10 and γ = 1/d, which
+//! is scikit-learn's `gamma="scale"` on z-scored features) rather than the
+//! grid's choice: CV inside one drive picks the point that best fits that
+//! drive (issue 12: C = 10, γ = 0.01, CV 0.81, next drive 0.65 where
+//! `SVC(C=10, gamma="scale")` gave 0.83). The measurement behind the rule is in
+//! `docs/results/transfer.md`. The grid is still searched, so that its choice,
+//! its CV score and any grid edge are reported.
 
 use std::time::Instant;
 
-use terrain_dsp::ZScore;
+use terrain_dsp::{ZScore, ZScoreParams};
 use terrain_eval::dataset::WindowSet;
 use terrain_eval::metrics::per_class_tpr;
 use thiserror::Error;
@@ -22,7 +35,22 @@ use crate::bayes_filter::{
 use crate::classifier::{PosteriorClassifier, TrainingSet};
 use crate::error::ClassifierError;
 use crate::model::{ClassifierKind, ClassifierModel, ClassifierParams, Grid};
-use crate::model_selection::{contiguous_block_groups, grid_search, grouped_k_fold};
+use crate::model_selection::{
+    DriveShiftCheck, DriveShiftWarning, GridEdge, MIN_RUNS_PER_CLASS, contiguous_block_groups,
+    grid_edges, grid_search, grouped_k_fold,
+};
+
+/// How hyper-parameters are chosen when the CV cannot see drive-to-drive
+/// shift (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum BlindCvRule {
+    /// The kind's documented defaults (the default).
+    #[default]
+    RobustDefault,
+    /// The grid's choice, as when the CV sees whole runs.
+    Grid,
+}
 
 /// Errors of training.
 #[derive(Debug, Error)]
@@ -58,6 +86,15 @@ pub struct TrainOptions {
     /// Run the §3.4 filter selection (default true); otherwise the filter uses
     /// the static scheme with the default threshold.
     pub select_filter: bool,
+    /// The normaliser's options (default [`ZScoreParams::CLASSIFICATION`]).
+    pub normaliser: ZScoreParams,
+    /// Runs per class below which the CV is blind to drive shift (default
+    /// [`MIN_RUNS_PER_CLASS`] = 3).
+    pub min_runs_per_class: usize,
+    /// The choice of hyper-parameters then (default
+    /// [`BlindCvRule::RobustDefault`]). Explicit [`TrainOptions::points`]
+    /// are searched as given either way.
+    pub blind_rule: BlindCvRule,
 }
 
 impl TrainOptions {
@@ -71,6 +108,9 @@ impl TrainOptions {
             seed: 0,
             block: 60,
             select_filter: true,
+            normaliser: ZScoreParams::CLASSIFICATION,
+            min_runs_per_class: MIN_RUNS_PER_CLASS,
+            blind_rule: BlindCvRule::RobustDefault,
         }
     }
 }
@@ -102,6 +142,13 @@ pub struct TrainOutcome {
     pub labels: Vec<u32>,
     /// What the groups were.
     pub groups: String,
+    /// Set when the CV cannot see drive-to-drive shift.
+    pub drive_shift: Option<DriveShiftWarning>,
+    /// The grid's own best point and its CV TPR (equal to `params` and
+    /// `cv_tpr` unless [`BlindCvRule::RobustDefault`] replaced it).
+    pub grid_best: (ClassifierParams, f64),
+    /// Coordinates of the grid's best point on an edge of the grid.
+    pub grid_edges: Vec<GridEdge>,
     /// Seconds spent in the grid search, the filter selection and the final fit.
     pub seconds: [f64; 3],
 }
@@ -130,15 +177,27 @@ impl LabelledRows<'_> {
             .collect()
     }
 
-    /// Fits the z-score and the classifier on `rows`.
+    /// Fits the z-score (with the classification sd floor,
+    /// [`ZScoreParams::CLASSIFICATION`]) and the classifier on `rows`.
     pub fn fit(
         &self,
         rows: &[usize],
         params: &ClassifierParams,
         seed: u64,
     ) -> Result<(ZScore, ClassifierModel), ClassifierError> {
+        self.fit_with(rows, params, &ZScoreParams::CLASSIFICATION, seed)
+    }
+
+    /// [`LabelledRows::fit`] with the normaliser options `normaliser`.
+    pub fn fit_with(
+        &self,
+        rows: &[usize],
+        params: &ClassifierParams,
+        normaliser: &ZScoreParams,
+        seed: u64,
+    ) -> Result<(ZScore, ClassifierModel), ClassifierError> {
         let mut train = self.gather(rows);
-        let z = ZScore::fit(&train, self.d).map_err(zscore_error)?;
+        let z = ZScore::fit_with(&train, self.d, normaliser).map_err(zscore_error)?;
         z.transform(&mut train).map_err(zscore_error)?;
         let y: Vec<u32> = rows.iter().map(|&i| self.labels[i]).collect();
         let g: Vec<u32> = rows.iter().map(|&i| self.groups[i]).collect();
@@ -189,6 +248,25 @@ pub fn choose_filter(
     params: &ClassifierParams,
     seed: u64,
 ) -> Result<FilterChoice, TrainError> {
+    choose_filter_with(
+        data,
+        runs,
+        train,
+        params,
+        &ZScoreParams::CLASSIFICATION,
+        seed,
+    )
+}
+
+/// [`choose_filter`] with the normaliser options `normaliser`.
+pub fn choose_filter_with(
+    data: &LabelledRows<'_>,
+    runs: &[u32],
+    train: &[usize],
+    params: &ClassifierParams,
+    normaliser: &ZScoreParams,
+    seed: u64,
+) -> Result<FilterChoice, TrainError> {
     let tr_labels: Vec<u32> = train.iter().map(|&i| data.labels[i]).collect();
     let tr_runs: Vec<u32> = train.iter().map(|&i| runs[i]).collect();
     let split = threshold_split(
@@ -201,7 +279,7 @@ pub fn choose_filter(
     )?;
     let fit_rows: Vec<usize> = split.training().iter().map(|&i| train[i]).collect();
     let est_rows: Vec<usize> = split.estimation().iter().map(|&i| train[i]).collect();
-    let (z, model) = data.fit(&fit_rows, params, seed)?;
+    let (z, model) = data.fit_with(&fit_rows, params, normaliser, seed)?;
     let posteriors = data.predict(&est_rows, &z, &model)?;
     let est_labels: Vec<u32> = est_rows.iter().map(|&i| data.labels[i]).collect();
     Ok(select_filter(
@@ -269,21 +347,46 @@ pub fn train(
     };
 
     let t0 = Instant::now();
-    let result = grid_search(
-        &points,
-        &folds,
-        &labels,
-        k,
-        |p: &ClassifierParams, train, test| {
-            let (z, model) = data.fit(train, p, opts.seed)?;
-            data.predict(test, &z, &model)
-        },
-        progress,
-    )?;
+    let fit_predict = |p: &ClassifierParams, train: &[usize], test: &[usize]| {
+        let (z, model) = data.fit_with(train, p, &opts.normaliser, opts.seed)?;
+        data.predict(test, &z, &model)
+    };
+    let result = grid_search(&points, &folds, &labels, k, fit_predict, progress)?;
+    let grid_best = (points[result.best].clone(), result.best_cv.tpr);
+    let coordinates: Vec<_> = points.iter().map(ClassifierParams::coordinates).collect();
+    let edges = grid_edges(&coordinates, result.best);
+    let robust = opts.kind.default_params();
+    let rule = match (opts.blind_rule, &opts.points) {
+        (BlindCvRule::RobustDefault, None) => format!(
+            "the documented defaults of {} ({}), not the grid's choice ({}, CV {:.4})",
+            opts.kind,
+            robust.summary(),
+            grid_best.0.summary(),
+            grid_best.1
+        ),
+        _ => format!("the grid's choice ({})", grid_best.0.summary()),
+    };
+    let check = DriveShiftCheck {
+        min_runs: opts.min_runs_per_class,
+    };
+    let drive_shift = check.check(&labels, &runs, &set.class_names, &rule);
+    let scores = result.scores;
+    let (params, best_cv) = match (&drive_shift, opts.blind_rule, &opts.points) {
+        (Some(_), BlindCvRule::RobustDefault, None) if robust != grid_best.0 => {
+            let r = grid_search(
+                std::slice::from_ref(&robust),
+                &folds,
+                &labels,
+                k,
+                fit_predict,
+                &|_, _| {},
+            )?;
+            (robust, r.best_cv)
+        }
+        _ => (grid_best.0.clone(), result.best_cv),
+    };
     let t1 = Instant::now();
-    let params = points[result.best].clone();
-    let cv_predicted: Vec<u32> = result
-        .best_cv
+    let cv_predicted: Vec<u32> = best_cv
         .posteriors
         .chunks_exact(k)
         .map(|p| terrain_dsp::log_space::argmax(p) as u32)
@@ -296,14 +399,14 @@ pub fn train(
     // §3.4: fit on 2/3 of each class's runs, choose the filter on the rest.
     let (filter, filter_choice) = if opts.select_filter {
         let all: Vec<usize> = (0..labels.len()).collect();
-        let choice = choose_filter(&data, &runs, &all, &params, opts.seed)?;
+        let choice = choose_filter_with(&data, &runs, &all, &params, &opts.normaliser, opts.seed)?;
         (choice.params(), Some(choice))
     } else {
         (BayesFilterParams::new(k), None)
     };
     let t2 = Instant::now();
     let all: Vec<usize> = (0..labels.len()).collect();
-    let (normaliser, classifier) = data.fit(&all, &params, opts.seed)?;
+    let (normaliser, classifier) = data.fit_with(&all, &params, &opts.normaliser, opts.seed)?;
     let t3 = Instant::now();
     Ok(TrainOutcome {
         normaliser,
@@ -311,13 +414,16 @@ pub fn train(
         classifier,
         filter,
         filter_choice,
-        scores: result.scores,
-        cv_tpr: result.best_cv.tpr,
+        scores,
+        cv_tpr: best_cv.tpr,
         cv_per_class,
         cv_predicted,
         rows,
         labels,
         groups: group_text,
+        drive_shift,
+        grid_best,
+        grid_edges: edges,
         seconds: [
             (t1 - t0).as_secs_f64(),
             (t2 - t1).as_secs_f64(),

@@ -223,8 +223,10 @@ fn gmm_matches_the_scipy_fixture() {
     let f = &fx["gmm"];
     let data = FixtureTraining::new(f, "x", "y");
     let t = data.set();
+    // The fixture is scipy's plain Gaussians: no variance floor.
     let params = GmmParams {
         ridge: f["ridge"].as_f64().unwrap(),
+        var_floor: 0.0,
     };
     let m = GmmClassifier::fit(&t, &params, 0).unwrap();
     let got = posteriors(&m, &floats(&f["queries"]));
@@ -532,7 +534,10 @@ fn invalid_params_are_rejected_by_fit() {
     assert_eq!(field(KnnClassifier::fit(&t, &knn, 0).unwrap_err()), "k");
     let pnn = PnnParams { sigma: -1.0 };
     assert_eq!(field(PnnClassifier::fit(&t, &pnn, 0).unwrap_err()), "sigma");
-    let gmm = GmmParams { ridge: f64::NAN };
+    let gmm = GmmParams {
+        ridge: f64::NAN,
+        ..GmmParams::default()
+    };
     assert_eq!(field(GmmClassifier::fit(&t, &gmm, 0).unwrap_err()), "ridge");
     let mlp = MlpParams {
         n_hidden: 0,

@@ -301,6 +301,24 @@ pub struct FeaturesArgs {
     pub force: bool,
 }
 
+/// `--single-recording-rule` of `terraind train`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BlindRuleArg {
+    /// The classifier's documented defaults.
+    Default,
+    /// The grid's choice.
+    Grid,
+}
+
+impl From<BlindRuleArg> for terrain_filter::training::BlindCvRule {
+    fn from(a: BlindRuleArg) -> Self {
+        match a {
+            BlindRuleArg::Default => terrain_filter::training::BlindCvRule::RobustDefault,
+            BlindRuleArg::Grid => terrain_filter::training::BlindCvRule::Grid,
+        }
+    }
+}
+
 /// Arguments of `terraind train`.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
@@ -322,6 +340,12 @@ pub struct TrainArgs {
     /// Skip the filter selection and use the static scheme.
     #[arg(long)]
     pub no_filter_selection: bool,
+    /// Hyper-parameters when the CV cannot see drive-to-drive shift (one
+    /// recording, or a class with fewer than 3 runs): `default`, the
+    /// classifier's documented defaults (for the SVM C = 10, gamma = 1/d);
+    /// or `grid`, the grid's choice anyway.
+    #[arg(long, value_enum, default_value_t = BlindRuleArg::Default)]
+    pub single_recording_rule: BlindRuleArg,
     /// Feature options.
     #[command(flatten)]
     pub feature: FeatureOpts,

@@ -1,4 +1,11 @@
-//! No heap allocation per sample or per window in steady state: the daemon's
+//! No heap allocation per sample or per window in steady state.
+//!
+//! The engine path (`terrain_filter::Engine::push`: checks, framer, features,
+//! normaliser, posterior, filter, MSPRT) allocates nothing for any classifier
+//! kind under any transition scheme
+//! ([`every_classifier_kind_and_scheme_allocates_nothing_per_sample`]).
+//!
+//! The daemon's
 //! ingest → checks → engine → publish → recorder-queue path runs a thousand
 //! windows under a counting global allocator that counts only this thread's
 //! allocations (the recorder's writer thread builds JSON and may allocate;
@@ -33,12 +40,14 @@ static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
 thread_local! {
     // const-initialised and without Drop: reading it never allocates.
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static THIS_THREAD: Cell<u64> = const { Cell::new(0) };
 }
 
 fn note() {
     if !COUNTING.with(Cell::get) {
         return;
     }
+    THIS_THREAD.with(|c| c.set(c.get() + 1));
     let first = ALLOCATIONS.fetch_add(1, Ordering::Relaxed) == 0;
     if first && std::env::var_os("NO_ALLOC_TRACE").is_some() {
         // Where the first one comes from (the trace itself is not counted).
@@ -84,6 +93,14 @@ fn counted<T>(f: impl FnOnce() -> T) -> T {
     let v = f();
     COUNTING.with(|c| c.set(false));
     v
+}
+
+/// This thread's allocations while `f` runs (the global count is shared with
+/// the daemon test, which may run at the same time on another thread).
+fn allocations_in(f: impl FnOnce()) -> u64 {
+    let before = THIS_THREAD.with(Cell::get);
+    counted(f);
+    THIS_THREAD.with(Cell::get) - before
 }
 
 #[test]
@@ -170,4 +187,79 @@ fn steady_state_allocates_nothing_per_sample_or_window() {
     let rec = report.recording.unwrap();
     assert_eq!(rec.write_errors, 0, "{:?}", rec.first_error);
     assert_eq!(report.status.fault_recorder_queue_full, 0);
+}
+
+/// Every classifier kind (its documented defaults, fitted on the bundled
+/// runs) under every transition scheme of the §3.4 candidates: after a
+/// warm-up, 200 windows pushed sample by sample through `Engine::push`
+/// allocate nothing.
+#[test]
+fn every_classifier_kind_and_scheme_allocates_nothing_per_sample() {
+    use std::sync::Arc;
+    use terrain_dsp::{Channel, FeatureConfig, ImuReading, RawSample};
+    use terrain_filter::bayes_filter::{BayesFilterParams, TransitionScheme};
+    use terrain_filter::model::ClassifierKind;
+    use terrain_filter::training::LabelledRows;
+    use terrain_filter::{Engine, EngineParams};
+
+    let data = terrain_eval::dataset::open(&[mini()]).unwrap();
+    let config = FeatureConfig {
+        channels: vec![Channel::Az, Channel::Ax],
+        ..FeatureConfig::default()
+    };
+    let set = terrain_eval::dataset::extract_windows(&data, &config).unwrap();
+    let labels = set.labels().unwrap();
+    let rows = LabelledRows {
+        x: &set.features,
+        d: set.dim(),
+        labels: &labels,
+        groups: &set.run,
+        n_classes: set.class_names.len(),
+    };
+    let all: Vec<usize> = (0..labels.len()).collect();
+    let samples: &[ImuReading] = &data.recordings[0].samples;
+    let n = samples.len();
+    let sample = |i: usize| {
+        let mut r = samples[i % n];
+        // One clock across the wrap-around, 10 ms apart.
+        r.timestamp_ns = i as u64 * 10_000_000;
+        RawSample::from(r)
+    };
+    let mut failures = vec![];
+    for kind in ClassifierKind::ALL {
+        let (z, model) = rows.fit(&all, &kind.default_params(), 0).unwrap();
+        let model = Arc::new(model);
+        for scheme in TransitionScheme::CANDIDATES {
+            let filter = BayesFilterParams::new(set.class_names.len()).with_scheme(scheme);
+            let mut engine = Engine::new(
+                config.clone(),
+                z.clone(),
+                model.clone(),
+                filter,
+                EngineParams::default(),
+            )
+            .unwrap();
+            // Warm-up: 50 windows fill the framer and the scheme's window.
+            for i in 0..5_000 {
+                engine.push(&sample(i)).unwrap();
+            }
+            let mut estimates = 0u32;
+            let allocations = allocations_in(|| {
+                for i in 5_000..25_000 {
+                    if engine.push(&sample(i)).unwrap().estimate().is_some() {
+                        estimates += 1;
+                    }
+                }
+            });
+            assert_eq!(estimates, 200, "{kind} {scheme:?}");
+            if allocations != 0 {
+                failures.push(format!("{kind} {scheme:?}: {allocations} allocations"));
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "allocations in 20000 samples / 200 windows (NO_ALLOC_TRACE=1 prints the first):\n{}",
+        failures.join("\n")
+    );
 }

@@ -21,6 +21,7 @@ use super::registry::{ClassifierModel, ClassifierParams};
 use crate::bayes_filter::{BayesFilterParams, FilterChoice};
 use crate::classifier::PosteriorClassifier;
 use crate::engine::{Engine, EngineError, EngineParams};
+use crate::model_selection::{DriveShiftWarning, GridEdge};
 
 /// The `format` field of every model file.
 pub const MODEL_FORMAT: &str = "terraind-model";
@@ -137,6 +138,15 @@ pub struct CvSummary {
     pub per_class_tpr: Vec<f64>,
     /// Seed of the folds and the fits.
     pub seed: u64,
+    /// Set when the CV could not see drive-to-drive shift (one recording, or
+    /// a class with fewer than three runs), with how the hyper-parameters
+    /// were chosen then. Absent in files written before it existed.
+    #[serde(default)]
+    pub drive_shift: Option<DriveShiftWarning>,
+    /// Coordinates of the grid's best point that lie on an edge of the grid.
+    /// Absent in files written before it existed.
+    #[serde(default)]
+    pub grid_edges: Vec<GridEdge>,
 }
 
 /// Where a model came from.

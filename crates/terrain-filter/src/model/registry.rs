@@ -92,13 +92,18 @@ impl ClassifierKind {
     ///
     /// | kind | default grid | full grid |
     /// |---|---|---|
-    /// | svm | γ ∈ {0.01, 0.1, 1} × C ∈ {1, 10, 100} | γ ∈ 10^linspace(−4, 1, 32) × C ∈ 10^linspace(−2, 2, 16) |
+    /// | svm | γ ∈ {0.001, 0.01, 0.1, 1} × C ∈ {1, 10, 100} | γ ∈ 10^linspace(−4, 1, 32) × C ∈ 10^linspace(−2, 2, 16) |
     /// | mlp | n_hidden ∈ {8, 16, 24} | {8, 12, 16, 20, 24} |
     /// | knn | k ∈ {1, 3, 5, 9, 15, 25} | 1..=32 |
     /// | pnn | σ ∈ 10^linspace(−3, 2, 11) | 10^linspace(−3, 2, 64) |
     /// | gmm | (none) | (none) |
     /// | forest | n_T ∈ {50, 100, 200} | 25..=250 step 25 |
     /// | ferns | n_F ∈ {256, 512} × n_B ∈ {4, 8} (n_P = 100) | n_F 64..=640 step 64 × n_B {4, 8, 16} × n_P 25..=250 step 25 |
+    ///
+    /// The default SVM grid reaches down to γ = 0.001 because γ = 0.01, its
+    /// former lowest value, was chosen in all five folds of another robot's
+    /// data set (issue 12); training reports a choice on an edge of the grid
+    /// ([`ClassifierParams::coordinates`]).
     pub fn grid(self, grid: Grid) -> Vec<ClassifierParams> {
         let full = grid == Grid::Full;
         match self {
@@ -106,7 +111,7 @@ impl ClassifierKind {
                 let (gammas, cs) = if full {
                     (linspace_pow10(-4.0, 1.0, 32), linspace_pow10(-2.0, 2.0, 16))
                 } else {
-                    (vec![0.01, 0.1, 1.0], vec![1.0, 10.0, 100.0])
+                    (vec![0.001, 0.01, 0.1, 1.0], vec![1.0, 10.0, 100.0])
                 };
                 let mut v = vec![];
                 for &gamma in &gammas {
@@ -314,7 +319,7 @@ impl ClassifierParams {
             ClassifierParams::Mlp(p) => format!("n_hidden={}", p.n_hidden),
             ClassifierParams::Knn(p) => format!("k={}", p.k),
             ClassifierParams::Pnn(p) => format!("sigma={}", p.sigma),
-            ClassifierParams::Gmm(p) => format!("ridge={}", p.ridge),
+            ClassifierParams::Gmm(p) => format!("ridge={} var_floor={}", p.ridge, p.var_floor),
             ClassifierParams::Forest(p) => {
                 format!("n_trees={} posterior={:?}", p.n_trees, p.posterior)
             }
@@ -322,6 +327,28 @@ impl ClassifierParams {
                 "n_F={} n_B={} n_P={} test={:?} posterior={:?}",
                 p.n_tests, p.tests_per_fern, p.n_per_side, p.test, p.posterior
             ),
+        }
+    }
+
+    /// The numeric hyper-parameters a grid searches, by name (what
+    /// [`grid_edges`](crate::model_selection::grid_edges) compares across a
+    /// grid). γ = 1/d has no fixed value and is left out.
+    pub fn coordinates(&self) -> Vec<(&'static str, f64)> {
+        match self {
+            ClassifierParams::Svm(p) => match p.gamma {
+                Gamma::Value(g) => vec![("C", p.c), ("gamma", g)],
+                Gamma::InverseDim => vec![("C", p.c)],
+            },
+            ClassifierParams::Mlp(p) => vec![("n_hidden", p.n_hidden as f64)],
+            ClassifierParams::Knn(p) => vec![("k", p.k as f64)],
+            ClassifierParams::Pnn(p) => vec![("sigma", p.sigma)],
+            ClassifierParams::Gmm(_) => vec![],
+            ClassifierParams::Forest(p) => vec![("n_trees", p.n_trees as f64)],
+            ClassifierParams::Ferns(p) => vec![
+                ("n_F", p.n_tests as f64),
+                ("n_B", p.tests_per_fern as f64),
+                ("n_P", p.n_per_side as f64),
+            ],
         }
     }
 
@@ -448,6 +475,7 @@ mod tests {
         }
         assert!("tree".parse::<ClassifierKind>().is_err());
         assert_eq!(ClassifierKind::Svm.grid(Grid::Full).len(), 512);
+        assert_eq!(ClassifierKind::Svm.grid(Grid::Default).len(), 12);
         assert_eq!(ClassifierKind::Pnn.grid(Grid::Full).len(), 64);
         assert_eq!(ClassifierKind::Ferns.grid(Grid::Full).len(), 300);
         assert_eq!(ClassifierKind::Knn.grid(Grid::Full).len(), 32);

@@ -45,6 +45,7 @@ impl TrainJob {
         options.folds = a.folds;
         options.seed = a.seed;
         options.select_filter = !a.no_filter_selection;
+        options.blind_rule = a.single_recording_rule.into();
         if a.folds < 2 {
             bail!("--folds {}: at least 2 folds", a.folds);
         }
@@ -98,6 +99,16 @@ pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
     let bar = Progress::bar((points * job.options.folds) as u64, "grid search");
     let outcome = train(&set, &job.options, &|done, _| bar.set(done as u64))?;
     bar.finish();
+    // On stderr as it happens, so that a pipe or a log keeps it; the summary
+    // repeats it on stdout.
+    if let Some(w) = &outcome.drive_shift {
+        eprintln!("terraind train: warning: {}", w.message());
+    }
+    for e in &outcome.grid_edges {
+        eprintln!(
+            "terraind train: note: the grid's choice is on its edge: {e} (the best value may lie outside the grid)"
+        );
+    }
 
     let provenance = Provenance {
         tool: format!("terraind {}", env!("CARGO_PKG_VERSION")),
@@ -115,6 +126,8 @@ pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
             tpr: outcome.cv_tpr,
             per_class_tpr: outcome.cv_per_class.clone(),
             seed: job.options.seed,
+            drive_shift: outcome.drive_shift.clone(),
+            grid_edges: outcome.grid_edges.clone(),
         }),
         filter_selection: outcome.filter_choice.clone(),
     };
@@ -149,11 +162,24 @@ pub fn print_summary(model: &Model, outcome: &TrainOutcome, out: &Path) {
     for (name, tpr) in model.class_names.iter().zip(&outcome.cv_per_class) {
         println!("  {name:<12} {tpr:.4}");
     }
+    if let Some(w) = &outcome.drive_shift {
+        println!("warning: {}", w.message());
+    }
     println!(
         "chosen: {} {}",
         outcome.params.kind(),
         outcome.params.summary()
     );
+    if outcome.grid_best.0 != outcome.params {
+        println!(
+            "  (the grid's best was {} with CV {:.4}; not used, see the warning)",
+            outcome.grid_best.0.summary(),
+            outcome.grid_best.1
+        );
+    }
+    for e in &outcome.grid_edges {
+        println!("  grid edge: {e}; the best value may lie outside the grid");
+    }
     match &outcome.filter_choice {
         Some(c) => println!(
             "filter: {:?}, MSPRT threshold {:.2} (filtered TPR {:.4} vs single-observation {:.4} on the estimation paths)",
