@@ -81,7 +81,8 @@ pub struct TrainOptions {
     /// Seed of folds, fits and filter selection (default 0).
     pub seed: u64,
     /// Block length in windows when runs are too few to act as groups (default 60,
-    /// one minute at one window per second).
+    /// one minute at one window per second). Halved, down to [`MIN_BLOCK`],
+    /// while there are fewer than twice `folds` blocks.
     pub block: usize,
     /// Run the §3.4 filter selection (default true); otherwise the filter uses
     /// the static scheme with the default threshold.
@@ -294,6 +295,18 @@ pub fn choose_filter_with(
     )?)
 }
 
+/// The shortest CV block [`train`] shortens `TrainOptions::block` to on a
+/// short drive: 10 windows (10 s), well beyond the one-window overlap that
+/// the purge of neighbouring rows removes.
+pub const MIN_BLOCK: usize = 10;
+
+fn count_groups(groups: &[u32]) -> usize {
+    let mut g = groups.to_vec();
+    g.sort_unstable();
+    g.dedup();
+    g.len()
+}
+
 /// Trains a model on the labelled windows of `set`. `progress(done, total)`
 /// reports the grid search.
 pub fn train(
@@ -328,9 +341,18 @@ pub fn train(
     let (groups, group_text) = if distinct.len() >= 2 * opts.folds {
         (runs.clone(), format!("{} runs", distinct.len()))
     } else {
+        // A short drive has fewer blocks of `opts.block` windows than twice
+        // the folds: shorter blocks then, so that it still trains (its CV is
+        // blind to drive shift either way, and the warning says so).
+        let mut block = opts.block.max(1);
+        let mut groups = contiguous_block_groups(&runs, block)?;
+        while block > MIN_BLOCK && count_groups(&groups) < 2 * opts.folds {
+            block = (block / 2).max(MIN_BLOCK);
+            groups = contiguous_block_groups(&runs, block)?;
+        }
         (
-            contiguous_block_groups(&runs, opts.block)?,
-            format!("blocks of {} windows ({} runs)", opts.block, distinct.len()),
+            groups,
+            format!("blocks of {block} windows ({} runs)", distinct.len()),
         )
     };
     let folds = grouped_k_fold(&groups, &labels, &runs, opts.folds, opts.seed)?;
