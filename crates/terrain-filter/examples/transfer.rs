@@ -10,6 +10,10 @@
 //!     DIR CHANNELS KINDS REPS MIN_RELATIVE_SD GMM_VAR_FLOOR RULE
 //! e.g. … /work/shared/data/borealtc az svm,gmm,knn 5 0.01 0.1 default
 //! ```
+//! With `LRO=5` in the environment it runs instead leave-runs-out over all
+//! runs (5 grouped folds by run, seed 0, each kind's documented defaults, as
+//! `terrain-lab classifiers` does) with the given floors, and prints
+//! `kind lro tpr`: the held-out-run evaluation that chose the floors.
 //! The environment variable `BLOCK` overrides the CV block length (60
 //! windows; the bundled mini runs need 20). `RULE` is `default` (the robust defaults when the CV is blind to drive
 //! shift) or `grid` (the grid's choice anyway). Output: one tab-separated
@@ -76,6 +80,43 @@ fn main() {
         if let Some(Some(l)) = set.rows_of_run(r).next().map(|i| set.label[i]) {
             runs_of[l as usize].push(r);
         }
+    }
+    if let Some(f) = std::env::var_os("LRO") {
+        let folds: usize = f.to_string_lossy().parse().unwrap();
+        let labels = set.labels().unwrap();
+        let folds =
+            terrain_filter::model_selection::grouped_k_fold(&set.run, &labels, &set.run, folds, 0)
+                .unwrap();
+        let rows = terrain_filter::training::LabelledRows {
+            x: &set.features,
+            d: set.dim(),
+            labels: &labels,
+            groups: &set.run,
+            n_classes: k,
+        };
+        let z = ZScoreParams {
+            min_relative_sd: floor,
+        };
+        for kind in kinds {
+            let params = match kind {
+                ClassifierKind::Gmm => ClassifierParams::Gmm(GmmParams {
+                    var_floor: gmm_floor,
+                    ..GmmParams::default()
+                }),
+                k => k.default_params(),
+            };
+            let mut pred = vec![0u32; labels.len()];
+            for f in &folds {
+                let (zs, model) = rows.fit_with(&f.train, &params, &z, 0).unwrap();
+                let p = rows.predict(&f.test, &zs, &model).unwrap();
+                for (&i, r) in f.test.iter().zip(p.chunks_exact(k)) {
+                    pred[i] = terrain_dsp::log_space::argmax(r) as u32;
+                }
+            }
+            let tpr = average_tpr(&labels, &pred).unwrap();
+            println!("{kind}	lro	{tpr:.4}	floor={floor} gmm_floor={gmm_floor}");
+        }
+        return;
     }
     for kind in kinds {
         let (mut cv_sum, mut ho_sum) = (0.0, 0.0);
