@@ -4,8 +4,8 @@ line of docs/results/transfer.md.
 
 Reads a window-feature CSV written by `terraind features` (columns
 window_start_ns, window_end_ns, run_id, label, features...). Repetition i
-trains on the i-th run of every terrain (in the file's order, wrapping for
-terrains with fewer runs) and tests on every other run, exactly as
+trains on the i-th longest run of every terrain (ties in the file's order,
+wrapping for terrains with fewer runs) and tests on every other run, exactly as
 `cargo run --release -p terrain-filter --example transfer` does. The model is
 StandardScaler + SVC(C=10, gamma="scale") (scikit-learn's defaults apart from
 C); with --sd-floor R the scaler's sd is floored at R*|mean| first (the
@@ -51,6 +51,9 @@ def main():
         runs_of.setdefault(lab, [])
         if run not in runs_of[lab]:
             runs_of[lab].append(run)
+    length = {r: int((runs == r).sum()) for r in set(runs)}
+    for v in runs_of.values():
+        v.sort(key=lambda r: -length[r])  # stable: ties keep the file's order
     total = 0.0
     for rep in range(a.reps):
         train_runs = {v[rep % len(v)] for v in runs_of.values()}

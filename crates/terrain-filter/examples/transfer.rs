@@ -2,8 +2,8 @@
 //! as one recording (the `terraind train` path: `training::train`, grouped CV
 //! over blocks of 60 windows), test on every other run, and print the
 //! held-out average per-class TPR beside the cross-validated one.
-//! Repetition `i` trains on the `i`-th run of each terrain (runs.csv order;
-//! terrains with fewer runs wrap around). Features: LB of `CHANNELS`.
+//! Repetition `i` trains on the `i`-th longest run of each terrain (ties in
+//! runs.csv order; terrains with fewer runs wrap around). Features: LB of `CHANNELS`.
 //!
 //! ```text
 //! cargo run --release -p terrain-filter --example transfer -- \
@@ -14,6 +14,7 @@
 //! runs (5 grouped folds by run, seed 0, each kind's documented defaults, as
 //! `terrain-lab classifiers` does) with the given floors, and prints
 //! `kind lro tpr`: the held-out-run evaluation that chose the floors.
+//! `FEATURES=das` uses the amplitude spectrum instead of LB.
 //! The environment variable `BLOCK` overrides the CV block length (60
 //! windows; the bundled mini runs need 20). `RULE` is `default` (the robust defaults when the CV is blind to drive
 //! shift) or `grid` (the grid's choice anyway). Output: one tab-separated
@@ -70,7 +71,11 @@ fn main() {
     let data = open_with(&[dir], FaultyRows::Keep).unwrap();
     let config = FeatureConfig {
         channels,
-        features: FeatureKind::Lb,
+        // FEATURES=das in the environment: the 64-bin amplitude spectrum.
+        features: match std::env::var("FEATURES").as_deref() {
+            Ok("das") => FeatureKind::Das,
+            _ => FeatureKind::Lb,
+        },
         ..FeatureConfig::default()
     };
     let set = extract_windows(&data, &config).unwrap();
@@ -80,6 +85,11 @@ fn main() {
         if let Some(Some(l)) = set.rows_of_run(r).next().map(|i| set.label[i]) {
             runs_of[l as usize].push(r);
         }
+    }
+    // Longest first (stable): a labelled drive holds a good stretch of
+    // every terrain, and a run shorter than two CV blocks cannot be CV'd.
+    for v in &mut runs_of {
+        v.sort_by_key(|&r| std::cmp::Reverse(set.rows_of_run(r).len()));
     }
     if let Some(f) = std::env::var_os("LRO") {
         let folds: usize = f.to_string_lossy().parse().unwrap();
@@ -154,10 +164,15 @@ fn main() {
                 pred.push(terrain_dsp::log_space::argmax(&p) as u32);
             }
             let ho = average_tpr(&truth, &pred).unwrap();
+            let names: Vec<&str> = train_runs
+                .iter()
+                .map(|&r| set.run_ids[r as usize].as_str())
+                .collect();
             println!(
-                "{kind}\t{rep}\t{:.4}\t{ho:.4}\t{}",
+                "{kind}\t{rep}\t{:.4}\t{ho:.4}\t{}\t{}",
                 out.cv_tpr,
-                out.params.summary()
+                out.params.summary(),
+                names.join(",")
             );
             cv_sum += out.cv_tpr;
             ho_sum += ho;

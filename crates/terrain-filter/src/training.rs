@@ -37,7 +37,7 @@ use crate::error::ClassifierError;
 use crate::model::{ClassifierKind, ClassifierModel, ClassifierParams, Grid};
 use crate::model_selection::{
     DriveShiftCheck, DriveShiftWarning, GridEdge, MIN_RUNS_PER_CLASS, contiguous_block_groups,
-    grid_edges, grid_search, grouped_k_fold,
+    grid_edges, grid_search, grouped_k_fold, runs_per_class,
 };
 
 /// How hyper-parameters are chosen when the CV cannot see drive-to-drive
@@ -82,7 +82,8 @@ pub struct TrainOptions {
     pub seed: u64,
     /// Block length in windows when runs are too few to act as groups (default 60,
     /// one minute at one window per second). Halved, down to [`MIN_BLOCK`],
-    /// while there are fewer than twice `folds` blocks.
+    /// while there are fewer than twice `folds` blocks or a class lies in
+    /// fewer than two blocks.
     pub block: usize,
     /// Run the §3.4 filter selection (default true); otherwise the filter uses
     /// the static scheme with the default threshold.
@@ -342,11 +343,16 @@ pub fn train(
         (runs.clone(), format!("{} runs", distinct.len()))
     } else {
         // A short drive has fewer blocks of `opts.block` windows than twice
-        // the folds: shorter blocks then, so that it still trains (its CV is
-        // blind to drive shift either way, and the warning says so).
+        // the folds, or a class in one block only (then the fold that tests
+        // it trains without it): shorter blocks then, so that it still trains
+        // (its CV is blind to drive shift either way, and the warning says so).
         let mut block = opts.block.max(1);
         let mut groups = contiguous_block_groups(&runs, block)?;
-        while block > MIN_BLOCK && count_groups(&groups) < 2 * opts.folds {
+        let too_few = |groups: &[u32]| {
+            count_groups(groups) < 2 * opts.folds
+                || runs_per_class(&labels, groups, k).iter().any(|&g| g < 2)
+        };
+        while block > MIN_BLOCK && too_few(&groups) {
             block = (block / 2).max(MIN_BLOCK);
             groups = contiguous_block_groups(&runs, block)?;
         }
