@@ -182,7 +182,7 @@ fn mutations_reach_errors() {
             terrain_fuzz::mutate_text(&csv_seeds()[0], seed, MAX_LEN),
         )
         .unwrap();
-        errors += usize::from(open_with(&[path.clone()], FaultyRows::Refuse).is_err());
+        errors += usize::from(open_with(std::slice::from_ref(&path), FaultyRows::Refuse).is_err());
     }
     assert!(
         errors > 25,
