@@ -15,6 +15,10 @@
 //! columns = [2, 5, 9, 17, 30, 41]
 //! ```
 //!
+//! Two keys are optional because files written before they existed lack
+//! them: `compression` (`"none"`, the default, or `"log:FLOOR"`) and `dc`
+//! (`"keep"`, the default, or `"drop"`); see `Compression` and `DcBin`.
+//!
 //! Unknown keys are refused (a misspelt `column` must not silently mean
 //! "every column").
 
@@ -87,6 +91,37 @@ mod tests {
         let back = FeatureConfig::from_toml_str(&text, "t.toml").unwrap();
         assert_eq!(back, c);
         assert_eq!(back.column_names(), ["gx.das6", "az.das3", "az.das9"]);
+    }
+
+    #[test]
+    fn compression_and_dc_round_trip_and_old_files_read_as_raw() {
+        let c = FeatureConfig {
+            channels: vec![Channel::Az, Channel::Gx],
+            features: FeatureKind::Lb,
+            compression: crate::Compression::Log { floor: 0.01 },
+            dc: crate::DcBin::Drop,
+            ..FeatureConfig::default()
+        };
+        let text = c.to_toml_string("log LB").unwrap();
+        assert!(
+            text.contains("compression = \"log:0.01\"") && text.contains("dc = \"drop\""),
+            "{text}"
+        );
+        let back = FeatureConfig::from_toml_str(&text, "t.toml").unwrap();
+        assert_eq!(back, c);
+        assert_eq!(back.column_names()[0], "az.loglb1");
+        // A file written before the two keys existed: raw values, DC kept,
+        // written back unchanged.
+        let old = "window = 128\nhop = 100\nsample_rate_hz = 100.0\ngap_tolerance = 1.5\nchannels = [\"az\"]\nfeatures = \"das\"\ncolumns = [2, 5]\n";
+        let back = FeatureConfig::from_toml_str(old, "old.toml").unwrap();
+        assert_eq!(back.compression, crate::Compression::None);
+        assert_eq!(back.dc, crate::DcBin::Keep);
+        assert_eq!(back.to_toml_string("").unwrap(), old);
+        let e =
+            FeatureConfig::from_toml_str(&format!("{old}compression = \"log:-1\"\n"), "bad.toml")
+                .unwrap_err()
+                .to_string();
+        assert!(e.contains("bad.toml") && e.contains("log:-1"), "{e}");
     }
 
     #[test]

@@ -17,6 +17,7 @@ use crate::channel::{Channel, ImuReading};
 use crate::error::{DspError, invalid};
 use crate::framer::{Framer, FramerParams, PushOutcome};
 use crate::log_binning::LogBinning;
+use crate::log_compression::{Compression, DcBin};
 use crate::low_dimensional::{LD_LEN, LD_NAMES, LowDimensionalDescriptor};
 use crate::low_energy::LowEnergy;
 
@@ -103,6 +104,16 @@ pub struct FeatureConfig {
     /// whole stack once per window and keeps the chosen bands.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub columns: Option<Vec<usize>>,
+    /// Compression of the descriptor's values (default none; see
+    /// [`Compression`]). Log-compressed columns are named with a `log`
+    /// prefix (`az.loglb0`, `az.ld.lognorm`). Absent in files written before
+    /// it existed, which therefore mean the raw values.
+    #[serde(default, skip_serializing_if = "Compression::is_none")]
+    pub compression: Compression,
+    /// The DC bin (DAS/LB/LE bin 0) of each channel: kept (the default) or
+    /// dropped (see [`DcBin`]). The LD has no DC bin and takes only `keep`.
+    #[serde(default, skip_serializing_if = "DcBin::is_keep")]
+    pub dc: DcBin,
 }
 
 impl Default for FeatureConfig {
@@ -116,6 +127,8 @@ impl Default for FeatureConfig {
             channels: f.channels,
             features: FeatureKind::Lb,
             columns: None,
+            compression: Compression::None,
+            dc: DcBin::Keep,
         }
     }
 }
@@ -186,6 +199,23 @@ impl FeatureConfig {
             FeatureKind::Le(m) => LowEnergy::new(m, self.window / 2).map(|_| ()),
             FeatureKind::Das | FeatureKind::Ld => Ok(()),
         }?;
+        self.compression.validate()?;
+        if self.dc == DcBin::Drop {
+            if self.features == FeatureKind::Ld {
+                return Err(invalid(
+                    "dc",
+                    "drop",
+                    "the LD is computed on the raw window and has no DC bin; use dc = keep",
+                ));
+            }
+            if self.descriptor_len() < 2 {
+                return Err(invalid(
+                    "dc",
+                    format!("drop with {}", self.features),
+                    "dropping the DC bin would leave no column per channel",
+                ));
+            }
+        }
         let stack = self.stack_dim();
         if stack > Self::MAX_DIM {
             return Err(invalid(
@@ -220,8 +250,14 @@ impl FeatureConfig {
         Ok(())
     }
 
-    /// Values per channel.
+    /// Values per channel: the descriptor's, less the DC bin when it is
+    /// dropped.
     pub fn per_channel(&self) -> usize {
+        self.descriptor_len().saturating_sub(self.dc.skip())
+    }
+
+    /// Values of the descriptor of one channel, DC bin included.
+    pub fn descriptor_len(&self) -> usize {
         match self.features {
             FeatureKind::Das => self.window / 2,
             FeatureKind::Lb => {
@@ -266,24 +302,38 @@ impl FeatureConfig {
     }
 
     /// Names of the full stack, channel-major (`az.lb0 … az.lb5, ax.lb0 …`).
+    /// Log-compressed values carry a `log` prefix (`az.loglb0`,
+    /// `az.ld.lognorm`); with the DC bin dropped a channel's names start at
+    /// bin 1 (`az.lb1`), so a name always says which bin it is.
     pub fn stack_column_names(&self) -> Vec<String> {
         let mut names = Vec::with_capacity(self.stack_dim());
+        let log = self.compression.prefix();
         for c in &self.channels {
             match self.features {
-                FeatureKind::Ld => names.extend(LD_NAMES.iter().map(|n| format!("{c}.ld.{n}"))),
+                FeatureKind::Ld => names.extend(LD_NAMES.iter().enumerate().map(|(i, n)| {
+                    let p = if LD_COMPRESSED[i] { log } else { "" };
+                    format!("{c}.ld.{p}{n}")
+                })),
                 kind => {
                     let stem = match kind {
                         FeatureKind::Das => "das",
                         FeatureKind::Lb => "lb",
                         _ => "le",
                     };
-                    names.extend((0..self.per_channel()).map(|j| format!("{c}.{stem}{j}")));
+                    names.extend(
+                        (self.dc.skip()..self.descriptor_len())
+                            .map(|j| format!("{c}.{log}{stem}{j}")),
+                    );
                 }
             }
         }
         names
     }
 }
+
+/// Which LD values are non-negative magnitudes that log compression applies
+/// to (`norm`, `std`; see [`Compression`]), in [`LD_NAMES`] order.
+pub const LD_COMPRESSED: [bool; LD_LEN] = [false, false, true, false, false, true];
 
 /// Computes one window's feature vector from a framer's windows; planned once.
 #[derive(Debug, Clone)]
@@ -294,6 +344,9 @@ pub struct FeatureExtractor {
     le: Option<LowEnergy>,
     /// DAS of the current channel, for LB/LE.
     spectrum: Vec<f64>,
+    /// The current channel's whole descriptor (DC bin included), before
+    /// the DC bin is dropped and the values compressed.
+    descriptor: Vec<f64>,
     /// The full stack when only some columns are kept (empty otherwise).
     stack: Vec<f64>,
 }
@@ -321,6 +374,7 @@ impl FeatureExtractor {
         };
         Ok(FeatureExtractor {
             spectrum: vec![0.0; half],
+            descriptor: vec![0.0; config.descriptor_len()],
             stack,
             das,
             lb,
@@ -374,24 +428,39 @@ impl FeatureExtractor {
     ) -> Result<(), DspError> {
         crate::error::check_len("feature stack", out.len(), self.config.stack_dim())?;
         let per = self.config.per_channel();
+        let skip = self.config.dc.skip();
+        let compression = self.config.compression;
+        let desc = &mut self.descriptor;
         let mut n = 0;
         for (w, dst) in windows.into_iter().zip(out.chunks_exact_mut(per)) {
             n += 1;
             match (&mut self.das, self.config.features) {
-                (Some(das), FeatureKind::Das) => das.compute(w, dst)?,
+                (Some(das), FeatureKind::Das) => das.compute(w, desc)?,
                 (Some(das), FeatureKind::Lb) => {
                     das.compute(w, &mut self.spectrum)?;
                     if let Some(lb) = &self.lb {
-                        lb.compute(&self.spectrum, dst)?;
+                        lb.compute(&self.spectrum, desc)?;
                     }
                 }
                 (Some(das), FeatureKind::Le(_)) => {
                     das.compute(w, &mut self.spectrum)?;
                     if let Some(le) = &self.le {
-                        le.compute(&self.spectrum, dst)?;
+                        le.compute(&self.spectrum, desc)?;
                     }
                 }
-                _ => LowDimensionalDescriptor.compute(w, dst)?,
+                _ => LowDimensionalDescriptor.compute(w, desc)?,
+            }
+            // Drop the DC bin and compress: a map over the descriptor just
+            // computed, into the planned output (no allocation).
+            let kept = desc.get(skip..).unwrap_or_default();
+            if self.config.features == FeatureKind::Ld {
+                for ((o, &v), &log) in dst.iter_mut().zip(kept).zip(&LD_COMPRESSED) {
+                    *o = if log { compression.apply(v) } else { v };
+                }
+            } else {
+                for (o, &v) in dst.iter_mut().zip(kept) {
+                    *o = compression.apply(v);
+                }
             }
         }
         crate::error::check_len("channel windows", n, self.config.channels.len())
@@ -666,6 +735,232 @@ mod tests {
         // No `columns` key when every column is kept: model files written
         // before column selection existed read and hash the same.
         assert!(!s.contains("columns"), "{s}");
+    }
+
+    /// Two test windows with a DC offset (gravity on `az`) and vibration.
+    fn test_windows(shift: f64) -> (Vec<f64>, Vec<f64>) {
+        let az = (0..128)
+            .map(|i| 9.81 + (i as f64 * 0.3 + shift).sin() + 0.2 * (i as f64 * 2.1).cos())
+            .collect();
+        let gx = (0..128)
+            .map(|i| 0.05 * (i as f64 * 1.1 + shift).cos())
+            .collect();
+        (az, gx)
+    }
+
+    #[test]
+    fn log_and_dc_drop_equal_the_oracle() {
+        let (az, gx) = test_windows(0.4);
+        let floor = 0.05;
+        for kind in [
+            FeatureKind::Das,
+            FeatureKind::Lb,
+            FeatureKind::Le(8),
+            FeatureKind::Ld,
+        ] {
+            // The straightforward computation: the oracle's descriptor of
+            // each channel, its DC bin dropped, then ln(v + floor) per value.
+            let descriptor = |w: &[f64]| -> Vec<f64> {
+                let das = oracle::amplitude_spectrum(w);
+                match kind {
+                    FeatureKind::Das => das,
+                    FeatureKind::Lb => oracle::log_binning_64(&das),
+                    FeatureKind::Le(m) => das[..m].to_vec(),
+                    FeatureKind::Ld => {
+                        let mut v = vec![0.0; LD_LEN];
+                        LowDimensionalDescriptor.compute(w, &mut v).unwrap();
+                        v
+                    }
+                }
+            };
+            let drops: &[DcBin] = if kind == FeatureKind::Ld {
+                &[DcBin::Keep]
+            } else {
+                &[DcBin::Keep, DcBin::Drop]
+            };
+            for &dc in drops {
+                let config = FeatureConfig {
+                    channels: vec![Channel::Az, Channel::Gx],
+                    features: kind,
+                    compression: Compression::Log { floor },
+                    dc,
+                    ..FeatureConfig::default()
+                };
+                let mut expect = vec![];
+                for w in [&az, &gx] {
+                    for (i, v) in descriptor(w).into_iter().enumerate().skip(dc.skip()) {
+                        let log = kind != FeatureKind::Ld || LD_COMPRESSED[i];
+                        expect.push(if log { (v + floor).ln() } else { v });
+                    }
+                }
+                let mut ex = FeatureExtractor::new(config.clone()).unwrap();
+                let mut got = vec![0.0; ex.dim()];
+                ex.compute([az.as_slice(), gx.as_slice()], &mut got)
+                    .unwrap();
+                assert_eq!(got.len(), expect.len(), "{kind} {dc}");
+                for (j, (a, b)) in got.iter().zip(&expect).enumerate() {
+                    assert!(
+                        (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                        "{kind} {dc} column {j}: {a} vs {b}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn dc_drop_removes_exactly_the_dc_column() {
+        let (az, gx) = test_windows(1.0);
+        for (kind, compression) in [
+            (FeatureKind::Das, Compression::None),
+            (FeatureKind::Lb, Compression::None),
+            (FeatureKind::Lb, Compression::LOG),
+            (FeatureKind::Le(16), Compression::LOG),
+        ] {
+            let keep = FeatureConfig {
+                channels: vec![Channel::Az, Channel::Gx],
+                features: kind,
+                compression,
+                ..FeatureConfig::default()
+            };
+            let drop = FeatureConfig {
+                dc: DcBin::Drop,
+                ..keep.clone()
+            };
+            let per = keep.per_channel();
+            assert_eq!(drop.per_channel(), per - 1);
+            let run = |c: &FeatureConfig| {
+                let mut ex = FeatureExtractor::new(c.clone()).unwrap();
+                let mut v = vec![0.0; ex.dim()];
+                ex.compute([az.as_slice(), gx.as_slice()], &mut v).unwrap();
+                v
+            };
+            let (all, kept) = (run(&keep), run(&drop));
+            let names = keep.column_names();
+            // Everything but column 0 of each channel, in order, by name and value.
+            let want: Vec<usize> = (0..2 * per).filter(|j| j % per != 0).collect();
+            assert_eq!(
+                drop.column_names(),
+                want.iter().map(|&j| names[j].clone()).collect::<Vec<_>>(),
+                "{kind}"
+            );
+            assert_eq!(
+                kept,
+                want.iter().map(|&j| all[j]).collect::<Vec<_>>(),
+                "{kind}"
+            );
+            let stem = match kind {
+                FeatureKind::Das => "das",
+                FeatureKind::Lb => "lb",
+                _ => "le",
+            };
+            let p = compression.prefix();
+            assert_eq!(names[0], format!("az.{p}{stem}0"));
+            assert_eq!(drop.column_names()[0], format!("az.{p}{stem}1"));
+        }
+        let e = FeatureConfig {
+            features: FeatureKind::Ld,
+            dc: DcBin::Drop,
+            ..FeatureConfig::default()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("dc") && e.contains("no DC bin"), "{e}");
+        let e = FeatureConfig {
+            features: FeatureKind::Le(1),
+            dc: DcBin::Drop,
+            ..FeatureConfig::default()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("le:1"), "{e}");
+    }
+
+    #[test]
+    fn names_show_the_compression() {
+        let c = |features: &str, compression| FeatureConfig {
+            features: features.parse().unwrap(),
+            compression,
+            ..FeatureConfig::default()
+        };
+        assert_eq!(c("lb", Compression::LOG).column_names()[5], "az.loglb5");
+        assert_eq!(c("das", Compression::LOG).column_names()[9], "az.logdas9");
+        assert_eq!(c("le:4", Compression::LOG).column_names()[3], "az.logle3");
+        assert_eq!(
+            c("ld", Compression::LOG).column_names(),
+            [
+                "az.ld.zc",
+                "az.ld.r1",
+                "az.ld.lognorm",
+                "az.ld.min",
+                "az.ld.max",
+                "az.ld.logstd"
+            ]
+        );
+        assert_eq!(c("lb", Compression::None).column_names()[5], "az.lb5");
+        let bad = c("lb", Compression::Log { floor: -1.0 });
+        assert!(bad.validate().is_err());
+        assert!(FeatureExtractor::new(bad).is_err());
+    }
+
+    #[test]
+    fn compression_and_dc_round_trip_and_old_json_reads_as_raw() {
+        let c = FeatureConfig {
+            channels: Channel::SIX_AXES.to_vec(),
+            compression: Compression::Log { floor: 2.5e-4 },
+            dc: DcBin::Drop,
+            ..FeatureConfig::default()
+        };
+        let s = serde_json::to_string(&c).unwrap();
+        assert!(
+            s.contains(r#""compression":"log:0.00025""#) && s.contains(r#""dc":"drop""#),
+            "{s}"
+        );
+        assert_eq!(serde_json::from_str::<FeatureConfig>(&s).unwrap(), c);
+        // A file written before the fields existed: the raw values, DC kept,
+        // and it serialises back to the same text.
+        let old = r#"{"window":128,"hop":100,"sample_rate_hz":100.0,"gap_tolerance":1.5,"channels":["az"],"features":"lb"}"#;
+        let back: FeatureConfig = serde_json::from_str(old).unwrap();
+        assert_eq!(back, FeatureConfig::default());
+        assert_eq!(serde_json::to_string(&back).unwrap(), old);
+        for bad in [r#""log:0""#, r#""log:x""#] {
+            let t = s.replace(r#""log:0.00025""#, bad);
+            assert!(serde_json::from_str::<FeatureConfig>(&t).is_err(), "{t}");
+        }
+        let t = s.replace(r#""dc":"drop""#, r#""dc":"remove""#);
+        assert!(serde_json::from_str::<FeatureConfig>(&t).is_err());
+    }
+
+    proptest::proptest! {
+        /// Each log-compressed column is a monotone function of the same raw
+        /// column: two windows order the same way before and after.
+        #[test]
+        fn log_columns_are_monotone_in_each_raw_column(
+            a in proptest::collection::vec(-20.0f64..20.0, 128),
+            b in proptest::collection::vec(-20.0f64..20.0, 128),
+            floor in 1e-6f64..1.0,
+            kind in proptest::sample::select(vec![FeatureKind::Das, FeatureKind::Lb, FeatureKind::Le(8), FeatureKind::Ld]),
+        ) {
+            let raw = FeatureConfig { features: kind, ..FeatureConfig::default() };
+            let log = FeatureConfig { compression: Compression::Log { floor }, ..raw.clone() };
+            let f = |c: &FeatureConfig, w: &[f64]| {
+                let mut ex = FeatureExtractor::new(c.clone()).unwrap();
+                let mut v = vec![0.0; ex.dim()];
+                ex.compute([w], &mut v).unwrap();
+                v
+            };
+            let (ra, rb, la, lb) = (f(&raw, &a), f(&raw, &b), f(&log, &a), f(&log, &b));
+            for j in 0..ra.len() {
+                proptest::prop_assert!(la[j].is_finite());
+                if ra[j] < rb[j] {
+                    proptest::prop_assert!(la[j] <= lb[j], "column {}", j);
+                } else if ra[j] > rb[j] {
+                    proptest::prop_assert!(la[j] >= lb[j], "column {}", j);
+                }
+            }
+        }
     }
 
     #[test]
