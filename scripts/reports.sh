@@ -16,7 +16,9 @@ lab=(cargo run --release -p terrain-lab --)
 for r in "${reports[@]}"; do
     echo "== $r"
     case "$r" in
-    classifiers) "${lab[@]}" classifiers --input "$data" --classifier all \
+    # The scikit-learn line (--sklearn) needs python3 with scikit-learn
+    # (scripts/requirements-test.txt); without it the report says it is absent.
+    classifiers) "${lab[@]}" classifiers --input "$data" --classifier all --sklearn --partial \
         --force --report docs/results/classifiers.md ;;
     filter) "${lab[@]}" filter --input "$data" --classifier gmm,mlp,forest,svm \
         --channels all --features lb --reruns 50 --force --report docs/results/filter.md ;;

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use terrain_dsp::{Channel, DspError, FeatureConfig, FeatureKind};
+use terrain_dsp::{Channel, Compression, DcBin, DspError, FeatureConfig, FeatureKind};
 
 /// A `--channels` item: a channel, or `all` (the six raw axes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -62,23 +62,71 @@ fn parse_features(s: &str) -> Result<FeatureKind, DspError> {
     s.parse()
 }
 
+/// `--compression`: none, log or log:FLOOR (the library's `FromStr`, which
+/// validates the floor).
+fn parse_compression(s: &str) -> Result<Compression, DspError> {
+    s.parse()
+}
+
+/// `--dc`: keep or drop.
+fn parse_dc(s: &str) -> Result<DcBin, DspError> {
+    s.parse()
+}
+
+/// What a command computes when its feature flags are not given: each
+/// command that computes features names its defaults here.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FeatureDefaults {
+    /// Channels without `--channels`.
+    pub channels: Vec<Channel>,
+    /// Descriptor without `--features`.
+    pub features: FeatureKind,
+    /// Compression without `--compression`.
+    pub compression: Compression,
+    /// DC bin without `--dc`; a descriptor without a DC bin (LD) keeps
+    /// "nothing to drop" rather than failing on a default it did not ask for.
+    pub dc: DcBin,
+}
+
+impl FeatureDefaults {
+    /// `az`, raw values, DC kept, with `features` (the defaults of every
+    /// command but `terraind train`).
+    pub fn raw(features: FeatureKind) -> Self {
+        FeatureDefaults {
+            channels: vec![Channel::Az],
+            features,
+            compression: Compression::None,
+            dc: DcBin::Keep,
+        }
+    }
+}
+
 /// The feature options shared by every command that computes features: the
 /// flags, or a feature file written by `terrain-cluster select`.
 #[derive(Debug, Clone, Args)]
 pub struct FeatureOpts {
     /// Feature configuration file (TOML, as `terrain-cluster select --out`
     /// writes it); replaces the other feature flags.
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["channels", "features", "window", "hop", "sample_rate"])]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["channels", "features", "window", "hop", "sample_rate", "compression", "dc"])]
     pub feature_config: Option<PathBuf>,
     /// Channels, comma-separated: ax, ay, az, gx, gy, gz (or wx, wy, wz), amag,
-    /// or `all` (the six axes).
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "az")]
-    pub channels: Vec<ChannelArg>,
+    /// or `all` (the six axes) [default: az; `terraind train`: all].
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub channels: Option<Vec<ChannelArg>>,
     /// Descriptor per channel: das (64-bin amplitude spectrum), lb (6-bin log
     /// binning), ld (low-dimensional descriptor) or le:M (first M DAS bins)
     /// [default: lb; das for `terrain-cluster select` and `terrain-lab selection`].
     #[arg(long, value_name = "KIND", value_parser = parse_features)]
     pub features: Option<FeatureKind>,
+    /// Compression of the descriptor's values: none, log (ln(v + 0.001)) or
+    /// log:FLOOR (ln(v + FLOOR), FLOOR finite and > 0); applies to DAS, LB,
+    /// LE and the LD's norm and std [default: none; `terraind train`: log].
+    #[arg(long, value_name = "C", value_parser = parse_compression)]
+    pub compression: Option<Compression>,
+    /// The DC (gravity) bin, DAS/LB/LE bin 0 of each channel: keep or drop
+    /// [default: keep].
+    #[arg(long, value_name = "KEEP|DROP", value_parser = parse_dc)]
+    pub dc: Option<DcBin>,
     /// Samples per window.
     #[arg(long, default_value_t = 128)]
     pub window: usize,
@@ -99,19 +147,37 @@ impl FeatureOpts {
     /// The validated feature configuration: the feature file, or the flags
     /// with `kind` when `--features` is not given.
     pub fn config_or(&self, kind: FeatureKind) -> Result<FeatureConfig> {
+        self.config_with(&FeatureDefaults::raw(kind))
+    }
+
+    /// The validated feature configuration: the feature file, or the flags
+    /// with `defaults` for those not given.
+    pub fn config_with(&self, defaults: &FeatureDefaults) -> Result<FeatureConfig> {
         if let Some(path) = &self.feature_config {
             return Ok(FeatureConfig::read_toml(path)?);
         }
+        let features = self.features.unwrap_or(defaults.features);
+        let dc = match (self.dc, features) {
+            (Some(dc), _) => dc,
+            (None, FeatureKind::Ld) => DcBin::Keep,
+            (None, _) => defaults.dc,
+        };
         let c = FeatureConfig {
             window: self.window,
             hop: self.hop,
             sample_rate_hz: self.sample_rate,
-            channels: channels_of(&self.channels)?,
-            features: self.features.unwrap_or(kind),
+            channels: match &self.channels {
+                Some(list) => channels_of(list)?,
+                None => defaults.channels.clone(),
+            },
+            features,
+            compression: self.compression.unwrap_or(defaults.compression),
+            dc,
             ..FeatureConfig::default()
         };
-        c.validate()
-            .context("feature options (--channels, --features, --window, --hop, --sample-rate)")?;
+        c.validate().context(
+            "feature options (--channels, --features, --compression, --dc, --window, --hop, --sample-rate)",
+        )?;
         Ok(c)
     }
 }
@@ -152,6 +218,51 @@ mod tests {
     }
 
     #[test]
+    fn compression_and_dc_reach_the_config() {
+        let c = config(&[
+            "--channels",
+            "all",
+            "--compression",
+            "log:0.01",
+            "--dc",
+            "drop",
+        ])
+        .unwrap();
+        assert_eq!(c.compression, Compression::Log { floor: 0.01 });
+        assert_eq!(c.dc, DcBin::Drop);
+        assert_eq!(c.dim(), 6 * 5);
+        assert_eq!(c.column_names()[0], "ax.loglb1");
+        assert_eq!(
+            config(&["--compression", "log"]).unwrap().compression,
+            Compression::LOG
+        );
+        // A command's own defaults apply where no flag is given, and a flag
+        // overrides them; the LD has no DC bin to drop by default.
+        let defaults = FeatureDefaults {
+            channels: Channel::SIX_AXES.to_vec(),
+            features: FeatureKind::Das,
+            compression: Compression::LOG,
+            dc: DcBin::Drop,
+        };
+        let with = |args: &[&str]| {
+            let cli =
+                Cli::try_parse_from(std::iter::once("t").chain(args.iter().copied())).unwrap();
+            cli.feature.config_with(&defaults).unwrap()
+        };
+        let c = with(&[]);
+        assert_eq!(
+            (c.channels.len(), c.features, c.compression, c.dc),
+            (6, FeatureKind::Das, Compression::LOG, DcBin::Drop)
+        );
+        let c = with(&["--channels", "az", "--compression", "none", "--dc", "keep"]);
+        assert_eq!(
+            (c.channels, c.compression, c.dc),
+            (vec![Channel::Az], Compression::None, DcBin::Keep)
+        );
+        assert_eq!(with(&["--features", "ld"]).dc, DcBin::Keep);
+    }
+
+    #[test]
     fn bad_values_name_the_flag_and_the_value() {
         let e = config(&["--channels", "az,bz"]).unwrap_err().to_string();
         assert!(e.contains("--channels") && e.contains("bz"), "{e}");
@@ -161,6 +272,16 @@ mod tests {
         assert!(e.contains("--features") && e.contains("le:x"), "{e}");
         let e = config(&["--window", "127"]).unwrap_err();
         assert!(format!("{e:#}").contains("window"), "{e:#}");
+        let e = config(&["--compression", "log:0"]).unwrap_err().to_string();
+        assert!(e.contains("--compression") && e.contains("log:0"), "{e}");
+        let e = config(&["--dc", "remove"]).unwrap_err().to_string();
+        assert!(e.contains("--dc") && e.contains("remove"), "{e}");
+        let e = config(&["--features", "ld", "--dc", "drop"]).unwrap_err();
+        assert!(format!("{e:#}").contains("no DC bin"), "{e:#}");
+        let e = config(&["--feature-config", "f.toml", "--compression", "log"])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cannot be used with"), "{e}");
         let e = config(&["--feature-config", "f.toml", "--channels", "az"])
             .unwrap_err()
             .to_string();

@@ -1,26 +1,36 @@
-//! `terrain-lab classifiers`: every classifier × {DAS, LB} ×
-//! {az alone, six channels}, leave-runs-out (grouped k-fold by run)
-//! single-observation average per-class TPR, with training time, posterior
-//! time per window and model size (the dissertation's Tables 5.4–5.7), and the
-//! confusion matrix of the best configuration.
+//! `terrain-lab classifiers`: every classifier × feature configurations
+//! (descriptor, log compression, DC bin, az alone or six channels),
+//! leave-runs-out (grouped k-fold by run) single-observation average
+//! per-class TPR with the per-class rates, training time, posterior time per
+//! window and model size (the dissertation's Tables 5.4–5.7), beside a plain
+//! scikit-learn line computed on the same folds and feature matrices
+//! (`--sklearn`, [`crate::sklearn`]), and the confusion matrix of the best
+//! configuration.
 
-use std::fmt::Write as _;
+use std::fmt::{self, Write as _};
 use std::path::PathBuf;
+use std::str::FromStr;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use terrain_cli::Progress;
 use terrain_cli::choices::{ClassifierItem, classifiers_of};
-use terrain_dsp::{Channel, FeatureConfig, FeatureKind};
+use terrain_dsp::{Channel, Compression, DcBin, FeatureConfig, FeatureKind};
 use terrain_eval::dataset::{Dataset, WindowSet, extract_windows, open};
 use terrain_eval::metrics::{ConfusionMatrix, average_tpr, per_class_tpr};
 use terrain_filter::PosteriorClassifier;
 use terrain_filter::model::{ClassifierKind, ClassifierParams};
-use terrain_filter::model_selection::grouped_k_fold;
+use terrain_filter::model_selection::{Fold, grouped_k_fold};
 use terrain_filter::training::LabelledRows;
 
-use crate::report::{check_report, report_head, write_report};
+use crate::report::{check_report, load_average, report_head, write_report};
+use crate::sklearn::{Exported, SklearnLine, SklearnOutcome, export, run_script};
+
+/// The configurations of the report, cheap first (the LB families take
+/// seconds per fold, the DAS of six axes minutes for the SVM and the MLP).
+pub const DEFAULT_CONFIGS: &str = "lb/az,lb/six,loglb/az,loglb/six,lb/az/nodc,lb/six/nodc,\
+loglb/az/nodc,loglb/six/nodc,logdas/az,logdas/six";
 
 /// Arguments of `terrain-lab classifiers`.
 #[derive(Debug, Args)]
@@ -31,6 +41,34 @@ pub struct ClassifiersArgs {
     /// Classifiers, comma-separated, or `all` for every kind.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "svm")]
     pub classifier: Vec<ClassifierItem>,
+    /// Feature configurations, comma-separated, in table order: each is
+    /// `[log]KIND/CHANNELS[/nodc]` with KIND das, lb, le:M or ld, CHANNELS
+    /// az or six (the six axes), `log` for log compression with the default
+    /// floor (ln(v + 0.001)) and `/nodc` for the DC bin dropped.
+    #[arg(long, value_delimiter = ',', default_value = DEFAULT_CONFIGS)]
+    pub configs: Vec<ConfigSpec>,
+    /// Add the plain scikit-learn line of `scripts/sklearn_classifiers.py`,
+    /// on the same folds and feature matrices, to every table (the report
+    /// says so when Python or scikit-learn is missing).
+    #[arg(long)]
+    pub sklearn: bool,
+    /// The scikit-learn models: svc (`StandardScaler` + `SVC(C=10,
+    /// gamma="scale")`), rf (`RandomForestClassifier(n_estimators=200,
+    /// random_state=0)`).
+    #[arg(long, default_value = "svc,rf")]
+    pub sklearn_models: String,
+    /// Keep the exported feature matrices (`config<i>.csv`: fold, run,
+    /// label, features per window) in this folder rather than a temporary
+    /// one, for the script to be rerun on them by hand.
+    #[arg(long, value_name = "DIR")]
+    pub export: Option<PathBuf>,
+    /// The Python interpreter for `--sklearn`.
+    #[arg(long, default_value = "python3")]
+    pub python: String,
+    /// Write the report after each configuration (marked incomplete until
+    /// the last), for long runs.
+    #[arg(long)]
+    pub partial: bool,
     /// Folds of the leave-runs-out evaluation.
     #[arg(long, default_value_t = 5)]
     pub folds: usize,
@@ -43,6 +81,100 @@ pub struct ClassifiersArgs {
     /// Replace an existing report (the input is never replaced).
     #[arg(long)]
     pub force: bool,
+}
+
+/// One feature configuration of the report, as `--configs` names it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigSpec {
+    /// Descriptor.
+    pub kind: FeatureKind,
+    /// Log compression with the default floor, or none.
+    pub log: bool,
+    /// The six axes, or `az` alone.
+    pub six: bool,
+    /// The DC bin dropped.
+    pub no_dc: bool,
+}
+
+impl FromStr for ConfigSpec {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = |why: &str| {
+            format!(
+                "configuration `{s}`: {why}; expected [log]KIND/CHANNELS[/nodc], e.g. loglb/six/nodc"
+            )
+        };
+        let mut parts = s.split('/');
+        let kind_s = parts.next().unwrap_or_default();
+        let (log, kind_s) = match kind_s.strip_prefix("log") {
+            Some(rest) => (true, rest),
+            None => (false, kind_s),
+        };
+        let kind: FeatureKind = kind_s.parse().map_err(|e| bad(&format!("{e}")))?;
+        let six = match parts.next() {
+            Some("az") => false,
+            Some("six") => true,
+            Some(other) => return Err(bad(&format!("channels `{other}` (az or six)"))),
+            None => return Err(bad("no channels")),
+        };
+        let no_dc = match parts.next() {
+            None => false,
+            Some("nodc") => true,
+            Some(other) => return Err(bad(&format!("`{other}` (only nodc may follow)"))),
+        };
+        if parts.next().is_some() {
+            return Err(bad("too many parts"));
+        }
+        let spec = ConfigSpec {
+            kind,
+            log,
+            six,
+            no_dc,
+        };
+        spec.config().validate().map_err(|e| bad(&e.to_string()))?;
+        Ok(spec)
+    }
+}
+
+impl fmt::Display for ConfigSpec {
+    /// The table heading: `LB six`, `logLB six noDC`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let kind = match self.kind {
+            FeatureKind::Das => "DAS".to_string(),
+            FeatureKind::Lb => "LB".to_string(),
+            FeatureKind::Ld => "LD".to_string(),
+            FeatureKind::Le(m) => format!("LE{m}"),
+        };
+        write!(
+            f,
+            "{}{kind} {}{}",
+            if self.log { "log" } else { "" },
+            if self.six { "six" } else { "az" },
+            if self.no_dc { " noDC" } else { "" }
+        )
+    }
+}
+
+impl ConfigSpec {
+    /// The feature configuration.
+    pub fn config(&self) -> FeatureConfig {
+        FeatureConfig {
+            channels: if self.six {
+                Channel::SIX_AXES.to_vec()
+            } else {
+                vec![Channel::Az]
+            },
+            features: self.kind,
+            compression: if self.log {
+                Compression::LOG
+            } else {
+                Compression::None
+            },
+            dc: if self.no_dc { DcBin::Drop } else { DcBin::Keep },
+            ..FeatureConfig::default()
+        }
+    }
 }
 
 /// One classifier on one feature configuration.
@@ -65,27 +197,6 @@ pub struct Cell {
     pub truth_pred: (Vec<u32>, Vec<u32>),
 }
 
-/// The four feature configurations of the tables.
-pub fn configs() -> Vec<(String, FeatureConfig)> {
-    let mut v = vec![];
-    for (fname, kind) in [("DAS", FeatureKind::Das), ("LB", FeatureKind::Lb)] {
-        for (cname, channels) in [
-            ("az", vec![Channel::Az]),
-            ("six", Channel::SIX_AXES.to_vec()),
-        ] {
-            v.push((
-                format!("{fname} {cname}"),
-                FeatureConfig {
-                    channels,
-                    features: kind,
-                    ..FeatureConfig::default()
-                },
-            ));
-        }
-    }
-    v
-}
-
 /// The rows a classifier is trained on: the features of `set`, `labels`,
 /// the runs as groups.
 pub fn labelled_rows<'a>(set: &'a WindowSet, labels: &'a [u32]) -> LabelledRows<'a> {
@@ -98,23 +209,38 @@ pub fn labelled_rows<'a>(set: &'a WindowSet, labels: &'a [u32]) -> LabelledRows<
     }
 }
 
-/// Leave-runs-out evaluation of one classifier on one window set.
-pub fn evaluate(
+/// The windows of one configuration, their labels and the grouped folds.
+pub struct Prepared {
+    /// The windows.
+    pub set: WindowSet,
+    /// Class index per window.
+    pub labels: Vec<u32>,
+    /// The leave-runs-out folds (whole runs as groups).
+    pub folds: Vec<Fold>,
+}
+
+/// Extracts the windows of `config` and cuts the folds.
+pub fn prepare(
     data: &Dataset,
     config: &FeatureConfig,
-    kind: ClassifierKind,
     folds: usize,
     seed: u64,
-) -> Result<Cell> {
+) -> Result<Prepared> {
     let set = extract_windows(data, config)?;
     let labels = set.labels()?;
-    let k = set.class_names.len();
     let folds = grouped_k_fold(&set.run, &labels, &set.run, folds, seed)?;
-    let rows = labelled_rows(&set, &labels);
+    Ok(Prepared { set, labels, folds })
+}
+
+/// Leave-runs-out evaluation of one classifier on prepared windows.
+pub fn evaluate(p: &Prepared, kind: ClassifierKind, seed: u64) -> Result<Cell> {
+    let (set, labels) = (&p.set, &p.labels);
+    let k = set.class_names.len();
+    let rows = labelled_rows(set, labels);
     let params = kind.default_params();
     let mut pred = vec![0u32; labels.len()];
     let (mut fit_s, mut predict_s, mut predicted, mut model_bytes) = (0.0, 0.0, 0usize, 0);
-    for f in &folds {
+    for f in &p.folds {
         let t0 = Instant::now();
         let (z, model) = rows.fit(&f.train, &params, seed)?;
         fit_s += t0.elapsed().as_secs_f64();
@@ -133,9 +259,9 @@ pub fn evaluate(
         predict_s += t1.elapsed().as_secs_f64();
         predicted += f.test.len();
     }
-    let tpr = average_tpr(&labels, &pred)?;
+    let tpr = average_tpr(labels, &pred)?;
     let mut per_class = vec![f64::NAN; k];
-    for r in per_class_tpr(&labels, &pred)? {
+    for r in per_class_tpr(labels, &pred)? {
         per_class[r.class as usize] = r.recall;
     }
     Ok(Cell {
@@ -143,10 +269,10 @@ pub fn evaluate(
         params,
         tpr,
         per_class,
-        fit_s: fit_s / folds.len() as f64,
+        fit_s: fit_s / p.folds.len() as f64,
         predict_us: predict_s / predicted.max(1) as f64 * 1e6,
         model_bytes,
-        truth_pred: (labels, pred),
+        truth_pred: (labels.clone(), pred),
     })
 }
 
@@ -154,85 +280,404 @@ pub fn evaluate(
 pub fn run(a: &ClassifiersArgs) -> Result<()> {
     check_report(&a.report, a.force, &a.input)?;
     let kinds = classifiers_of(&a.classifier)?;
+    if a.configs.is_empty() {
+        bail!("--configs: name at least one configuration");
+    }
     let data = open(std::slice::from_ref(&a.input))?;
-    let md = experiment(&data, &kinds, a.folds, a.seed)?;
-    write_report(&a.report, &md, a.force, &a.input)
+    let md = experiment(&data, &kinds, a)?;
+    write_report(
+        &a.report,
+        &md,
+        a.force || (a.partial && a.configs.len() > 1),
+        &a.input,
+    )
+}
+
+/// One configuration's results: the classifiers' cells and the
+/// scikit-learn outcome.
+struct Group {
+    spec: ConfigSpec,
+    cells: Vec<Cell>,
+    sklearn: Option<SklearnOutcome>,
+}
+
+impl Group {
+    fn sklearn_lines(&self) -> &[SklearnLine] {
+        match &self.sklearn {
+            Some(SklearnOutcome::Lines { lines, .. }) => lines,
+            _ => &[],
+        }
+    }
 }
 
 /// Evaluates every kind on every configuration and returns the report.
-fn experiment(data: &Dataset, kinds: &[ClassifierKind], folds: usize, seed: u64) -> Result<String> {
-    let configs = configs();
-    let bar = Progress::bar((configs.len() * kinds.len()) as u64, "classifiers");
-    let mut cells: Vec<Vec<Cell>> = vec![];
-    for kind in kinds {
-        let mut row = vec![];
-        for (name, config) in &configs {
-            row.push(
-                evaluate(data, config, *kind, folds, seed)
-                    .with_context(|| format!("{kind} on {name}"))?,
-            );
-            bar.set((cells.len() * configs.len() + row.len()) as u64);
+fn experiment(data: &Dataset, kinds: &[ClassifierKind], a: &ClassifiersArgs) -> Result<String> {
+    let bar = Progress::bar((a.configs.len() * kinds.len()) as u64, "classifiers");
+    let tmp = a.export.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("terrain-lab-sklearn-{}", std::process::id()))
+    });
+    if a.sklearn || a.export.is_some() {
+        std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    }
+    let mut groups: Vec<Group> = vec![];
+    let mut windows = 0;
+    for (ci, spec) in a.configs.iter().enumerate() {
+        let p = prepare(data, &spec.config(), a.folds, a.seed).with_context(|| spec.to_string())?;
+        windows = p.set.len();
+        let mut cells = vec![];
+        for kind in kinds {
+            cells.push(evaluate(&p, *kind, a.seed).with_context(|| format!("{kind} on {spec}"))?);
+            bar.set((ci * kinds.len() + cells.len()) as u64);
         }
-        cells.push(row);
+        let csv = tmp.join(format!("config{ci}.csv"));
+        if a.sklearn || a.export.is_some() {
+            export(&p.set, &p.labels, &p.folds, &csv)?;
+        }
+        let sklearn = if a.sklearn {
+            let shape = Exported {
+                windows: p.set.len(),
+                folds: p.folds.len(),
+                dim: p.set.dim(),
+                classes: p.set.class_names.len(),
+            };
+            let out = run_script(&a.python, &csv, shape, &a.sklearn_models)
+                .with_context(|| format!("scikit-learn on {spec}"))?;
+            if a.export.is_none() {
+                let _ = std::fs::remove_file(&csv);
+            }
+            Some(out)
+        } else {
+            None
+        };
+        groups.push(Group {
+            spec: spec.clone(),
+            cells,
+            sklearn,
+        });
+        // A long report is written after each configuration, marked
+        // incomplete until the last, so that an interrupted run leaves the
+        // configurations it finished.
+        if a.partial && ci + 1 < a.configs.len() {
+            let mut md = render(data, &groups, a, windows);
+            let _ = writeln!(
+                md,
+                "\n**Incomplete:** {} of {} configurations done when this was written; the run \
+                 was still going or was interrupted.",
+                ci + 1,
+                a.configs.len()
+            );
+            write_report(&a.report, &md, a.force || ci > 0, &a.input)?;
+        }
     }
     bar.finish();
+    if a.sklearn && a.export.is_none() {
+        let _ = std::fs::remove_dir(&tmp);
+    }
+    Ok(render(data, &groups, a, windows))
+}
 
+/// The report's Markdown.
+fn render(data: &Dataset, groups: &[Group], a: &ClassifiersArgs, windows: usize) -> String {
+    let names = &data.class_names;
     let mut md = report_head("Classifiers on BorealTC, runs held out");
-    let header: Vec<&str> = configs.iter().map(|c| c.0.as_str()).collect();
     let _ = writeln!(
         md,
-        "Leave-runs-out: {folds}-fold grouped cross-validation with whole runs as groups \
-         (seed {seed}); the z-score normaliser is fitted on each fold's training runs. \
+        "Leave-runs-out: {}-fold grouped cross-validation with whole runs as groups \
+         (seed {}); the z-score normaliser is fitted on each fold's training runs. \
          Single-observation average per-class TPR (eq. 2.1) of the pooled out-of-fold \
-         predictions over {} windows of {} runs. Every classifier runs with its documented \
-         default hyper-parameters (listed at the end; `terraind train` searches a grid). \
-         Posterior time is one window at a time through the same call the engine makes, \
-         on this 2-core machine; training time is the mean per fold.\n",
-        data.recordings
-            .iter()
-            .map(|r| (r.samples.len().saturating_sub(128)) / 100 + 1)
-            .sum::<usize>(),
-        data.recordings.len()
+         predictions over {windows} windows of {} runs, IMU only. Every classifier runs \
+         with its documented default hyper-parameters (listed at the end; `terraind train` \
+         searches a grid). Posterior time is one window at a time through the same call \
+         the engine makes, on this 2-core machine shared with other jobs (1-minute load \
+         average {} when the report was written); training time is the mean per fold.\n",
+        a.folds,
+        a.seed,
+        data.recordings.len(),
+        load_average()
     );
-    let table = |md: &mut String, title: &str, f: &dyn Fn(&Cell) -> String| {
-        let _ = writeln!(md, "## {title}\n\n| classifier | {} |", header.join(" | "));
-        let _ = writeln!(md, "|---|{}", "---|".repeat(header.len()));
-        for row in &cells {
-            let vals: Vec<String> = row.iter().map(f).collect();
-            let _ = writeln!(md, "| {} | {} |", row[0].kind, vals.join(" | "));
+    let _ = writeln!(
+        md,
+        "Feature configurations: `LB`/`DAS` raw amplitudes; `log` = ln(v + 0.001) of every \
+         value (`--compression log`); `noDC` = the DC bin (DAS/LB bin 0, the window mean: \
+         gravity on the axis) dropped (`--dc drop`); `az` alone or the six axes.\n"
+    );
+    sklearn_note(&mut md, groups, a);
+
+    // Summary: classifiers (and scikit-learn lines) × configurations.
+    let _ = writeln!(
+        md,
+        "## Average per-class TPR\n\n| classifier | {} |\n|---|{}",
+        groups
+            .iter()
+            .map(|g| g.spec.to_string())
+            .collect::<Vec<_>>()
+            .join(" | "),
+        "---|".repeat(groups.len())
+    );
+    let n_kinds = groups.first().map_or(0, |g| g.cells.len());
+    for i in 0..n_kinds {
+        let vals: Vec<String> = groups
+            .iter()
+            .map(|g| format!("{:.3}", g.cells[i].tpr))
+            .collect();
+        let _ = writeln!(md, "| {} | {} |", groups[0].cells[i].kind, vals.join(" | "));
+    }
+    let n_sk = groups
+        .iter()
+        .map(|g| g.sklearn_lines().len())
+        .max()
+        .unwrap_or(0);
+    for j in 0..n_sk {
+        let name = groups
+            .iter()
+            .find_map(|g| g.sklearn_lines().get(j).map(|l| l.name.clone()))
+            .unwrap_or_default();
+        let vals: Vec<String> = groups
+            .iter()
+            .map(|g| {
+                g.sklearn_lines()
+                    .get(j)
+                    .map_or("–".to_string(), |l| format!("{:.3}", l.tpr))
+            })
+            .collect();
+        let _ = writeln!(md, "| *{name}* | {} |", vals.join(" | "));
+    }
+    let _ = writeln!(md);
+
+    effects(&mut md, groups);
+
+    // One table per configuration: the classifiers, then the scikit-learn lines.
+    let _ = writeln!(
+        md,
+        "## Per configuration, with per-class TPR\n\n`Δ sk` is the classifier's TPR minus the \
+         scikit-learn SVC line of the same table (negative: it loses to the plain baseline).\n"
+    );
+    for g in groups {
+        let _ = writeln!(
+            md,
+            "### {}\n\n| method | TPR | Δ sk | {} | fit s/fold | posterior µs | KiB |\n|---|---|---|{}---|---|---|",
+            g.spec,
+            names.join(" | "),
+            "---|".repeat(names.len())
+        );
+        let sk = g.sklearn_lines().first().map(|l| l.tpr);
+        let delta = |t: f64| sk.map_or("–".to_string(), |s| format!("{:+.3}", t - s));
+        for c in &g.cells {
+            let _ = writeln!(
+                md,
+                "| {} | {:.3} | {} | {} | {:.2} | {:.1} | {:.0} |",
+                c.kind,
+                c.tpr,
+                delta(c.tpr),
+                rates(&c.per_class),
+                c.fit_s,
+                c.predict_us,
+                c.model_bytes as f64 / 1024.0
+            );
+        }
+        for l in g.sklearn_lines() {
+            let _ = writeln!(
+                md,
+                "| *{}* | {:.3} | {} | {} | {:.2} | – | – |",
+                l.name,
+                l.tpr,
+                delta(l.tpr),
+                rates(&l.per_class),
+                l.fit_s
+            );
+        }
+        if let Some(SklearnOutcome::Absent(why)) = &g.sklearn {
+            let _ = writeln!(md, "\nscikit-learn line absent: {why}");
         }
         let _ = writeln!(md);
-    };
-    table(&mut md, "Average per-class TPR", &|c| {
-        format!("{:.3}", c.tpr)
-    });
-    table(&mut md, "Training time per fold (s)", &|c| {
-        format!("{:.2}", c.fit_s)
-    });
-    table(&mut md, "Posterior time per window (µs)", &|c| {
-        format!("{:.1}", c.predict_us)
-    });
-    table(&mut md, "Model size (KiB of JSON)", &|c| {
-        format!("{:.0}", c.model_bytes as f64 / 1024.0)
-    });
+    }
 
-    let (bi, bj) = (0..cells.len())
-        .flat_map(|i| (0..configs.len()).map(move |j| (i, j)))
-        .fold((0, 0), |b, (i, j)| {
-            if cells[i][j].tpr > cells[b.0][b.1].tpr {
-                (i, j)
+    losers(&mut md, groups);
+    best_confusion(&mut md, groups, names);
+
+    let _ = writeln!(md, "## Hyper-parameters\n");
+    if let Some(g) = groups.first() {
+        for c in &g.cells {
+            let _ = writeln!(md, "- {}: {}", c.kind, c.params.summary());
+        }
+        for l in g.sklearn_lines() {
+            let _ = writeln!(md, "- {}: `{}`", l.name, l.pipeline);
+        }
+    }
+    md
+}
+
+/// Per-class rates, `|`-separated.
+fn rates(per_class: &[f64]) -> String {
+    per_class
+        .iter()
+        .map(|r| {
+            if r.is_nan() {
+                "–".to_string()
             } else {
-                b
+                format!("{r:.3}")
             }
-        });
-    let best = &cells[bi][bj];
-    let names = &data.class_names;
+        })
+        .collect::<Vec<_>>()
+        .join(" | ")
+}
+
+/// Where the scikit-learn line comes from, or why it is absent.
+fn sklearn_note(md: &mut String, groups: &[Group], a: &ClassifiersArgs) {
+    if !a.sklearn {
+        let _ = writeln!(
+            md,
+            "**No scikit-learn line:** this report was made without `--sklearn`.\n"
+        );
+        return;
+    }
+    let version = groups.iter().find_map(|g| match &g.sklearn {
+        Some(SklearnOutcome::Lines { version, .. }) => Some(version.clone()),
+        _ => None,
+    });
+    match version {
+        Some(v) => {
+            let _ = writeln!(
+                md,
+                "The *sklearn* lines (italic) are plain scikit-learn {v} models run by \
+                 `scripts/sklearn_classifiers.py` on exactly the same feature matrices and \
+                 folds (the lab exports each configuration's windows with their fold, run and \
+                 label); each standardises inside its pipeline, fitted on the training runs.\n"
+            );
+        }
+        None => {
+            let why = groups
+                .iter()
+                .find_map(|g| match &g.sklearn {
+                    Some(SklearnOutcome::Absent(w)) => Some(w.clone()),
+                    _ => None,
+                })
+                .unwrap_or_default();
+            let _ = writeln!(
+                md,
+                "**The scikit-learn line is absent** from every table: {why}\n"
+            );
+        }
+    }
+}
+
+/// TPR differences between configurations that differ in one option only:
+/// log compression (log − raw) and the DC bin (dropped − kept).
+fn effects(md: &mut String, groups: &[Group]) {
+    let mut pairs: Vec<(String, usize, usize)> = vec![];
+    for (i, a) in groups.iter().enumerate() {
+        for (j, b) in groups.iter().enumerate() {
+            let (x, y) = (&a.spec, &b.spec);
+            let same = x.kind == y.kind && x.six == y.six;
+            if same && x.no_dc == y.no_dc && !x.log && y.log {
+                pairs.push((format!("log − raw, {}", x), i, j));
+            }
+            if same && x.log == y.log && !x.no_dc && y.no_dc {
+                pairs.push((format!("noDC − DC, {}", x), i, j));
+            }
+        }
+    }
+    if pairs.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "## Effect of log compression and of dropping the DC bin\n\nTPR of the second \
+         configuration minus the first, per method (positive: the option helps on runs \
+         held out).\n\n| method | {} |\n|---|{}",
+        pairs
+            .iter()
+            .map(|p| p.0.as_str())
+            .collect::<Vec<_>>()
+            .join(" | "),
+        "---|".repeat(pairs.len())
+    );
+    let n_kinds = groups.first().map_or(0, |g| g.cells.len());
+    for k in 0..n_kinds {
+        let vals: Vec<String> = pairs
+            .iter()
+            .map(|&(_, i, j)| format!("{:+.3}", groups[j].cells[k].tpr - groups[i].cells[k].tpr))
+            .collect();
+        let _ = writeln!(md, "| {} | {} |", groups[0].cells[k].kind, vals.join(" | "));
+    }
+    let n_sk = groups
+        .iter()
+        .map(|g| g.sklearn_lines().len())
+        .min()
+        .unwrap_or(0);
+    for s in 0..n_sk {
+        let vals: Vec<String> = pairs
+            .iter()
+            .map(|&(_, i, j)| {
+                format!(
+                    "{:+.3}",
+                    groups[j].sklearn_lines()[s].tpr - groups[i].sklearn_lines()[s].tpr
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            md,
+            "| *{}* | {} |",
+            groups[0].sklearn_lines()[s].name,
+            vals.join(" | ")
+        );
+    }
+    let _ = writeln!(md);
+}
+
+/// Every classifier below the scikit-learn SVC line of its configuration.
+fn losers(md: &mut String, groups: &[Group]) {
+    let mut v = vec![];
+    for g in groups {
+        if let Some(sk) = g.sklearn_lines().first() {
+            for c in &g.cells {
+                if c.tpr < sk.tpr {
+                    v.push(format!(
+                        "{} on {}: {:.3} < {:.3} ({:+.3})",
+                        c.kind,
+                        g.spec,
+                        c.tpr,
+                        sk.tpr,
+                        c.tpr - sk.tpr
+                    ));
+                }
+            }
+        }
+    }
+    if groups.iter().all(|g| g.sklearn_lines().is_empty()) {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "## Below the scikit-learn SVC line\n\n{} of {} classifier × configuration cells lose to \
+         the plain scikit-learn SVC of the same features and folds (reasons: \
+         docs/results/classifiers-notes.md):\n",
+        v.len(),
+        groups.iter().map(|g| g.cells.len()).sum::<usize>()
+    );
+    for l in v {
+        let _ = writeln!(md, "- {l}");
+    }
+    let _ = writeln!(md);
+}
+
+/// The confusion matrix of the best classifier × configuration.
+fn best_confusion(md: &mut String, groups: &[Group], names: &[String]) {
+    let Some((g, c)) = groups
+        .iter()
+        .flat_map(|g| g.cells.iter().map(move |c| (g, c)))
+        .max_by(|x, y| x.1.tpr.total_cmp(&y.1.tpr))
+    else {
+        return;
+    };
     let _ = writeln!(
         md,
         "## Best configuration: {} on {} (TPR {:.3})\n\nConfusion matrix (rows: true terrain, columns: predicted; counts of windows):\n",
-        best.kind, configs[bj].0, best.tpr
+        c.kind, g.spec, c.tpr
     );
-    let cm = ConfusionMatrix::new(&best.truth_pred.0, &best.truth_pred.1)?;
+    let Ok(cm) = ConfusionMatrix::new(&c.truth_pred.0, &c.truth_pred.1) else {
+        return;
+    };
     let _ = writeln!(md, "| true \\ predicted | {} | TPR |", names.join(" | "));
     let _ = writeln!(md, "|---|{}---|", "---|".repeat(names.len()));
     for (i, n) in names.iter().enumerate() {
@@ -243,12 +688,47 @@ fn experiment(data: &Dataset, kinds: &[ClassifierKind], folds: usize, seed: u64)
             md,
             "| {n} | {} | {:.3} |",
             counts.join(" | "),
-            best.per_class[i]
+            c.per_class.get(i).copied().unwrap_or(f64::NAN)
         );
     }
-    let _ = writeln!(md, "\n## Hyper-parameters\n");
-    for row in &cells {
-        let _ = writeln!(md, "- {}: {}", row[0].kind, row[0].params.summary());
+    let _ = writeln!(md);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn specs_parse_and_name_their_configuration() {
+        let s: ConfigSpec = "loglb/six/nodc".parse().unwrap();
+        assert_eq!(s.to_string(), "logLB six noDC");
+        let c = s.config();
+        assert_eq!(
+            (c.channels.len(), c.compression, c.dc),
+            (6, Compression::LOG, DcBin::Drop)
+        );
+        assert_eq!(c.column_names()[0], "ax.loglb1");
+        assert_eq!(
+            "das/az".parse::<ConfigSpec>().unwrap().to_string(),
+            "DAS az"
+        );
+        assert_eq!(
+            "logle:16/az".parse::<ConfigSpec>().unwrap().to_string(),
+            "logLE16 az"
+        );
+        for bad in [
+            "lb",
+            "lb/all",
+            "lb/az/dc",
+            "mfcc/az",
+            "ld/az/nodc",
+            "lb/az/nodc/x",
+        ] {
+            let e = bad.parse::<ConfigSpec>().unwrap_err();
+            assert!(e.contains(bad), "{e}");
+        }
+        for spec in DEFAULT_CONFIGS.split(',') {
+            assert!(spec.parse::<ConfigSpec>().is_ok(), "{spec}");
+        }
     }
-    Ok(md)
 }

@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! terrain-lab filter      --input DIR --classifier gmm,svm --report docs/results/filter.md
-//! terrain-lab classifiers --input DIR --classifier all --report docs/results/classifiers.md
+//! terrain-lab classifiers --input DIR --classifier all --sklearn --report docs/results/classifiers.md
 //! terrain-lab clustering  --input DIR --report docs/results/clustering.md
 //! terrain-lab ceiling     --input DIR --channels az --reruns 50 --patch-len 16
 //! terrain-lab selection   --input DIR --reruns 12 --wrapper-reruns 3 --report docs/results/selection.md
@@ -22,6 +22,7 @@ mod k;
 mod plots;
 mod report;
 mod selection;
+mod sklearn;
 
 use std::process::ExitCode;
 
@@ -41,8 +42,9 @@ enum Command {
     /// Filtered vs single-observation TPR per travel distance and scheme,
     /// runs held out (Tables 4.3, 4.4, 5.5).
     Filter(filter::FilterArgs),
-    /// Every classifier × {DAS, LB} × {az, six channels}, runs held out
-    /// (Tables 5.4–5.7).
+    /// Every classifier × feature configurations (LB, DAS; log; DC bin; az,
+    /// six channels), runs held out, beside a scikit-learn line (Tables
+    /// 5.4–5.7).
     Classifiers(classifiers::ClassifiersArgs),
     /// GMM vs MRF and the initialisations on artificial paths (Tables
     /// 6.1–6.4, 7.1–7.2).

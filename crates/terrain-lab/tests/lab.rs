@@ -82,7 +82,8 @@ fn classifiers_writes_every_table_and_the_confusion_matrix() {
     );
     for section in [
         "## Average per-class TPR",
-        "## Training time per fold (s)",
+        "## Per configuration, with per-class TPR",
+        "| method | TPR | Δ sk | ASPHALT | FLOORING | ICE | SANDY_LOAM | SNOW | fit s/fold |",
         "## Best configuration: gmm on",
         "| true \\ predicted | ASPHALT |",
         "- gmm: ",
@@ -90,9 +91,95 @@ fn classifiers_writes_every_table_and_the_confusion_matrix() {
         assert!(md.contains(section), "{section}: {md}");
     }
     assert!(
-        md.contains("| classifier | DAS az | DAS six | LB az | LB six |"),
+        md.contains("| classifier | LB az | LB six | logLB az | logLB six | LB az noDC |"),
         "{md}"
     );
+    assert!(md.contains("### logDAS six\n"), "{md}");
+    assert!(md.contains("made without `--sklearn`"), "{md}");
+}
+
+/// The scikit-learn line: the lab exports each configuration's windows and
+/// folds and runs scripts/sklearn_classifiers.py on them. Skipped, with the
+/// reason printed, only where python3 with scikit-learn is missing.
+#[test]
+fn classifiers_add_the_sklearn_line_on_the_same_folds() {
+    match Command::new("python3")
+        .args(["-c", "import numpy, sklearn"])
+        .output()
+    {
+        Ok(o) if o.status.success() => {}
+        Ok(o) => {
+            eprintln!(
+                "skipped: python3 cannot import numpy and scikit-learn: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            return;
+        }
+        Err(e) => {
+            eprintln!("skipped: no python3: {e}");
+            return;
+        }
+    }
+    let dir = scratch("classifiers-sklearn");
+    let md = report(
+        "classifiers",
+        &[
+            "--input",
+            &mini(),
+            "--classifier",
+            "gmm",
+            "--folds",
+            "3",
+            "--configs",
+            "lb/az,loglb/az/nodc",
+            "--sklearn",
+        ],
+        &dir,
+    );
+    assert!(md.contains("scikit-learn 1."), "{md}");
+    assert!(!md.contains("absent"), "{md}");
+    // In the summary and in each configuration's table, with per-class
+    // rates that average to the line's TPR.
+    let lines: Vec<&str> = md
+        .lines()
+        .filter(|l| l.starts_with("| *sklearn svc* |"))
+        .collect();
+    assert_eq!(lines.len(), 3, "{md}");
+    for table in [&lines[1], &lines[2]] {
+        let cells: Vec<&str> = table.split('|').map(str::trim).collect();
+        let tpr: f64 = cells[2].parse().unwrap();
+        let rates: Vec<f64> = cells[4..9].iter().map(|c| c.parse().unwrap()).collect();
+        let mean = rates.iter().sum::<f64>() / 5.0;
+        assert!((tpr - mean).abs() <= 0.003, "{table}");
+        assert!(tpr > 0.2 && tpr <= 1.0, "{table}");
+    }
+    assert!(md.contains("| *sklearn rf* |"), "{md}");
+    assert!(md.contains("## Below the scikit-learn SVC line"), "{md}");
+
+    // A missing interpreter: the report says the line is absent, and why.
+    let md = report(
+        "classifiers",
+        &[
+            "--input",
+            &mini(),
+            "--classifier",
+            "gmm",
+            "--folds",
+            "2",
+            "--configs",
+            "lb/az",
+            "--sklearn",
+            "--python",
+            "/nonexistent/python3",
+            "--force",
+        ],
+        &dir,
+    );
+    assert!(
+        md.contains("**The scikit-learn line is absent** from every table: cannot run `/nonexistent/python3`"),
+        "{md}"
+    );
+    assert!(md.contains("scikit-learn line absent: cannot run"), "{md}");
 }
 
 #[test]
