@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result, bail};
-use terrain_dsp::FeatureConfig;
+use terrain_cli::FeatureDefaults;
+use terrain_dsp::{Channel, Compression, DcBin, FeatureConfig, FeatureKind};
 use terrain_eval::dataset::{Dataset, FaultyRows, extract_windows, open_with};
 use terrain_eval::output_file::{OutputFile, Overwrite, check_output};
 use terrain_filter::model::{
@@ -18,6 +19,22 @@ use terrain_filter::training::{TrainOptions, TrainOutcome, train};
 use super::features::{checks_note, input_paths};
 use crate::cli::TrainArgs;
 use terrain_cli::Progress;
+
+/// The features `train` computes when no feature flag says otherwise: LB of
+/// the six axes, log-compressed (ln(v + 0.001)), DC bin kept. Chosen by
+/// held-out-run evaluation (docs/results/classifiers.md: leave-runs-out
+/// average per-class TPR on BorealTC, 5 folds of whole runs): of the
+/// configurations the grid search trains in minutes, log LB of six axes is
+/// the best for the SVM, and dropping the DC bin lowers every classifier.
+/// The other commands keep the raw `az` LB of [`FeatureDefaults::raw`].
+pub fn train_feature_defaults() -> FeatureDefaults {
+    FeatureDefaults {
+        channels: Channel::SIX_AXES.to_vec(),
+        features: FeatureKind::Lb,
+        compression: Compression::LOG,
+        dc: DcBin::Keep,
+    }
+}
 
 /// A validated `train` invocation.
 #[derive(Debug, Clone)]
@@ -50,7 +67,7 @@ impl TrainJob {
         }
         Ok(TrainJob {
             inputs: a.input,
-            config: a.feature.config()?,
+            config: a.feature.config_with(&train_feature_defaults())?,
             options,
             out: a.out,
             config_file: a.feature.feature_config,

@@ -25,8 +25,10 @@ pub fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// `terraind train` of the small test model: GMM on the LB features of
-/// `channels`, no filter selection (input and output still to add).
+/// `terraind train` of the small test model: GMM on the raw LB features of
+/// `channels` (`--compression none`: the tests compare them with
+/// `terraind features`, whose default is raw), no filter selection (input
+/// and output still to add).
 pub fn train_small(channels: &str) -> Command {
     let mut c = terraind();
     c.args([
@@ -34,6 +36,8 @@ pub fn train_small(channels: &str) -> Command {
         "--classifier",
         "gmm",
         "--no-filter-selection",
+        "--compression",
+        "none",
         "--channels",
         channels,
     ]);
