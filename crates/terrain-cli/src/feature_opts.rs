@@ -115,7 +115,7 @@ pub struct FeatureOpts {
     pub channels: Option<Vec<ChannelArg>>,
     /// Descriptor per channel: das (64-bin amplitude spectrum), lb (6-bin log
     /// binning), ld (low-dimensional descriptor) or le:M (first M DAS bins)
-    /// [default: lb; das for `terrain-cluster select` and `terrain-lab selection`].
+    /// [default: lb; das for `terraind train`, `terrain-cluster select` and `terrain-lab selection`].
     #[arg(long, value_name = "KIND", value_parser = parse_features)]
     pub features: Option<FeatureKind>,
     /// Compression of the descriptor's values: none, log (ln(v + 0.001)) or

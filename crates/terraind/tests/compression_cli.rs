@@ -85,7 +85,7 @@ fn compression_and_dc_flags_reach_the_model_the_features_and_replay() {
     let flags = ["--compression", "log:0.01", "--dc", "drop"];
     ok(&terraind()
         .args(["train", "--classifier", "gmm", "--no-filter-selection"])
-        .args(["--channels", "az"])
+        .args(["--channels", "az", "--features", "lb"])
         .args(flags)
         .arg("--input")
         .arg(mini())
@@ -143,39 +143,4 @@ fn compression_and_dc_flags_reach_the_model_the_features_and_replay() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert!(e.contains("--compression") && e.contains("log:-1"), "{e}");
-}
-
-#[test]
-fn train_defaults_to_log_lb_of_six_axes_with_the_dc_bin_kept() {
-    let dir = scratch("train-defaults");
-    let out = dir.join("default.json");
-    ok(&terraind()
-        .args(["train", "--classifier", "gmm", "--no-filter-selection"])
-        .arg("--input")
-        .arg(mini())
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap());
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
-    let f = &m["features"];
-    assert_eq!(f["features"], "lb", "{f}");
-    assert_eq!(f["compression"], "log:0.001", "{f}");
-    assert_eq!(f["channels"].as_array().unwrap().len(), 6, "{f}");
-    // DC kept: the default is not written.
-    assert!(f.get("dc").is_none(), "{f}");
-    // `terraind features` keeps the raw az LB.
-    let o = ok(&terraind()
-        .args(["features", "--out", "-", "--input"])
-        .arg(mini().join("SNOW/imu_01.csv"))
-        .output()
-        .unwrap());
-    assert!(
-        o.lines()
-            .next()
-            .unwrap()
-            .ends_with(",az.lb0,az.lb1,az.lb2,az.lb3,az.lb4,az.lb5"),
-        "{o}"
-    );
 }

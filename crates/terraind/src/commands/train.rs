@@ -20,17 +20,18 @@ use super::features::{checks_note, input_paths};
 use crate::cli::TrainArgs;
 use terrain_cli::Progress;
 
-/// The features `train` computes when no feature flag says otherwise: LB of
-/// the six axes, log-compressed (ln(v + 0.001)), DC bin kept. Chosen by
-/// held-out-run evaluation (docs/results/classifiers.md: leave-runs-out
-/// average per-class TPR on BorealTC, 5 folds of whole runs): of the
-/// configurations the grid search trains in minutes, log LB of six axes is
-/// the best for the SVM, and dropping the DC bin lowers every classifier.
-/// The other commands keep the raw `az` LB of [`FeatureDefaults::raw`].
+/// The features `train` computes when no feature flag says otherwise: the
+/// DAS of the six axes, log-compressed (ln(v + 0.001)), DC bin kept. Chosen
+/// by held-out-run evaluation (docs/results/classifiers.md: leave-runs-out
+/// average per-class TPR on BorealTC, 5 folds of whole runs): log DAS of six
+/// axes is the best configuration for the SVM (0.803; raw LB six 0.765, log
+/// LB six 0.789), the MLP and the scikit-learn SVC line, and dropping the DC
+/// bin lowers every classifier. The other commands keep the raw `az` LB of
+/// [`FeatureDefaults::raw`].
 pub fn train_feature_defaults() -> FeatureDefaults {
     FeatureDefaults {
         channels: Channel::SIX_AXES.to_vec(),
-        features: FeatureKind::Lb,
+        features: FeatureKind::Das,
         compression: Compression::LOG,
         dc: DcBin::Keep,
     }
@@ -186,4 +187,42 @@ pub fn print_summary(model: &Model, outcome: &TrainOutcome, out: &Path) {
         outcome.seconds[0], outcome.seconds[1], outcome.seconds[2]
     );
     println!("model {:016x} written to {}", model.id(), out.display());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cli::{Cli, Command};
+    use clap::Parser;
+
+    fn job(extra: &[&str]) -> TrainJob {
+        let args = ["terraind", "train", "--input", "d", "--out", "m.json"];
+        let cli = Cli::try_parse_from(args.iter().chain(extra)).unwrap();
+        match cli.command {
+            Some(Command::Train(a)) => TrainJob::from_args(a).unwrap(),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_default_features_are_log_das_of_six_axes_and_flags_override_them() {
+        let c = job(&[]).config;
+        assert_eq!(c.channels, Channel::SIX_AXES);
+        assert_eq!(
+            (c.features, c.compression, c.dc),
+            (FeatureKind::Das, Compression::LOG, DcBin::Keep)
+        );
+        assert_eq!(c.column_names()[0], "ax.logdas0");
+        let c = job(&[
+            "--channels",
+            "az",
+            "--features",
+            "lb",
+            "--compression",
+            "none",
+        ])
+        .config;
+        assert_eq!(c, FeatureConfig::default());
+        assert_eq!(job(&["--dc", "drop"]).config.dc, DcBin::Drop);
+    }
 }
