@@ -23,7 +23,9 @@
 //! vehicle's tilt rather than the ground, and a model that leans on it does
 //! not carry over to a drive on another slope. Dropping it removes exactly
 //! one column per channel; the other columns keep their names (`az.das1` is
-//! still bin 1).
+//! still bin 1). On BorealTC, runs held out, dropping it lowers every
+//! classifier (docs/results/classifiers.md): there the tilt of a run goes
+//! with its terrain, so the default is [`DcBin::Keep`].
 
 use std::fmt;
 use std::str::FromStr;
