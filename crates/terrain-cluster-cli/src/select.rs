@@ -151,6 +151,16 @@ struct Step {
 pub fn run(a: SelectArgs) -> Result<()> {
     let method = Method::from(a.method);
     let base = a.feature.config_or(FeatureKind::Das)?;
+    if !base.compression.is_none() || !base.dc.is_keep() {
+        // The selection ranks the raw spectrum's bins and writes indices
+        // into the base stack; a compressed or DC-less base would shift them.
+        bail!(
+            "select picks bins of the raw spectrum: --compression {} and --dc {} are not taken \
+             here (leave them out)",
+            base.compression,
+            base.dc
+        );
+    }
     if base.columns.is_some() {
         bail!(
             "--feature-config: the file already keeps columns {:?}; select picks from a full \

@@ -171,5 +171,13 @@ fn bad_selection_options_are_named() {
         &file,
     ]));
     assert!(err.contains("already keeps columns"), "{err}");
+    // The selection ranks raw spectrum bins: no compression, no DC drop.
+    for flags in [["--compression", "log"], ["--dc", "drop"]] {
+        let (_, err) = fail(&select(&three_runs(), &file, &flags));
+        assert!(
+            err.contains("raw spectrum") && err.contains(flags[1]),
+            "{err}"
+        );
+    }
     assert!(!file.exists(), "nothing written on error");
 }

@@ -310,10 +310,14 @@ pub fn run(a: &SelectionArgs) -> Result<()> {
     let load = load_average();
     let methods = methods_of(&a.selection_methods);
     let base = a.paths.feature.config_or(FeatureKind::Das)?;
-    if base.features != FeatureKind::Das || base.columns.is_some() {
+    if base.features != FeatureKind::Das
+        || base.columns.is_some()
+        || !base.compression.is_none()
+        || !base.dc.is_keep()
+    {
         bail!(
-            "terrain-lab selection selects from the full DAS stack: give --features das \
-             (or leave it out) and no column list"
+            "terrain-lab selection selects from the full raw DAS stack: give --features das \
+             (or leave it out), no column list, no --compression and no --dc"
         );
     }
     let data = open(std::slice::from_ref(&a.paths.input))?;
