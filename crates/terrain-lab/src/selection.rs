@@ -316,8 +316,8 @@ pub fn run(a: &SelectionArgs) -> Result<()> {
         || !base.dc.is_keep()
     {
         bail!(
-            "terrain-lab selection selects from the full raw DAS stack: give --features das \
-             (or leave it out), no column list, no --compression and no --dc"
+            "terrain-lab selection selects from the full DAS stack of raw amplitudes: give \
+             --features das (or leave it out), no column list, no --compression and no --dc"
         );
     }
     let data = open(std::slice::from_ref(&a.paths.input))?;

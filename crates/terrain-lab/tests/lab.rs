@@ -320,6 +320,19 @@ fn bad_choices_are_usage_errors_and_bad_settings_errors() {
             "full DAS stack",
         ),
         (
+            vec![
+                "selection",
+                "--input",
+                &m,
+                "--compression",
+                "log",
+                "--report",
+                report,
+            ],
+            1,
+            "no --compression",
+        ),
+        (
             vec!["k", "--input", &m, "--k-max", "1", "--report", report],
             1,
             "--k-max 1",
