@@ -26,8 +26,8 @@ pub fn scratch(name: &str) -> PathBuf {
 }
 
 /// `terraind train` of the small test model: GMM on the raw LB features of
-/// `channels` (`--compression none`: the tests compare them with
-/// `terraind features`, whose default is raw), no filter selection (input
+/// `channels` (`--features lb --compression none`: the tests compare them
+/// with `terraind features`, whose default is raw LB), no filter selection (input
 /// and output still to add).
 pub fn train_small(channels: &str) -> Command {
     let mut c = terraind();
@@ -36,6 +36,8 @@ pub fn train_small(channels: &str) -> Command {
         "--classifier",
         "gmm",
         "--no-filter-selection",
+        "--features",
+        "lb",
         "--compression",
         "none",
         "--channels",
