@@ -25,8 +25,10 @@ pub fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// `terraind train` of the small test model: GMM on the LB features of
-/// `channels`, no filter selection (input and output still to add).
+/// `terraind train` of the small test model: GMM on the raw LB features of
+/// `channels` (`--features lb --compression none`: the tests compare them
+/// with `terraind features`, whose default is raw LB), no filter selection (input
+/// and output still to add).
 pub fn train_small(channels: &str) -> Command {
     let mut c = terraind();
     c.args([
@@ -34,6 +36,10 @@ pub fn train_small(channels: &str) -> Command {
         "--classifier",
         "gmm",
         "--no-filter-selection",
+        "--features",
+        "lb",
+        "--compression",
+        "none",
         "--channels",
         channels,
     ]);
