@@ -379,11 +379,21 @@ mod tests {
     }
 
     // Issue #15 row 6: an endless line without a newline (`/dev/zero` as
-    // input) is an error after MAX_LINE_BYTES, not an abort on memory.
+    // input) is an error after MAX_LINE_BYTES, not an abort on memory. A
+    // device is now refused before it is opened (`input_file`); a regular
+    // file holding one line longer than the limit stands in for it.
     #[cfg(unix)]
     #[test]
     fn an_endless_line_is_an_error() {
-        let e = read_imu_csv(Path::new("/dev/zero")).unwrap_err();
+        let e = read_imu_csv(Path::new("/dev/zero"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not a regular file"), "{e}");
+        let path =
+            std::env::temp_dir().join(format!("terrain-eval-endless-{}.csv", std::process::id()));
+        std::fs::write(&path, vec![b'0'; MAX_LINE_BYTES + 10]).unwrap();
+        let e = read_imu_csv(&path).unwrap_err();
+        let _ = std::fs::remove_file(&path);
         assert!(
             matches!(
                 e,
