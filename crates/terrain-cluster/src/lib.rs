@@ -80,9 +80,12 @@ pub use init::{
 pub use mcd::{EXACT_CANDIDATES, McdParams, McdSubset, UnivariateMcd};
 pub use mixture::GaussianMixture;
 pub use mrf_em::{
-    Boundary, MrfEm, MrfEmParams, MrfLabels, NeighbourKernel, NeighbourMixer, neighbour_kernel,
+    Boundary, DecreaseRule, MrfChecks, MrfEm, MrfEmParams, MrfLabels, MrfStop, NeighbourKernel,
+    NeighbourMixer, VanishRule, neighbour_kernel,
 };
-pub use neighbour_size::{EvenRounding, NeighbourCount, NeighbourSize, NeighbourSizeParams};
+pub use neighbour_size::{
+    EvenRounding, NeighbourCount, NeighbourSize, NeighbourSizeParams, SizeBound,
+};
 pub use posteriors::Posteriors;
 pub use stats::chi2_quantile;
 pub use terrain_math::{CheckError, KMeans, KMeansInit, KMeansParams, kkz_seeds};

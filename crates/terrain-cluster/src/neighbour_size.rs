@@ -19,6 +19,34 @@
 //! - A35: the sequence ends cap l; neighbours never cross a sequence boundary.
 //! - A36: the k-means run is seeded (random init, seed 0 by default) or KKZ, so
 //!   the estimate is reproducible.
+//!
+//! **The bound (issue 14, [`SizeBound::DwellAndLength`]).** The χ²
+//! test accepts a neighbour of another class whenever the classes overlap,
+//! so on overlapping features l runs past the terrain patch (on a drive with
+//! patches of about 40 windows it gave S̄ = 31.6, and MRF-EM with S = 32 lost
+//! 23 TPR points to its GMM start). S̄ is therefore capped by
+//!
+//! - the **dwell structure of the labels**: the same statistic with the test
+//!   replaced by "the neighbour has i's label", S_i^dwell = 2·min(distance to
+//!   either end of the label run holding i), averaged and rounded the same
+//!   way. On labels that follow the patches exactly this equals what a
+//!   perfect test gives (≈ patch length / 2); labels that fragment the
+//!   patches make it smaller, never larger than the runs the labels show;
+//! - **each recording's length**: a set of S neighbours fits inside a
+//!   recording of L windows only if S ≤ L − 1, so S̄ is at most the largest
+//!   even number ≤ L_max − 1 over the recordings (larger sets are never
+//!   complete anywhere).
+//!
+//! [`NeighbourSize::unbounded`] keeps the estimate before the caps. The
+//! library default is [`SizeBound::None`] (the dissertation's rule), because
+//! the feature-selection wrappers of Ch. 8 depend on it: J_MI scores a
+//! candidate column by its MI with the labels of its own clustering, and with
+//! the bound a pure-noise column keeps short runs that track its own values,
+//! so the forward wrapper picks noise (tests/selection.rs,
+//! `forward_mi_wrapper_picks_the_two_structured_features`, fails with the
+//! bound). The clustering pipelines (`terrain-cluster`, `terrain-lab
+//! clustering`) use the bound by default; `docs/results/clustering.md`
+//! reports both.
 
 use rayon::prelude::*;
 use terrain_dsp::Gaussian;
@@ -51,9 +79,31 @@ pub enum NeighbourCount {
     OneSide,
 }
 
+/// Whether S̄ is capped (module docs, "The bound").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum SizeBound {
+    /// S̄ ≤ the labels' dwell statistic and ≤ L_max − 1 (the clustering
+    /// pipelines' default).
+    DwellAndLength,
+    /// The χ² estimate as it is (§6.3.2; the library default).
+    #[default]
+    None,
+}
+
+impl SizeBound {
+    /// The name used in reports and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            SizeBound::DwellAndLength => "dwell",
+            SizeBound::None => "none",
+        }
+    }
+}
+
 /// Parameters of [`NeighbourSize::estimate`]. Defaults: random k-means init with
 /// seed 0, confidence 0.95, ridge 1e-6, nearest-even rounding (A34), S = 2l
-/// (E29).
+/// (E29), no bound (the dissertation's estimate; module docs).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NeighbourSizeParams {
     /// Number of clusters of the k-means run, ≥ 1.
@@ -70,6 +120,8 @@ pub struct NeighbourSizeParams {
     pub rounding: EvenRounding,
     /// What S_i counts.
     pub count: NeighbourCount,
+    /// The cap on S̄.
+    pub bound: SizeBound,
 }
 
 impl NeighbourSizeParams {
@@ -83,6 +135,7 @@ impl NeighbourSizeParams {
             ridge: defaults::RIDGE,
             rounding: EvenRounding::Nearest,
             count: NeighbourCount::BothSides,
+            bound: SizeBound::None,
         }
     }
 
@@ -104,8 +157,15 @@ impl NeighbourSizeParams {
 /// The estimate and its ingredients.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NeighbourSize {
-    /// S̄, even: the neighbour count to give [`MrfEmParams`](crate::MrfEmParams).
+    /// S̄, even: the neighbour count to give [`MrfEmParams`](crate::MrfEmParams),
+    /// after the bound.
     pub size: usize,
+    /// S̄ before the bound (the dissertation's estimate).
+    pub unbounded: usize,
+    /// The dwell cap: the statistic with "has i's label" as the test.
+    pub dwell_bound: usize,
+    /// The recording-length cap: the largest even number ≤ L_max − 1.
+    pub length_bound: usize,
     /// mean_i S_i before rounding.
     pub mean: f64,
     /// S_i = 2·l_i per window.
@@ -184,13 +244,47 @@ impl NeighbourSize {
             )
             .collect();
         let mean = per_window.iter().sum::<usize>() as f64 / n as f64;
-        let half = mean / 2.0;
-        let size = 2 * match params.rounding {
-            EvenRounding::Nearest => half.round(),
-            EvenRounding::Ceil => half.ceil(),
-        } as usize;
+        let even = |m: f64| {
+            let half = m / 2.0;
+            2 * match params.rounding {
+                EvenRounding::Nearest => half.round(),
+                EvenRounding::Ceil => half.ceil(),
+            } as usize
+        };
+        let unbounded = even(mean);
+        // The dwell statistic: l_i = distance to the nearer end of i's label run.
+        let mut dwell_sum = 0usize;
+        let mut at = 0;
+        for &len in sequence_lengths {
+            let mut r = at;
+            while r < at + len {
+                let mut e = r + 1;
+                while e < at + len && labels[e] == labels[r] {
+                    e += 1;
+                }
+                for i in r..e {
+                    let l = (i - r).min(e - 1 - i);
+                    dwell_sum += match params.count {
+                        NeighbourCount::BothSides => 2 * l,
+                        NeighbourCount::OneSide => l,
+                    };
+                }
+                r = e;
+            }
+            at += len;
+        }
+        let dwell_bound = even(dwell_sum as f64 / n as f64);
+        let longest = sequence_lengths.iter().copied().max().unwrap_or(1);
+        let length_bound = (longest - 1) / 2 * 2;
+        let size = match params.bound {
+            SizeBound::DwellAndLength => unbounded.min(dwell_bound).min(length_bound),
+            SizeBound::None => unbounded,
+        };
         Ok(NeighbourSize {
             size,
+            unbounded,
+            dwell_bound,
+            length_bound,
             mean,
             per_window,
             threshold,

@@ -51,6 +51,34 @@
 //! well-separated data, and later iterations up to 11 % on coherent paths (368
 //! runs). Decreases smaller than ε·|L2| also end the run (step 4).
 //!
+//! **Guards (issue 14): a run that cannot end below its start without saying
+//! so.** Every iterate t is checked after its steps 1–4, and what the checks
+//! find is in [`MrfEm::checks`] ([`MrfChecks`]):
+//!
+//! - *Vanishing components.* A component **vanishes** at t when it labelled
+//!   at least one window at the start (argmax of p_0, which is the GMM's
+//!   posterior: π_0 is the GMM's constant prior) and labels none at t (labels
+//!   as [`MrfLabels`] says); an M-step whose weight Σ_i w_ij of a component
+//!   is 0 (the former [`ClusterError::EmptyComponent`]) is the extreme case.
+//!   With the default [`VanishRule::LastGood`] the run stops and returns the
+//!   last iterate at which no component had vanished (θ and π kept by a
+//!   buffer swap, p, s and q recomputed from them, so the result equals a run
+//!   with `max_iter` set to that iterate); if q_0 already loses one, iterate 0
+//!   is returned and [`MrfChecks::below_start`] is true, so a pipeline can
+//!   fall back to its GMM start and say so. [`VanishRule::Continue`] keeps
+//!   iterating and only counts (a zero-weight M-step is then an error, as
+//!   before).
+//! - *Objective decreases.* L2 is not monotone (above), and its exact
+//!   tolerance (the Jensen gap) costs n·k·S logarithms per iterate, so the
+//!   per-iteration check uses the relative tolerance
+//!   [`MrfEmParams::decrease_tol`] (default 1e-3, the ε of the stopping rule):
+//!   a decrease L2_t < L2_{t−1} − decrease_tol·|L2_{t−1}| at t ≥ 2 is counted,
+//!   with the largest relative drop. Iteration 1 is exempt: L2_0 is evaluated
+//!   at the GMM's constant prior, which the first M-step leaves by design
+//!   (drops of up to 8·|L2| measured there). With the default
+//!   [`DecreaseRule::Count`] the run goes on; [`DecreaseRule::LastGood`]
+//!   stops it and returns the iterate before the decrease.
+//!
 //! **Initialisation.** From a converged GMM (§6.4.1): θ as given and
 //! π_ij := π_j for every i. Random or k-means starts give poor MRF models, so
 //! run [`GmmEm`](crate::GmmEm) first.
@@ -93,9 +121,127 @@ pub enum MrfLabels {
     Posterior,
 }
 
+/// What MRF-EM does when a component vanishes (module docs, "Guards").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum VanishRule {
+    /// Stop and return the last iterate at which no component had vanished
+    /// (default).
+    #[default]
+    LastGood,
+    /// Keep iterating and only count; a zero-weight M-step is an error.
+    Continue,
+}
+
+impl VanishRule {
+    /// The name used in reports and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            VanishRule::LastGood => "last-good",
+            VanishRule::Continue => "continue",
+        }
+    }
+}
+
+/// What MRF-EM does when L2 decreases beyond `decrease_tol` (module docs,
+/// "Guards").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum DecreaseRule {
+    /// Count the decrease and go on (default: L2 is not monotone, §5.3).
+    #[default]
+    Count,
+    /// Stop and return the iterate before the decrease.
+    LastGood,
+}
+
+/// Why a run stopped early and returned an earlier iterate.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum MrfStop {
+    /// These components (alive at the start) labelled no window at `iteration`.
+    Vanished {
+        /// The first iterate with a vanished component.
+        iteration: usize,
+        /// The components that vanished there.
+        components: Vec<usize>,
+    },
+    /// The M-step after `iteration` gave `component` a total weight of 0.
+    EmptyWeight {
+        /// The iterate whose M-step failed.
+        iteration: usize,
+        /// The component.
+        component: usize,
+    },
+    /// L2 fell by `relative`·|L2_{t−1}| at `iteration` ([`DecreaseRule::LastGood`]).
+    Decrease {
+        /// The iterate with the decrease.
+        iteration: usize,
+        /// The drop relative to |L2| before it.
+        relative: f64,
+    },
+}
+
+impl std::fmt::Display for MrfStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MrfStop::Vanished {
+                iteration,
+                components,
+            } => write!(
+                f,
+                "component(s) {components:?} labelled no window at iteration {iteration}"
+            ),
+            MrfStop::EmptyWeight {
+                iteration,
+                component,
+            } => write!(
+                f,
+                "the M-step after iteration {iteration} left component {component} with weight 0"
+            ),
+            MrfStop::Decrease {
+                iteration,
+                relative,
+            } => write!(f, "L2 fell by {relative:.3e}·|L2| at iteration {iteration}"),
+        }
+    }
+}
+
+/// What the per-iteration checks found (module docs, "Guards").
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MrfChecks {
+    /// Components that label at least one window at the start (argmax p_0,
+    /// the GMM posterior).
+    pub start_clusters: usize,
+    /// Components that label at least one window in the returned state.
+    pub final_clusters: usize,
+    /// Iterates at which some component had vanished (with
+    /// [`VanishRule::LastGood`] at most 1: the run stops there).
+    pub vanished_iterates: usize,
+    /// Distinct components that vanished at some iterate.
+    pub vanished: Vec<usize>,
+    /// L2 decreases beyond `decrease_tol` (t ≥ 2).
+    pub decreases: usize,
+    /// The largest of them, relative to |L2| before it (0 if none).
+    pub largest_decrease: f64,
+    /// Set when the run stopped early and returned an earlier iterate.
+    pub stopped: Option<MrfStop>,
+}
+
+impl MrfChecks {
+    /// Whether the returned state labels fewer clusters than the GMM start
+    /// (only possible when iterate 0 already lost one, or with
+    /// [`VanishRule::Continue`]): the caller should fall back to the start.
+    pub fn below_start(&self) -> bool {
+        self.final_clusters < self.start_clusters
+    }
+}
+
 /// Parameters of [`MrfEm::fit`]. Defaults (from [`crate::defaults`]): S = 2,
 /// β = 0.5, Gaussian kernel σ = S/2 (A30), `max_iter` 500, `tol` 1e-3 with the
-/// E23 rule, `ridge` 1e-6, labels from q (A32), renormalised ends (A31).
+/// E23 rule, `ridge` 1e-6, labels from q (A32), renormalised ends (A31); stop
+/// at the last good iterate when a component vanishes, count L2 decreases
+/// beyond 1e-3·|L2| (module docs, "Guards").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MrfEmParams {
     /// Total neighbour count S (both sides, even); 0 runs plain GMM-EM (A33).
@@ -117,6 +263,12 @@ pub struct MrfEmParams {
     pub stop_rule: StopRule,
     /// Taps beyond a sequence end (A31).
     pub boundary: Boundary,
+    /// What a vanishing component does.
+    pub vanish: VanishRule,
+    /// What an L2 decrease beyond `decrease_tol` does.
+    pub on_decrease: DecreaseRule,
+    /// Relative tolerance of the per-iteration decrease check, finite, ≥ 0.
+    pub decrease_tol: f64,
 }
 
 impl Default for MrfEmParams {
@@ -131,6 +283,9 @@ impl Default for MrfEmParams {
             labels: MrfLabels::Smoothed,
             stop_rule: StopRule::Relative,
             boundary: Boundary::Renormalise,
+            vanish: VanishRule::LastGood,
+            on_decrease: DecreaseRule::Count,
+            decrease_tol: defaults::EM_TOL,
         }
     }
 }
@@ -161,6 +316,13 @@ impl MrfEmParams {
         }
         if !(self.ridge.is_finite() && self.ridge >= 0.0) {
             return Err(invalid("ridge", self.ridge, "must be finite and ≥ 0"));
+        }
+        if !(self.decrease_tol.is_finite() && self.decrease_tol >= 0.0) {
+            return Err(invalid(
+                "decrease_tol",
+                self.decrease_tol,
+                "must be finite and ≥ 0",
+            ));
         }
         Ok(())
     }
@@ -199,6 +361,9 @@ pub struct MrfEm {
     pub converged: bool,
     /// The neighbour count S used.
     pub neighbours: usize,
+    /// What the per-iteration checks found, and whether the run stopped
+    /// early (module docs, "Guards").
+    pub checks: MrfChecks,
 }
 
 impl MrfEm {
@@ -247,6 +412,11 @@ impl MrfEm {
             let g = gmm_run(x, d, init.clone(), &params.gmm(init), observe)?;
             // The weights exactly (`repeat_row` would renormalise them).
             let priors = Posteriors::from_normalised(g.model.weights.repeat(n), k);
+            let checks = MrfChecks {
+                start_clusters: label_counts_of(&init.posteriors(x, d)?.0.labels(), k),
+                final_clusters: label_counts_of(&g.labels, k),
+                ..MrfChecks::default()
+            };
             return Ok(MrfEm {
                 components: g.model.components,
                 auxiliary: priors.clone(),
@@ -258,6 +428,7 @@ impl MrfEm {
                 iterations: g.iterations,
                 converged: g.converged,
                 neighbours: 0,
+                checks,
             });
         }
         let mixer = NeighbourMixer::with_boundary(
@@ -448,8 +619,57 @@ struct MStepSums {
     sums: Vec<f64>,
 }
 
-/// Steps 1–6 from `init` (S > 0). `K` is k when monomorphised for small k
-/// (the row loops unroll), or 0 for any k.
+/// Windows labelled by each component: argmax of each row of `z` (`n × k`),
+/// ties to the lowest index as in [`Posteriors::labels`].
+fn label_counts(z: &[f64], k: usize) -> Vec<usize> {
+    let mut counts = vec![0usize; k];
+    for r in z.chunks_exact(k) {
+        counts[log_space::argmax(r)] += 1;
+    }
+    counts
+}
+
+/// Steps 1–3 at (θ, π): p, s and q into their buffers; returns L2 in closed
+/// form (step 4, see `objective`).
+#[allow(clippy::too_many_arguments)]
+fn expect<const K: usize>(
+    x: &[f64],
+    d: usize,
+    mixer: &NeighbourMixer,
+    components: &[Gaussian],
+    pi: &[f64],
+    beta: f64,
+    p: &mut [f64],
+    s: &mut [f64],
+    q: &mut [f64],
+) -> f64 {
+    let k = if K > 0 { K } else { components.len() };
+    // 1. p ∝ N ⊙ π.
+    let l1 = e_step::<K>(&Densities::new(components), x, d, pi, p, k);
+    // 2. s ∝ π ⊙ π_N and 3. q ∝ p ⊙ p_N, in one pass; each gives Σ_i ln Z_i.
+    let p: &[f64] = p;
+    let parts = mixer.rows2(
+        s,
+        q,
+        k,
+        || (LogSum::new(), LogSum::new(), vec![0.0; k]),
+        |(ls, lq, m), taps, so, qo| {
+            let i = taps.i;
+            taps.mix_into::<K>(pi, k, m);
+            product_normalise::<K>(ls, &pi[i * k..(i + 1) * k], m, so);
+            taps.mix_into::<K>(p, k, m);
+            product_normalise::<K>(lq, &p[i * k..(i + 1) * k], m, qo);
+        },
+    );
+    let (ls, lq) = parts.into_iter().fold((0.0, 0.0), |(a, b), (x, y, _)| {
+        (a + x.value(), b + y.value())
+    });
+    // 4. L2 in closed form (see `objective`).
+    l1 + beta * ls + 0.5 * lq
+}
+
+/// Steps 1–6 from `init` (S > 0), with the guards of the module docs. `K` is
+/// k when monomorphised for small k (the row loops unroll), or 0 for any k.
 fn iterate<const K: usize>(
     x: &[f64],
     d: usize,
@@ -464,34 +684,20 @@ fn iterate<const K: usize>(
     let scale = 1.0 / (1.0 + 2.0 * beta);
     let mut components = init.components.clone();
     let mut pi = init.weights.repeat(n);
+    // The last good iterate's θ and π: the M-step writes the new π into
+    // `pi_next` and the buffers swap, so the previous π survives unchanged.
+    let mut good_components = components.clone();
+    let mut pi_next = vec![0.0; n * k];
     let mut p = vec![0.0; n * k];
     let mut s = vec![0.0; n * k];
     let mut q = vec![0.0; n * k];
     let mut w = vec![0.0; n * k];
     let mut history: Vec<f64> = Vec::new();
     let mut converged = false;
+    let mut checks = MrfChecks::default();
+    let mut start_alive = vec![false; k];
     for t in 0..=params.max_iter {
-        // 1. p ∝ N ⊙ π.
-        let l1 = e_step::<K>(&Densities::new(&components), x, d, &pi, &mut p, k);
-        // 2. s ∝ π ⊙ π_N and 3. q ∝ p ⊙ p_N, in one pass; each gives Σ_i ln Z_i.
-        let parts = mixer.rows2(
-            &mut s,
-            &mut q,
-            k,
-            || (LogSum::new(), LogSum::new(), vec![0.0; k]),
-            |(ls, lq, m), taps, so, qo| {
-                let i = taps.i;
-                taps.mix_into::<K>(&pi, k, m);
-                product_normalise::<K>(ls, &pi[i * k..(i + 1) * k], m, so);
-                taps.mix_into::<K>(&p, k, m);
-                product_normalise::<K>(lq, &p[i * k..(i + 1) * k], m, qo);
-            },
-        );
-        let (ls, lq) = parts.into_iter().fold((0.0, 0.0), |(a, b), (x, y, _)| {
-            (a + x.value(), b + y.value())
-        });
-        // 4. L2 in closed form (see `objective`).
-        let l2 = l1 + beta * ls + 0.5 * lq;
+        let l2 = expect::<K>(x, d, mixer, &components, &pi, beta, &mut p, &mut s, &mut q);
         if !l2.is_finite() {
             return Err(ClusterError::Check(CheckError::NonFinite {
                 what: "MRF objective (index: iteration)",
@@ -499,6 +705,60 @@ fn iterate<const K: usize>(
                 width: 1,
                 value: l2,
             }));
+        }
+        if t == 0 {
+            // p_0 is the GMM's posterior (π_0 is its constant prior).
+            start_alive = label_counts(&p, k).iter().map(|&c| c > 0).collect();
+            checks.start_clusters = start_alive.iter().filter(|&&a| a).count();
+        }
+        let counts = label_counts(
+            match params.labels {
+                MrfLabels::Smoothed => &q,
+                MrfLabels::Posterior => &p,
+            },
+            k,
+        );
+        let vanished: Vec<usize> = (0..k)
+            .filter(|&j| start_alive[j] && counts[j] == 0)
+            .collect();
+        let mut stop_here = None;
+        if !vanished.is_empty() {
+            checks.vanished_iterates += 1;
+            for &j in &vanished {
+                if !checks.vanished.contains(&j) {
+                    checks.vanished.push(j);
+                }
+            }
+            if params.vanish == VanishRule::LastGood && t > 0 {
+                stop_here = Some(MrfStop::Vanished {
+                    iteration: t,
+                    components: vanished,
+                });
+            }
+        }
+        if let Some(&prev) = history.last()
+            && t >= 2
+        {
+            let relative = (prev - l2) / prev.abs().max(f64::MIN_POSITIVE);
+            if relative > params.decrease_tol {
+                checks.decreases += 1;
+                checks.largest_decrease = checks.largest_decrease.max(relative);
+                if stop_here.is_none() && params.on_decrease == DecreaseRule::LastGood {
+                    stop_here = Some(MrfStop::Decrease {
+                        iteration: t,
+                        relative,
+                    });
+                }
+            }
+        }
+        if let Some(stop) = stop_here {
+            // Back to iterate t − 1: θ and π were kept, p, s and q are
+            // recomputed (deterministically, so L2 is the recorded one).
+            components = std::mem::take(&mut good_components);
+            std::mem::swap(&mut pi, &mut pi_next);
+            expect::<K>(x, d, mixer, &components, &pi, beta, &mut p, &mut s, &mut q);
+            checks.stopped = Some(stop);
+            break;
         }
         observe(t, l2);
         let stop = history
@@ -520,7 +780,7 @@ fn iterate<const K: usize>(
         // neighbours and `Boundary::UniformRemainder` ends.
         let parts = mixer.rows2(
             &mut w,
-            &mut pi,
+            &mut pi_next,
             k,
             || MStepSums {
                 qn: vec![0.0; k],
@@ -560,7 +820,26 @@ fn iterate<const K: usize>(
                 .for_each(|(a, b)| *a += b);
             sums.iter_mut().zip(&part.sums).for_each(|(a, b)| *a += b);
         }
-        components = gaussians_from_sums(x, d, &w, totals, sums, params.ridge, t + 1)?.1;
+        match gaussians_from_sums(x, d, &w, totals, sums, params.ridge, t + 1) {
+            Ok((_, next)) => {
+                good_components = std::mem::replace(&mut components, next);
+                std::mem::swap(&mut pi, &mut pi_next);
+            }
+            Err(ClusterError::EmptyComponent { component, .. })
+                if params.vanish == VanishRule::LastGood =>
+            {
+                // θ, π, p, s and q are still iterate t's.
+                if !checks.vanished.contains(&component) {
+                    checks.vanished.push(component);
+                }
+                checks.stopped = Some(MrfStop::EmptyWeight {
+                    iteration: t,
+                    component,
+                });
+                break;
+            }
+            Err(e) => return Err(e),
+        }
     }
     let posteriors = Posteriors::from_normalised(p, k);
     let smoothed = Posteriors::from_normalised(q, k);
@@ -568,6 +847,7 @@ fn iterate<const K: usize>(
         MrfLabels::Smoothed => smoothed.labels(),
         MrfLabels::Posterior => posteriors.labels(),
     };
+    checks.final_clusters = label_counts_of(&labels, k);
     Ok(MrfEm {
         components,
         priors: Posteriors::from_normalised(pi, k),
@@ -579,7 +859,19 @@ fn iterate<const K: usize>(
         objective: history,
         converged,
         neighbours: params.neighbours,
+        checks,
     })
+}
+
+/// Components that label at least one window.
+fn label_counts_of(labels: &[u32], k: usize) -> usize {
+    let mut seen = vec![false; k];
+    for &l in labels {
+        if let Some(v) = seen.get_mut(l as usize) {
+            *v = true;
+        }
+    }
+    seen.iter().filter(|&&v| v).count()
 }
 
 #[cfg(test)]
