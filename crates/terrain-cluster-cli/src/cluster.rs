@@ -8,13 +8,24 @@
 //! and GMM-EM and MRF-EM start from the one model before them. The work inside
 //! each step is parallel in terrain-cluster (fixed row chunks, so the result
 //! does not depend on the thread count).
+//!
+//! **No silent swap of models (issue 14).** S̄ is capped by the labels' dwell
+//! structure and the longest recording (`--neighbour-bound dwell`, the
+//! default; `none` is the dissertation's estimate). MRF-EM stops at its last
+//! good iterate when a component vanishes (`--vanish last-good`, the
+//! default) and counts objective decreases beyond 1e-3·|L2|. If the MRF
+//! result still labels fewer clusters than its GMM start, the pipeline
+//! returns the GMM result instead and says so: [`Clustering::mrf`] (in the
+//! JSON report) carries the checks and `fallback`, and the terminal summary
+//! names the fallback and its reason.
 
 use anyhow::{Context, Result, anyhow, bail};
 use serde::Serialize;
 use terrain_cli::choices::InitArg;
 use terrain_cluster::{
     ClusterError, GmmEm, GmmEmParams, Init, InitParams, InitialModel, KMeans, KMeansInit,
-    KMeansParams, MrfEm, MrfEmParams, NeighbourSize, NeighbourSizeParams,
+    KMeansParams, MrfChecks, MrfEm, MrfEmParams, NeighbourSize, NeighbourSizeParams, SizeBound,
+    VanishRule,
 };
 use terrain_dsp::ZScore;
 
@@ -52,6 +63,90 @@ pub enum Neighbours {
     Fixed(usize),
 }
 
+/// S̄ cap (`--neighbour-bound`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BoundArg {
+    /// Capped by the labels' dwell statistic and the longest recording (default).
+    Dwell,
+    /// The χ² estimate as it is (§6.3.2).
+    None,
+}
+
+impl From<BoundArg> for SizeBound {
+    fn from(b: BoundArg) -> Self {
+        match b {
+            BoundArg::Dwell => SizeBound::DwellAndLength,
+            BoundArg::None => SizeBound::None,
+        }
+    }
+}
+
+/// What MRF-EM does when a component vanishes (`--vanish`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum VanishArg {
+    /// Stop at the last iterate without a vanished component (default).
+    LastGood,
+    /// Iterate on and only count.
+    Continue,
+}
+
+impl From<VanishArg> for VanishRule {
+    fn from(v: VanishArg) -> Self {
+        match v {
+            VanishArg::LastGood => VanishRule::LastGood,
+            VanishArg::Continue => VanishRule::Continue,
+        }
+    }
+}
+
+/// What the MRF-EM guards found, in the JSON report.
+#[derive(Debug, Clone, Serialize)]
+pub struct MrfReport {
+    /// The vanishing rule (`last-good` or `continue`).
+    pub vanish_rule: &'static str,
+    /// Clusters the GMM start labels.
+    pub start_clusters: usize,
+    /// Clusters MRF-EM's returned state labels.
+    pub final_clusters: usize,
+    /// Iterates at which a component had vanished.
+    pub vanished_iterates: usize,
+    /// Components that vanished.
+    pub vanished: Vec<usize>,
+    /// Objective decreases beyond 1e-3·|L2| (iterations ≥ 2).
+    pub decreases: usize,
+    /// The largest of them, relative to |L2|.
+    pub largest_decrease: f64,
+    /// Why MRF-EM stopped early at an earlier iterate, if it did.
+    pub stopped: Option<String>,
+    /// Whether the pipeline returned the GMM start instead of MRF-EM.
+    pub fallback: bool,
+    /// Why, if it did.
+    pub fallback_reason: Option<String>,
+}
+
+impl MrfReport {
+    fn new(c: &MrfChecks, rule: VanishRule) -> Self {
+        let fallback = c.below_start();
+        Self {
+            vanish_rule: rule.name(),
+            start_clusters: c.start_clusters,
+            final_clusters: c.final_clusters,
+            vanished_iterates: c.vanished_iterates,
+            vanished: c.vanished.clone(),
+            decreases: c.decreases,
+            largest_decrease: c.largest_decrease,
+            stopped: c.stopped.as_ref().map(ToString::to_string),
+            fallback,
+            fallback_reason: fallback.then(|| {
+                format!(
+                    "MRF-EM labels {} clusters, its GMM start {}; the GMM result is returned",
+                    c.final_clusters, c.start_clusters
+                )
+            }),
+        }
+    }
+}
+
 /// A clustering and what the summary reports.
 #[derive(Debug, Clone, Serialize)]
 pub struct Clustering {
@@ -72,6 +167,10 @@ pub struct Clustering {
     pub neighbours: Option<usize>,
     /// The estimated S̄ (mean before rounding), if estimated.
     pub neighbours_mean: Option<f64>,
+    /// The estimated S̄ before the bound, if estimated.
+    pub neighbours_unbounded: Option<usize>,
+    /// MRF-EM's checks and whether the pipeline fell back to the GMM (MRF, S > 0).
+    pub mrf: Option<MrfReport>,
     /// Windows per cluster.
     pub sizes: Vec<usize>,
     /// Cluster means in z-scored feature space, `k × d`.
@@ -93,6 +192,10 @@ pub struct Spec {
     pub neighbours: Neighbours,
     /// Seed.
     pub seed: u64,
+    /// S̄ cap.
+    pub bound: BoundArg,
+    /// MRF-EM's rule for a vanishing component.
+    pub vanish: VanishArg,
 }
 
 /// Adds what a failing step was doing (and, for data the model cannot
@@ -127,7 +230,11 @@ pub fn cluster(
         init,
         neighbours,
         seed,
+        bound,
+        vanish,
     } = spec;
+    let mut mrf_report = None;
+    let mut unbounded = None;
     let n = raw.len() / d.max(1);
     let shape = format!("{n} windows × {d} features, k = {k}");
     let normaliser = ZScore::fit(raw, d).context("z-scoring the features")?;
@@ -195,32 +302,58 @@ pub fn cluster(
                         sequences,
                         &NeighbourSizeParams {
                             seed,
+                            bound: bound.into(),
                             ..NeighbourSizeParams::new(k)
                         },
                     )
                     .map_err(|e| step_error(e, format!("neighbour-size estimation on {shape}")))?;
-                    progress.done(&format!("S = {} (mean {:.2})", est.size, est.mean));
+                    progress.done(&format!(
+                        "S = {} (mean {:.2}; unbounded {}, dwell cap {}, length cap {})",
+                        est.size, est.mean, est.unbounded, est.dwell_bound, est.length_bound
+                    ));
+                    unbounded = Some(est.unbounded);
                     Some((est.size, Some(est.mean)))
                 }
                 _ => None,
             };
-            match neighbours {
-                Some((s, mean)) if s > 0 => {
+            let mrf = match neighbours {
+                Some((s, _)) if s > 0 => {
                     progress.iterations(&format!("MRF-EM (S = {s})"));
+                    let rule = VanishRule::from(vanish);
                     let mrf = MrfEm::fit_observed(
                         &x,
                         d,
                         sequences,
                         &gmm.model,
-                        &MrfEmParams::new(s),
+                        &MrfEmParams {
+                            vanish: rule,
+                            ..MrfEmParams::new(s)
+                        },
                         &observe,
                     )
                     .map_err(|e| step_error(e, format!("MRF-EM (S = {s}) on {shape}")))?;
+                    let report = MrfReport::new(&mrf.checks, rule);
                     progress.done(&format!(
-                        "{} iterations, objective {:.6e}",
+                        "{} iterations, objective {:.6e}{}{}",
                         mrf.iterations,
-                        mrf.final_objective()
+                        mrf.final_objective(),
+                        report
+                            .stopped
+                            .as_ref()
+                            .map_or(String::new(), |r| format!("; stopped early: {r}")),
+                        report
+                            .fallback_reason
+                            .as_ref()
+                            .map_or(String::new(), |r| format!("; FALLBACK: {r}")),
                     ));
+                    let fallback = report.fallback;
+                    mrf_report = Some(report);
+                    (!fallback).then_some(mrf)
+                }
+                _ => None,
+            };
+            match (mrf, neighbours) {
+                (Some(mrf), Some((s, mean))) => {
                     let means = mrf.components.iter().map(|g| g.mean.clone()).collect();
                     (
                         mrf.labels,
@@ -236,6 +369,7 @@ pub fn cluster(
                 // S = 0 is plain GMM-EM (A33), which has run to its stopping
                 // rule above; MrfEm with S = 0 from that result would go on
                 // past the rule, so `--neighbours 0` would not equal `--model gmm`.
+                // A fallback (`mrf_report.fallback`) also lands here.
                 _ => {
                     let means = gmm
                         .model
@@ -277,6 +411,8 @@ pub fn cluster(
         converged,
         neighbours: s_used,
         neighbours_mean: s_mean,
+        neighbours_unbounded: unbounded,
+        mrf: mrf_report,
         sizes,
         means,
         normaliser,
@@ -306,6 +442,8 @@ mod tests {
             init: InitArg::PcaMrf,
             neighbours: Neighbours::Auto,
             seed: 0,
+            bound: BoundArg::Dwell,
+            vanish: VanishArg::LastGood,
         }
     }
 
@@ -350,6 +488,92 @@ mod tests {
         assert_eq!(mrf.posteriors, gmm.posteriors);
         assert_eq!(mrf.objective, gmm.objective);
         assert_eq!(mrf.neighbours, Some(0));
+    }
+
+    /// A start model MRF-EM cannot keep: a third cluster that only lives in
+    /// isolated windows among long patches of two others (every 25th window,
+    /// 2.5σ off the first), at S = 32. With `continue` MRF-EM drains it and
+    /// the pipeline returns the GMM result, saying so; with `last-good` it
+    /// stops before and keeps all three clusters, saying that.
+    #[test]
+    fn a_vanishing_cluster_is_never_a_silent_swap() {
+        let x: Vec<f64> = (0..1000)
+            .flat_map(|i| {
+                let t = i as f64;
+                let (cx, cy) = if i % 25 == 12 {
+                    (0.0, 2.5)
+                } else if (i / 100) % 2 == 0 {
+                    (0.0, 0.0)
+                } else {
+                    (8.0, 0.0)
+                };
+                [cx + (t * 1.7).sin(), cy + (t * 2.3).cos()]
+            })
+            .collect();
+        let base = Spec {
+            k: 3,
+            neighbours: Neighbours::Fixed(32),
+            init: InitArg::KMeans,
+            ..spec(Model::Mrf)
+        };
+        let gmm = cluster(
+            &x,
+            2,
+            &[1000],
+            Spec {
+                model: Model::Gmm,
+                ..base
+            },
+            &Progress::hidden(),
+        )
+        .unwrap();
+        assert_eq!(
+            gmm.sizes.iter().filter(|&&s| s > 0).count(),
+            3,
+            "{:?}",
+            gmm.sizes
+        );
+        let last = cluster(&x, 2, &[1000], base, &Progress::hidden()).unwrap();
+        let lm = last.mrf.as_ref().unwrap();
+        assert!(!lm.fallback && lm.stopped.is_some(), "{lm:?}");
+        assert!(last.sizes.iter().all(|&s| s > 0), "{:?}", last.sizes);
+        let on = cluster(
+            &x,
+            2,
+            &[1000],
+            Spec {
+                vanish: VanishArg::Continue,
+                ..base
+            },
+            &Progress::hidden(),
+        );
+        let on = on.unwrap();
+        let m = on.mrf.as_ref().unwrap();
+        assert!(m.vanished_iterates > 0 && m.stopped.is_none(), "{m:?}");
+        assert!(m.fallback && m.final_clusters < m.start_clusters, "{m:?}");
+        assert_eq!(on.labels, gmm.labels, "the fallback is the GMM result");
+        assert_eq!(on.objective, gmm.objective);
+        let text = |c: &Clustering| {
+            crate::output::summary_text(&crate::output::Summary {
+                windows: 1000,
+                columns: vec![],
+                clustering: c.clone(),
+                k_estimation: None,
+                labels: None,
+            })
+        };
+        let t = text(&on);
+        assert!(
+            t.contains("FALLBACK to the GMM start: MRF-EM labels 2 clusters, its GMM start 3"),
+            "{t}"
+        );
+        let t = text(&last);
+        assert!(
+            t.contains("MRF-EM stopped at its last good iterate") && !t.contains("FALLBACK"),
+            "{t}"
+        );
+        let json = serde_json::to_value(&on).unwrap();
+        assert_eq!(json["mrf"]["fallback"], true);
     }
 
     #[test]

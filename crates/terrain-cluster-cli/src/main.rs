@@ -4,6 +4,7 @@
 //! ```text
 //! terrain-cluster --input FILES --k 5|auto [--model mrf|gmm|kmeans]
 //!     [--init pca-mrf|pca-gmm|pca-kmeans|pca|kmeans|random] [--neighbours auto|N]
+//!     [--neighbour-bound dwell|none] [--vanish last-good|continue]
 //!     [--features lb --channels az,...] [--seed N] --out clusters.csv|clusters.mcap
 //!     [--report report.json]
 //! terrain-cluster select --input FILES --method mi-backward --r 8 --target 6 --out features.toml
@@ -74,6 +75,16 @@ struct ClusterArgs {
     /// Neighbour-set size of MRF-EM: `auto` (estimated S̄) or an even number.
     #[arg(long, default_value = "auto")]
     neighbours: String,
+    /// Cap on the estimated S̄: `dwell` (by the labels' dwell statistic and
+    /// the longest recording) or `none` (the dissertation's estimate).
+    #[arg(long, value_enum, default_value = "dwell")]
+    neighbour_bound: cluster::BoundArg,
+    /// MRF-EM when a cluster vanishes: `last-good` (stop at the last iterate
+    /// without one) or `continue`. Either way, an MRF result with fewer
+    /// clusters than its GMM start is replaced by the GMM result, and the
+    /// summary and the report say so.
+    #[arg(long, value_enum, default_value = "last-good")]
+    vanish: cluster::VanishArg,
     /// IMU topic of MCAP inputs (default: the one with schema sensor_msgs/msg/Imu).
     #[arg(long)]
     topic: Option<String>,
@@ -181,6 +192,8 @@ fn run_cluster(a: ClusterArgs) -> Result<()> {
             init,
             neighbours,
             seed: a.seed,
+            bound: a.neighbour_bound,
+            vanish: a.vanish,
         },
         &progress,
     )?;

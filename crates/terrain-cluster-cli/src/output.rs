@@ -366,7 +366,25 @@ pub fn summary_text(s: &Summary) -> String {
     if let Some(n) = c.neighbours {
         t.push_str(&format!(", neighbour size S = {n}"));
         if let Some(m) = c.neighbours_mean {
-            t.push_str(&format!(" (estimated mean {m:.2})"));
+            t.push_str(&format!(" (estimated mean {m:.2}"));
+            if let Some(u) = c.neighbours_unbounded {
+                t.push_str(&format!(", {u} before the dwell/length bound"));
+            }
+            t.push(')');
+        }
+    }
+    if let Some(m) = &c.mrf {
+        if let Some(r) = &m.fallback_reason {
+            t.push_str(&format!("\nFALLBACK to the GMM start: {r}"));
+        }
+        if let Some(r) = &m.stopped {
+            t.push_str(&format!("\nMRF-EM stopped at its last good iterate: {r}"));
+        }
+        if m.decreases > 0 {
+            t.push_str(&format!(
+                "\nMRF-EM objective fell beyond 1e-3·|L2| {} times (largest {:.3e}·|L2|)",
+                m.decreases, m.largest_decrease
+            ));
         }
     }
     if let Some(k) = &s.k_estimation {

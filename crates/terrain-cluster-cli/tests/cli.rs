@@ -232,8 +232,17 @@ fn csv_output_and_report_on_the_bundled_borealtc_subset() {
     );
     assert!((0.0..=1.0).contains(&tpr), "TPR {tpr}");
     assert!((-1.0..=1.0).contains(&ari) && (-1.0..=1.0).contains(&ami));
-    // Five terrains in single-terrain runs: far better than chance (TPR 0.2, ARI/AMI 0).
-    assert!(tpr > 0.3 && ari > 0.1 && ami > 0.1, "{l}");
+    // Measured on the bundled subset (15 runs, 503 windows; issue 14):
+    // MRF-EM TPR 0.539, ARI 0.328, AMI 0.429 (GMM-EM alone: 0.475, 0.196,
+    // 0.253). The bounds sit a few points under, so a regression fails.
+    assert!(tpr > 0.50 && ari > 0.29 && ami > 0.39, "{l}");
+    // The guards ran and found nothing to report on these runs.
+    let m = &c["mrf"];
+    assert_eq!(m["fallback"], false, "{m}");
+    assert_eq!(m["start_clusters"], 5);
+    assert_eq!(m["final_clusters"], 5);
+    assert_eq!(m["vanish_rule"], "last-good");
+    assert!(c["neighbours_unbounded"].as_u64().unwrap() >= s);
 }
 
 /// The report's MRF objective is what the library's pipeline records on the
