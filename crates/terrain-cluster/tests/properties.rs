@@ -212,6 +212,18 @@ proptest! {
     /// approximate there, and next to a change, or on a path that is mostly
     /// ends (8 windows in two sequences of 4 at S = 2 broke it by 12.7 nats),
     /// they can push L2 below it (module docs).
+    ///
+    /// Why the narrowing and not the full domain (issue 14): the M-step of
+    /// §5.3 maximises the Jensen bound only when λ_il = λ_li, so with
+    /// renormalised ends L2_{t+1} ≥ L2_t − G_t is not a theorem and a test of
+    /// it over the full domain would fail for a reason the method documents.
+    /// The bound that does hold everywhere is the symmetric one, tested over
+    /// its full domain above (`Boundary::UniformRemainder`, any n, sequences,
+    /// dwell and S, no `prop_assume!` on the shape). On the default ends
+    /// the run does not rely on the bound: decreases beyond `decrease_tol`
+    /// are counted in `MrfEm::checks` (and can stop the run,
+    /// `DecreaseRule::LastGood`; tests/mrf_guards.rs), which is what
+    /// `docs/results/clustering.md` reports per δ.
     #[test]
     fn mrf_objective_respects_the_jensen_gap_with_renormalised_ends(
         patches in 2usize..6,

@@ -935,6 +935,18 @@ mod tests {
             }),
             "ridge"
         );
+        assert_eq!(
+            field(MrfEmParams {
+                decrease_tol: f64::NAN,
+                ..MrfEmParams::default()
+            }),
+            "decrease_tol"
+        );
+        let d = MrfEmParams::default();
+        assert_eq!(
+            (d.vanish, d.on_decrease, d.decrease_tol),
+            (VanishRule::LastGood, DecreaseRule::Count, 1e-3)
+        );
     }
 
     #[test]
@@ -1008,8 +1020,10 @@ mod tests {
             let a = l.iter().zip(&truth).filter(|(a, b)| a == b).count();
             a.max(l.len() - a)
         };
+        // Measured: MRF 139 of 150 windows, the GMM 119 (issue 14: `>=`
+        // alone passes an MRF that changes nothing). At least 10 more.
         assert!(
-            agree(&m.labels) >= agree(&g.labels),
+            agree(&m.labels) >= agree(&g.labels) + 10,
             "{} vs {}",
             agree(&m.labels),
             agree(&g.labels)
