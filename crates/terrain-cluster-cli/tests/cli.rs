@@ -233,7 +233,8 @@ fn csv_output_and_report_on_the_bundled_borealtc_subset() {
     assert!((0.0..=1.0).contains(&tpr), "TPR {tpr}");
     assert!((-1.0..=1.0).contains(&ari) && (-1.0..=1.0).contains(&ami));
     // Measured on the bundled subset (15 runs, 503 windows; issue 14):
-    // MRF-EM TPR 0.539, ARI 0.328, AMI 0.429 (GMM-EM alone: 0.475, 0.196,
+    // MRF-EM with the dwell-bounded S̄ = 2: TPR 0.530, ARI 0.313, AMI 0.410
+    // (unbounded S̄ = 4: 0.539, 0.328, 0.429; GMM-EM alone: 0.475, 0.196,
     // 0.253). The bounds sit a few points under, so a regression fails.
     assert!(tpr > 0.50 && ari > 0.29 && ami > 0.39, "{l}");
     // The guards ran and found nothing to report on these runs.

@@ -28,10 +28,11 @@
 //!
 //! - the **dwell structure of the labels**: the same statistic with the test
 //!   replaced by "the neighbour has i's label", S_i^dwell = 2·min(distance to
-//!   either end of the label run holding i), averaged and rounded the same
-//!   way. On labels that follow the patches exactly this equals what a
-//!   perfect test gives (≈ patch length / 2); labels that fragment the
-//!   patches make it smaller, never larger than the runs the labels show;
+//!   either end of the label run holding i), averaged and rounded **down** to
+//!   an even number (a cap must not exceed what the runs support). On labels
+//!   that follow the patches exactly this is what a perfect test gives
+//!   (≈ patch length / 2, rounded down); labels that fragment the patches
+//!   make it smaller, never larger than the runs the labels show;
 //! - **each recording's length**: a set of S neighbours fits inside a
 //!   recording of L windows only if S ≤ L − 1, so S̄ is at most the largest
 //!   even number ≤ L_max − 1 over the recordings (larger sets are never
@@ -162,7 +163,8 @@ pub struct NeighbourSize {
     pub size: usize,
     /// S̄ before the bound (the dissertation's estimate).
     pub unbounded: usize,
-    /// The dwell cap: the statistic with "has i's label" as the test.
+    /// The dwell cap: the statistic with "has i's label" as the test, rounded
+    /// down to even.
     pub dwell_bound: usize,
     /// The recording-length cap: the largest even number ≤ L_max − 1.
     pub length_bound: usize,
@@ -273,7 +275,8 @@ impl NeighbourSize {
             }
             at += len;
         }
-        let dwell_bound = even(dwell_sum as f64 / n as f64);
+        // A cap rounds down: the largest even size the runs support.
+        let dwell_bound = 2 * (dwell_sum as f64 / n as f64 / 2.0).floor() as usize;
         let longest = sequence_lengths.iter().copied().max().unwrap_or(1);
         let length_bound = (longest - 1) / 2 * 2;
         let size = match params.bound {

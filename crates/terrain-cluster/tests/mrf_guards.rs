@@ -294,15 +294,16 @@ fn the_dwell_and_length_bounds_cap_an_estimate_that_runs_past_the_patches() {
         free.size.min(bounded.dwell_bound).min(bounded.length_bound)
     );
     // On labels that follow patches of 20 exactly the dwell cap is the
-    // perfect test's size: S_i = 2·min(m, 19 − m), mean 9 → 2·round(4.5) = 10.
+    // perfect test's statistic rounded down: S_i = 2·min(m, 19 − m), mean 9
+    // → 2·⌊4.5⌋ = 8 (the χ² estimate rounds halves up, to 10).
     let (y, truth) = two_class_drive(400, 20, 12.0, 4);
     let capped = NeighbourSizeParams {
         bound: SizeBound::DwellAndLength,
         ..NeighbourSizeParams::new(2)
     };
     let clean = NeighbourSize::from_labels(&y, 2, &[400], &truth, &capped).unwrap();
-    assert_eq!(clean.dwell_bound, 10);
-    assert_eq!(clean.size, clean.unbounded.min(10));
+    assert_eq!(clean.dwell_bound, 8);
+    assert_eq!(clean.size, clean.unbounded.min(8));
     // Recordings of 5 windows: no set larger than 4 fits in one.
     let short = NeighbourSize::from_labels(&y, 2, &[5; 80], &truth, &capped).unwrap();
     assert_eq!(short.length_bound, 4);
