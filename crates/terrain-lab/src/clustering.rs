@@ -418,6 +418,7 @@ fn sklearn_scores(
     }
     let _ = std::fs::remove_file(&input);
     let _ = std::fs::remove_file(&output);
+    let _ = std::fs::remove_dir(&dir);
     paths
         .iter()
         .zip(labels)
@@ -504,7 +505,12 @@ pub fn run(a: &ClusteringArgs) -> Result<()> {
                 Ok((*id, gather_rows(&set.features, d, &windows), labels))
             })
             .collect::<Result<_>>()?;
-        let sk = sklearn_scores(&sk_paths, d, k, &delta.to_string())?;
+        // (No path kept, no line: the row says every path failed.)
+        let sk = if sk_paths.is_empty() {
+            vec![]
+        } else {
+            sklearn_scores(&sk_paths, d, k, &delta.to_string())?
+        };
         for ((id, s), (sk_id, sks)) in ok.iter_mut().zip(sk) {
             anyhow::ensure!(*id == sk_id, "scikit-learn scores out of order");
             s.sklearn = sks;

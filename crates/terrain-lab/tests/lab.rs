@@ -103,6 +103,13 @@ fn clustering_reports_every_patch_length() {
         assert!(md.contains(&format!("\n| {delta} | ")), "δ = {delta}: {md}");
     }
     assert!(md.contains("## Initialisations at δ = 16"), "{md}");
+    // Issue 14: the scikit-learn line and the guard counts per δ.
+    assert!(md.contains("| δ | scikit-learn GMM | GMM |"), "{md}");
+    assert!(
+        md.contains("## When MRF ended below its GMM start, and why")
+            && md.contains("\n| 16 | bounded | "),
+        "{md}"
+    );
     assert!(dir.join("clustering.svg").exists());
 }
 
