@@ -191,7 +191,9 @@ fn broken_borealtc_folders_are_named() {
 }
 
 // Issue #15 row 6: `runs.csv` as an endless line (`/dev/zero`) or with a line
-// longer than the limit is an error naming it, not an abort on memory.
+// longer than the limit is an error naming it, not an abort on memory. A
+// device is refused before it is opened (`terrain_eval::input_file`); a
+// regular file of one over-long line stands in for the endless one.
 #[cfg(unix)]
 #[test]
 fn an_endless_run_index_is_an_error() {
@@ -199,6 +201,13 @@ fn an_endless_run_index_is_an_error() {
     use terrain_eval::limits::MAX_LINE_BYTES;
     let dir = temp_dir("zero");
     std::os::unix::fs::symlink("/dev/zero", dir.join("runs.csv")).unwrap();
+    let e = read_run_index(&dir).unwrap_err().to_string();
+    assert!(
+        e.contains("runs.csv") && e.contains("not a regular file"),
+        "{e}"
+    );
+    std::fs::remove_file(dir.join("runs.csv")).unwrap();
+    std::fs::write(dir.join("runs.csv"), vec![b'a'; MAX_LINE_BYTES + 10]).unwrap();
     let e = read_run_index(&dir).unwrap_err();
     assert!(
         matches!(

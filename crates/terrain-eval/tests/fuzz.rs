@@ -109,7 +109,7 @@ proptest! {
         } else {
             (index.into_bytes(), terrain_fuzz::mutate_text(&imu_a, seed, MAX_LEN))
         };
-        let dir = write_layout(&index, &imu_a);
+        let dir = write_layout("borealtc", &index, &imu_a);
         if let Ok(data) = read_borealtc_with(&dir, FaultyRows::Keep) {
             let _ = extract_windows(&data, &six_axes());
         }
@@ -138,8 +138,9 @@ fn layout_seeds() -> (String, String) {
 }
 
 /// Writes a two-run BorealTC folder and returns it.
-fn write_layout(index: &[u8], imu_a: &[u8]) -> PathBuf {
-    let dir = scratch().join("borealtc");
+fn write_layout(name: &str, index: &[u8], imu_a: &[u8]) -> PathBuf {
+    // One folder per test: the tests of this file run in parallel threads.
+    let dir = scratch().join(name);
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(dir.join("ASPHALT")).unwrap();
     std::fs::create_dir_all(dir.join("SNOW")).unwrap();
@@ -164,7 +165,7 @@ fn seeds_read() {
         assert!(extract_windows(&data, &six_axes()).unwrap().len() >= 3);
     }
     let (index, imu_a) = layout_seeds();
-    let dir = write_layout(index.as_bytes(), imu_a.as_bytes());
+    let dir = write_layout("borealtc-seed", index.as_bytes(), imu_a.as_bytes());
     let data = read_borealtc_with(&dir, FaultyRows::Refuse).unwrap();
     assert_eq!(data.recordings.len(), 2);
     assert!(extract_windows(&data, &six_axes()).unwrap().len() >= 4);
