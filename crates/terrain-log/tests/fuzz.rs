@@ -81,23 +81,8 @@ fn seeds() -> &'static [Vec<u8>] {
 /// A bag written by the Python `rosbags` library (tests/python/write_rosbag.py).
 fn rosbags_bag() -> PathBuf {
     static BAG: OnceLock<PathBuf> = OnceLock::new();
-    BAG.get_or_init(|| {
-        require_python_packages();
-        let bag = scratch("fuzz-rosbag").join("bag");
-        let out = std::process::Command::new("python3")
-            .arg("-B")
-            .arg(python_dir().join("write_rosbag.py"))
-            .arg(&bag)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        bag
-    })
-    .clone()
+    BAG.get_or_init(|| common::rosbags_bag("fuzz-rosbag"))
+        .clone()
 }
 
 /// Reads everything a replay or a clustering run would read.

@@ -3,7 +3,6 @@
 
 mod common;
 
-use std::process::Command;
 
 use common::*;
 use terrain_log::{LogError, LogReader, ReadOptions, log_files};
@@ -16,20 +15,7 @@ fn value(topic: u64, i: u64, k: u64) -> f64 {
 }
 
 fn write_bag() -> std::path::PathBuf {
-    require_python_packages();
-    let bag = scratch("rosbag").join("bag");
-    let out = Command::new("python3")
-        .arg("-B")
-        .arg(python_dir().join("write_rosbag.py"))
-        .arg(&bag)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "write_rosbag.py failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    bag
+    rosbags_bag("rosbag")
 }
 
 #[test]

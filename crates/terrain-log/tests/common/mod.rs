@@ -161,3 +161,22 @@ pub fn write_drive(params: LogWriterParams, n: u64) -> Vec<PathBuf> {
     }
     log.finish().unwrap()
 }
+
+/// A rosbag2 bag (`<scratch name>/bag`, MCAP storage) written by the Python
+/// `rosbags` library (`tests/python/write_rosbag.py`: /imu and /imu_alt).
+pub fn rosbags_bag(name: &str) -> PathBuf {
+    require_python_packages();
+    let bag = scratch(name).join("bag");
+    let out = Command::new("python3")
+        .arg("-B")
+        .arg(python_dir().join("write_rosbag.py"))
+        .arg(&bag)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "write_rosbag.py failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    bag
+}
