@@ -3,7 +3,6 @@
 
 mod common;
 
-
 use common::*;
 use terrain_log::{LogError, LogReader, ReadOptions, log_files};
 
