@@ -4,29 +4,9 @@
 //! parameters are errors naming the value.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn lab(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_terrain-lab"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn mini() -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data/borealtc-mini")
-        .display()
-        .to_string()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("terrain-lab-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use common::*;
 
 /// The cells of the table row that starts with `| name |`.
 fn row<'a>(md: &'a str, name: &str) -> Vec<&'a str> {

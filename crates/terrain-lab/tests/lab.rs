@@ -3,29 +3,11 @@
 //! regenerates it, tables, plots beside it), and bad choices are usage errors.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn lab(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_terrain-lab"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn mini() -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data/borealtc-mini")
-        .display()
-        .to_string()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("terrain-lab-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use common::*;
+use std::path::Path;
+use std::process::Command;
 
 /// Runs `terrain-lab SUB ARGS --report DIR/SUB.md` and returns the report.
 fn report(sub: &str, args: &[&str], dir: &Path) -> String {
