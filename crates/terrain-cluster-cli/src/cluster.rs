@@ -104,20 +104,10 @@ impl From<VanishArg> for VanishRule {
 pub struct MrfReport {
     /// The vanishing rule (`last-good` or `continue`).
     pub vanish_rule: &'static str,
-    /// Clusters the GMM start labels.
-    pub start_clusters: usize,
-    /// Clusters MRF-EM's returned state labels.
-    pub final_clusters: usize,
-    /// Iterates at which a component had vanished.
-    pub vanished_iterates: usize,
-    /// Components that vanished.
-    pub vanished: Vec<usize>,
-    /// Objective decreases beyond 1e-3·|L2| (iterations ≥ 2).
-    pub decreases: usize,
-    /// The largest of them, relative to |L2|.
-    pub largest_decrease: f64,
-    /// Why MRF-EM stopped early at an earlier iterate, if it did.
-    pub stopped: Option<String>,
+    /// The checks of the run (clusters at the start and the end, vanished
+    /// components, objective decreases beyond 1e-3·|L2|, an early stop).
+    #[serde(flatten)]
+    pub checks: MrfChecks,
     /// Whether the pipeline returned the GMM start instead of MRF-EM.
     pub fallback: bool,
     /// Why, if it did.
@@ -129,13 +119,7 @@ impl MrfReport {
         let fallback = c.below_start();
         Self {
             vanish_rule: rule.name(),
-            start_clusters: c.start_clusters,
-            final_clusters: c.final_clusters,
-            vanished_iterates: c.vanished_iterates,
-            vanished: c.vanished.clone(),
-            decreases: c.decreases,
-            largest_decrease: c.largest_decrease,
-            stopped: c.stopped.as_ref().map(ToString::to_string),
+            checks: c.clone(),
             fallback,
             fallback_reason: fallback.then(|| {
                 format!(
@@ -338,6 +322,7 @@ pub fn cluster(
                         mrf.iterations,
                         mrf.final_objective(),
                         report
+                            .checks
                             .stopped
                             .as_ref()
                             .map_or(String::new(), |r| format!("; stopped early: {r}")),
@@ -535,7 +520,7 @@ mod tests {
         );
         let last = cluster(&x, 2, &[1000], base, &Progress::hidden()).unwrap();
         let lm = last.mrf.as_ref().unwrap();
-        assert!(!lm.fallback && lm.stopped.is_some(), "{lm:?}");
+        assert!(!lm.fallback && lm.checks.stopped.is_some(), "{lm:?}");
         assert!(last.sizes.iter().all(|&s| s > 0), "{:?}", last.sizes);
         let on = cluster(
             &x,
@@ -549,8 +534,14 @@ mod tests {
         );
         let on = on.unwrap();
         let m = on.mrf.as_ref().unwrap();
-        assert!(m.vanished_iterates > 0 && m.stopped.is_none(), "{m:?}");
-        assert!(m.fallback && m.final_clusters < m.start_clusters, "{m:?}");
+        assert!(
+            m.checks.vanished_iterates > 0 && m.checks.stopped.is_none(),
+            "{m:?}"
+        );
+        assert!(
+            m.fallback && m.checks.final_clusters < m.checks.start_clusters,
+            "{m:?}"
+        );
         assert_eq!(on.labels, gmm.labels, "the fallback is the GMM result");
         assert_eq!(on.objective, gmm.objective);
         let text = |c: &Clustering| {

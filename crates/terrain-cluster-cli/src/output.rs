@@ -377,13 +377,13 @@ pub fn summary_text(s: &Summary) -> String {
         if let Some(r) = &m.fallback_reason {
             t.push_str(&format!("\nFALLBACK to the GMM start: {r}"));
         }
-        if let Some(r) = &m.stopped {
+        if let Some(r) = &m.checks.stopped {
             t.push_str(&format!("\nMRF-EM stopped at its last good iterate: {r}"));
         }
-        if m.decreases > 0 {
+        if m.checks.decreases > 0 {
             t.push_str(&format!(
                 "\nMRF-EM objective fell beyond 1e-3·|L2| {} times (largest {:.3e}·|L2|)",
-                m.decreases, m.largest_decrease
+                m.checks.decreases, m.checks.largest_decrease
             ));
         }
     }

@@ -207,8 +207,9 @@ impl std::fmt::Display for MrfStop {
     }
 }
 
-/// What the per-iteration checks found (module docs, "Guards").
-#[derive(Debug, Clone, PartialEq, Default)]
+/// What the per-iteration checks found (module docs, "Guards"). Serialised
+/// as it is into `terrain-cluster`'s JSON report (`stopped` as its text).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
 pub struct MrfChecks {
     /// Components that label at least one window at the start (argmax p_0,
     /// the GMM posterior).
@@ -225,7 +226,16 @@ pub struct MrfChecks {
     /// The largest of them, relative to |L2| before it (0 if none).
     pub largest_decrease: f64,
     /// Set when the run stopped early and returned an earlier iterate.
+    #[serde(serialize_with = "stop_text")]
     pub stopped: Option<MrfStop>,
+}
+
+/// `stopped` in a report: why, as the sentence [`MrfStop`] displays.
+fn stop_text<S: serde::Serializer>(stop: &Option<MrfStop>, s: S) -> Result<S::Ok, S::Error> {
+    match stop {
+        Some(stop) => s.serialize_some(&stop.to_string()),
+        None => s.serialize_none(),
+    }
 }
 
 impl MrfChecks {
