@@ -59,6 +59,7 @@ mod low_energy;
 pub mod oracle;
 mod pca;
 mod sample_checks;
+mod wheel_track;
 mod zscore;
 
 pub use amplitude_spectrum::AmplitudeSpectrum;
@@ -79,4 +80,8 @@ pub use sample_checks::{
     Verdict,
 };
 pub use terrain_math::CheckError;
+pub use wheel_track::{
+    MAX_WHEELS, WHEEL_EFFORT_VALID, WHEEL_VELOCITY_VALID, WheelCounters, WheelFault, WheelReading,
+    WheelTrack,
+};
 pub use zscore::{ZScore, ZScoreParams};

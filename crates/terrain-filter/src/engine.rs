@@ -27,7 +27,7 @@ use std::sync::Arc;
 
 use terrain_dsp::{
     CheckOptions, CheckedFeatureStream, DspError, Fault, FeatureConfig, RawSample, ResetReason,
-    SampleCounters, Verdict, ZScore,
+    SampleCounters, Verdict, WheelCounters, WheelFault, WheelReading, WheelTrack, ZScore,
 };
 use thiserror::Error;
 
@@ -178,6 +178,7 @@ pub struct Engine {
     degraded_next: bool,
     last_reset: Option<ResetReason>,
     counters: EngineCounters,
+    wheel: WheelTrack,
 }
 
 impl std::fmt::Debug for Engine {
@@ -218,7 +219,13 @@ impl Engine {
         mismatch("classifier dimension", classifier.dim(), dim)?;
         mismatch("filter classes", filter.n_classes, classifier.n_classes())?;
         let filter = FilterStage::new(filter)?;
+        // The ring covers two windows of wheel readings at up to 200 Hz, the
+        // fastest wheel service DESIGN.md expects (5–100 Hz) with slack.
+        let fc = front.config();
+        let window_ns = (fc.window as f64 / fc.sample_rate_hz * 1e9) as u64;
+        let wheel = WheelTrack::with_capacity(WheelTrack::capacity_for(2 * window_ns, 200.0));
         Ok(Engine {
+            wheel,
             row: vec![0.0; dim],
             scratch: vec![0.0; classifier.scratch_len()],
             posterior: vec![0.0; classifier.n_classes()],
@@ -309,9 +316,28 @@ impl Engine {
         }
     }
 
+    /// Offers one wheel-service reading (any time between IMU samples; the
+    /// streams are not synchronised). It is checked and kept for the wheel
+    /// features of the windows it falls in. Does not allocate.
+    ///
+    /// # Errors
+    ///
+    /// The [`WheelFault`] it was refused for; it is counted in
+    /// [`Engine::wheel_counters`] and the IMU path is untouched.
+    #[inline]
+    pub fn push_wheel(&mut self, w: &WheelReading) -> Result<(), WheelFault> {
+        self.wheel.push(w)
+    }
+
+    /// The wheel readings' counters.
+    pub fn wheel_counters(&self) -> WheelCounters {
+        self.wheel.counters()
+    }
+
     /// Drops the partial window, the checks' clock and the filter's memory
     /// (a new source, a replayed file's start).
     pub fn reset(&mut self) {
+        self.wheel.clear();
         self.front.reset();
         self.filter.reset();
         self.degraded_next = false;
