@@ -268,8 +268,8 @@ fn predict_proba_matches_sklearn() {
     }
 }
 
-/// The default, leakage-safe fit (groups as folds) on the same data: same
-/// machines as with LIBSVM's folds, only the sigmoids differ.
+/// The leakage-safe fit (groups as folds, `PlattFolds::ByGroup`) on the same
+/// data: same machines as with LIBSVM's folds, only the sigmoids differ.
 #[test]
 fn grouped_folds_change_only_the_sigmoids() {
     let cases: Cases<EndToEndCase> = fixture("svm_end_to_end.json");
@@ -277,7 +277,10 @@ fn grouped_folds_change_only_the_sigmoids() {
     // Ten pseudo-runs per class, contiguous.
     let groups: Vec<u32> = (0..case.y.len() as u32).map(|t| t / 30).collect();
     let data = TrainingSet::new(&case.x, case.dim, &case.y, &groups, case.n_classes).unwrap();
-    let grouped = SvmParams::with_c_gamma(case.c, case.gamma);
+    let grouped = SvmParams {
+        platt_folds: PlattFolds::ByGroup,
+        ..SvmParams::with_c_gamma(case.c, case.gamma)
+    };
     let a = Svm::fit(&data, &grouped, 0).unwrap();
     let b = Svm::fit(&data, &params(case.c, case.gamma), 0).unwrap();
     assert_eq!(a.dual_coef(), b.dual_coef());

@@ -7,8 +7,9 @@
 //! - **Pairwise probabilities:** r_ij = clamp(1/(1 + exp(A_ij f_ij + B_ij)),
 //!   1e-7, 1 − 1e-7), r_ji = 1 − r_ij, with a [`PlattSigmoid`] per pair fitted by
 //!   Newton with backtracking on decision values of an internal 5-fold CV. The
-//!   folds are whole runs by default ([`PlattFolds::ByGroup`], ALGORITHMS.md A5)
-//!   or LIBSVM's shuffle ([`PlattFolds::Shuffled`]).
+//!   folds are LIBSVM's shuffle by default ([`PlattFolds::Shuffled`]) or whole
+//!   runs ([`PlattFolds::ByGroup`], ALGORITHMS.md A5); see [`PlattFolds`] for
+//!   why the default departs from A5 here.
 //! - **Posterior:** for k = 2, (r_01, r_10); otherwise Wu–Lin–Weng method 2
 //!   ([`couple`]), exactly ([`Coupling::Exact`]) or by LIBSVM's iteration
 //!   ([`Coupling::LibsvmIteration`]).
@@ -111,6 +112,19 @@ mod tests {
         );
         assert!(
             svm.report()
+                .pairs
+                .iter()
+                .all(|p| p.cv_split == CvSplit::Shuffled),
+            "the default Platt folds are LIBSVM's shuffle"
+        );
+        let by_group = SvmParams {
+            platt_folds: PlattFolds::ByGroup,
+            ..SvmParams::default()
+        };
+        let (grouped, _) = fitted(&by_group, 1);
+        assert!(
+            grouped
+                .report()
                 .pairs
                 .iter()
                 .all(|p| p.cv_split == CvSplit::Groups)
@@ -259,7 +273,11 @@ mod tests {
         let (x, y, _) = blobs(6);
         let g: Vec<u32> = y.clone();
         let data = TrainingSet::new(&x, 2, &y, &g, 3).unwrap();
-        let svm = Svm::fit(&data, &SvmParams::default(), 0).unwrap();
+        let by_group = SvmParams {
+            platt_folds: PlattFolds::ByGroup,
+            ..SvmParams::default()
+        };
+        let svm = Svm::fit(&data, &by_group, 0).unwrap();
         assert!(
             svm.report()
                 .pairs

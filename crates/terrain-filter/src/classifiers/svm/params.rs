@@ -29,6 +29,21 @@ impl Gamma {
 
 /// How the internal cross-validation that produces the decision values for the
 /// Platt sigmoids (ALGORITHMS.md §2.1) splits a pair's rows into folds.
+///
+/// The default is LIBSVM's shuffle, not the whole runs that A5 asks of every
+/// split, because held-out-run evaluation chose it: on BorealTC
+/// (`terrain-lab classifiers`, 5 folds of whole runs) the SVM on log DAS of
+/// six axes scores 0.826 with shuffled Platt folds against 0.796 with run
+/// folds, and on log LB six 0.782 against 0.787; scikit-learn's SVC (which
+/// shuffles) scores 0.829 and 0.788. Run folds make the sigmoids depend on
+/// which one or two runs of a class land in each internal fold: in a
+/// scikit-learn replica on the same matrices (docs/results/classifiers-notes.md)
+/// four seeds of the run-fold assignment gave 0.778–0.816 on log DAS six, the
+/// shuffle 0.824. The shuffle's leak across overlapping windows makes the
+/// decision values optimistic, i.e. the sigmoids too steep; it produces no
+/// reported estimate, and the over-confidence it leaves is what the model's
+/// temperature calibration, fitted on run-grouped out-of-fold posteriors,
+/// corrects.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlattFolds {
@@ -86,7 +101,7 @@ pub struct SvmParams {
     /// LIBSVM does, and the fit report says so.
     pub max_iter: usize,
     /// Fold assignment of the internal CV for the Platt sigmoids (default
-    /// [`PlattFolds::ByGroup`]).
+    /// [`PlattFolds::Shuffled`]; see there why).
     pub platt_folds: PlattFolds,
     /// Number of internal-CV folds, ≥ 2 (default 5, as LIBSVM).
     pub cv_folds: usize,
@@ -103,7 +118,7 @@ impl Default for SvmParams {
             shrinking: true,
             cache_mb: 200.0,
             max_iter: 10_000_000,
-            platt_folds: PlattFolds::ByGroup,
+            platt_folds: PlattFolds::Shuffled,
             cv_folds: 5,
             coupling: Coupling::Exact,
         }
@@ -166,7 +181,7 @@ mod tests {
         assert_eq!(p.gamma.resolve(36), 1.0 / 36.0);
         assert_eq!(p.tol, 1e-3);
         assert_eq!(p.cv_folds, 5);
-        assert_eq!(p.platt_folds, PlattFolds::ByGroup);
+        assert_eq!(p.platt_folds, PlattFolds::Shuffled);
         assert_eq!(p.coupling, Coupling::Exact);
         SvmParams::with_c_gamma(0.5, 2.0).validate().unwrap();
     }
@@ -235,7 +250,7 @@ mod tests {
     fn params_round_trip_through_json_and_reject_unknown_fields() {
         let p = SvmParams {
             gamma: Gamma::Value(0.25),
-            platt_folds: PlattFolds::Shuffled,
+            platt_folds: PlattFolds::ByGroup,
             coupling: Coupling::LibsvmIteration,
             ..SvmParams::default()
         };
