@@ -15,6 +15,8 @@ use crate::framer::{Framer, ResetReason};
 use crate::sample_checks::{
     CheckOptions, CheckParams, RawSample, SampleChecker, SampleCounters, Verdict,
 };
+use crate::wheel_features::WheelWindow;
+use crate::wheel_track::{WheelCounters, WheelFault, WheelReading};
 
 /// What one [`CheckedFeatureStream::push`] did.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,6 +74,28 @@ impl CheckedFeatureStream {
         self.stream.features()
     }
 
+    /// Offers one wheel-service reading ([`FeatureStream::push_wheel`]).
+    /// Does not allocate.
+    ///
+    /// # Errors
+    ///
+    /// The [`WheelFault`] it was refused for (counted).
+    #[inline]
+    pub fn push_wheel(&mut self, w: &WheelReading) -> Result<(), WheelFault> {
+        self.stream.push_wheel(w)
+    }
+
+    /// The wheel readings' counters.
+    pub fn wheel_counters(&self) -> WheelCounters {
+        self.stream.wheel_counters()
+    }
+
+    /// How the latest window's wheel features were found (`None` without
+    /// wheel features).
+    pub fn wheel_window(&self) -> Option<WheelWindow> {
+        self.stream.wheel_window()
+    }
+
     /// The framer (window times, reset count). Its pushes count accepted
     /// samples only.
     pub fn framer(&self) -> &Framer {
@@ -98,11 +122,12 @@ impl CheckedFeatureStream {
         self.stream.config()
     }
 
-    /// Drops the partial window and forgets the last sample's time (a new
-    /// source); counters are kept.
+    /// Drops the partial window, forgets the last sample's time and the wheel
+    /// readings (a new source); counters are kept.
     pub fn reset(&mut self) {
         self.checker.restart();
         self.stream.framer_mut().reset();
+        self.stream.clear_wheel();
     }
 }
 

@@ -19,6 +19,10 @@
 //! them: `compression` (`"none"`, the default, or `"log:FLOOR"`) and `dc`
 //! (`"keep"`, the default, or `"drop"`); see `Compression` and `DcBin`.
 //!
+//! A third optional table, `[wheel]` (with `max_age_ms = 1000.0`, itself
+//! optional), appends the wheel features (`wheel_features`); without it
+//! there are none.
+//!
 //! Unknown keys are refused (a misspelt `column` must not silently mean
 //! "every column").
 
@@ -74,6 +78,25 @@ impl FeatureConfig {
 mod tests {
     use super::*;
     use crate::{Channel, FeatureKind};
+
+    #[test]
+    fn wheel_table_round_trips_and_defaults() {
+        let c = FeatureConfig {
+            wheel: Some(crate::WheelFeatureParams { max_age_ms: 250.0 }),
+            ..FeatureConfig::default()
+        };
+        let text = c.to_toml_string("wheel").unwrap();
+        assert!(
+            text.contains("[wheel]") && text.contains("max_age_ms = 250.0"),
+            "{text}"
+        );
+        assert_eq!(FeatureConfig::from_toml_str(&text, "t").unwrap(), c);
+        let bare = "channels = [\"az\"]\nwindow = 128\nhop = 100\nsample_rate_hz = 100.0\ngap_tolerance = 1.5\nfeatures = \"lb\"\n[wheel]\n";
+        let back = FeatureConfig::from_toml_str(bare, "t").unwrap();
+        assert_eq!(back.wheel, Some(crate::WheelFeatureParams::default()));
+        let e = FeatureConfig::from_toml_str(&bare.replace("[wheel]", "[wheel]\nmax_age = 3"), "t");
+        assert!(e.is_err(), "unknown wheel key");
+    }
 
     #[test]
     fn round_trip_with_columns() {

@@ -20,6 +20,10 @@ use crate::log_binning::LogBinning;
 use crate::log_compression::{Compression, DcBin};
 use crate::low_dimensional::{LD_LEN, LD_NAMES, LowDimensionalDescriptor};
 use crate::low_energy::LowEnergy;
+use crate::wheel_features::{
+    WHEEL_FEATURE_LEN, WHEEL_FEATURE_NAMES, WheelFeatureParams, WheelWindow, wheel_features,
+};
+use crate::wheel_track::{WheelCounters, WheelFault, WheelReading, WheelTrack};
 
 /// The per-channel descriptor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -114,6 +118,13 @@ pub struct FeatureConfig {
     /// dropped (see [`DcBin`]). The LD has no DC bin and takes only `keep`.
     #[serde(default, skip_serializing_if = "DcBin::is_keep")]
     pub dc: DcBin,
+    /// The wheel feature family ([`crate::wheel_features`]): `None` (the
+    /// default, and every file written before it existed) computes none;
+    /// `Some` appends the [`WHEEL_FEATURE_NAMES`] columns after the IMU
+    /// columns, and the model then needs wheel-service data. With it,
+    /// `columns = []` keeps no IMU column (wheel features alone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel: Option<WheelFeatureParams>,
 }
 
 impl Default for FeatureConfig {
@@ -129,6 +140,7 @@ impl Default for FeatureConfig {
             columns: None,
             compression: Compression::None,
             dc: DcBin::Keep,
+            wheel: None,
         }
     }
 }
@@ -229,8 +241,12 @@ impl FeatureConfig {
             ));
         }
         if let Some(cols) = &self.columns {
-            if cols.is_empty() {
-                return Err(invalid("columns", "[]", "keep at least one column"));
+            if cols.is_empty() && self.wheel.is_none() {
+                return Err(invalid(
+                    "columns",
+                    "[]",
+                    "keep at least one column (no IMU column needs wheel features)",
+                ));
             }
             let mut seen = vec![false; stack];
             for &c in cols {
@@ -247,7 +263,16 @@ impl FeatureConfig {
                 }
             }
         }
+        if let Some(w) = &self.wheel {
+            w.validate()?;
+        }
         Ok(())
+    }
+
+    /// Whether the columns include wheel features (the model needs
+    /// wheel-service data).
+    pub fn needs_wheel(&self) -> bool {
+        self.wheel.is_some()
     }
 
     /// Values per channel: the descriptor's, less the DC bin when it is
@@ -274,22 +299,41 @@ impl FeatureConfig {
         self.channels.len() * self.per_channel()
     }
 
-    /// Output feature dimension: the kept columns, or the full stack.
-    pub fn dim(&self) -> usize {
+    /// IMU columns of the output: the kept columns, or the full stack.
+    pub fn imu_dim(&self) -> usize {
         self.columns.as_ref().map_or(self.stack_dim(), Vec::len)
     }
 
+    /// Wheel columns of the output (after the IMU ones): 8 or 0.
+    pub fn wheel_dim(&self) -> usize {
+        if self.wheel.is_some() {
+            WHEEL_FEATURE_LEN
+        } else {
+            0
+        }
+    }
+
+    /// Output feature dimension: the IMU columns, then the wheel columns.
+    pub fn dim(&self) -> usize {
+        self.imu_dim() + self.wheel_dim()
+    }
+
     /// Output column names: the kept columns of
-    /// [`stack_column_names`](Self::stack_column_names), in order.
+    /// [`stack_column_names`](Self::stack_column_names), in order, then the
+    /// wheel features' ([`WHEEL_FEATURE_NAMES`]) if any.
     pub fn column_names(&self) -> Vec<String> {
         let all = self.stack_column_names();
-        match &self.columns {
+        let mut names = match &self.columns {
             None => all,
             Some(cols) => cols
                 .iter()
                 .map(|&c| all.get(c).cloned().unwrap_or_else(|| format!("column{c}")))
                 .collect(),
+        };
+        if self.wheel.is_some() {
+            names.extend(WHEEL_FEATURE_NAMES.iter().map(|n| n.to_string()));
         }
+        names
     }
 
     /// The channels comma-separated, as `--channels` takes them (`az,ax`).
@@ -388,9 +432,11 @@ impl FeatureExtractor {
         &self.config
     }
 
-    /// Feature dimension.
+    /// Dimension of what it computes: the IMU columns
+    /// ([`FeatureConfig::imu_dim`]); the wheel columns come from the
+    /// [`FeatureStream`], which holds the wheel readings.
     pub fn dim(&self) -> usize {
-        self.config.dim()
+        self.config.imu_dim()
     }
 
     /// Features of the windows `windows[c]` (one slice per configured channel, in
@@ -473,25 +519,43 @@ impl FeatureExtractor {
     }
 }
 
-/// The streaming path of the features: a [`Framer`] and a [`FeatureExtractor`]
-/// planned from one [`FeatureConfig`]. Push readings; when a window completes,
-/// its features are in [`FeatureStream::features`].
+/// The streaming path of the features: a [`Framer`], a [`FeatureExtractor`]
+/// and the [`WheelTrack`] of wheel-service readings, planned from one
+/// [`FeatureConfig`]. Push readings (IMU with [`FeatureStream::push`], wheel
+/// with [`FeatureStream::push_wheel`], in time order of arrival); when a
+/// window completes, its features are in [`FeatureStream::features`]: the
+/// IMU columns, then the wheel columns of the readings in its time span
+/// ([`crate::wheel_features`]).
 #[derive(Debug, Clone)]
 pub struct FeatureStream {
     framer: Framer,
     extractor: FeatureExtractor,
     features: Vec<f64>,
+    wheel: WheelTrack,
+    wheel_window: Option<WheelWindow>,
 }
 
 impl FeatureStream {
-    /// Plans the framer and the extractor.
+    /// Plans the framer, the extractor and the wheel ring.
     pub fn new(config: FeatureConfig) -> Result<Self, DspError> {
         let framer = Framer::new(config.framer_params())?;
+        // The ring covers two windows of wheel readings at up to 200 Hz, the
+        // fastest wheel service DESIGN.md expects (5–100 Hz) with slack; the
+        // fallback needs only the latest one before a window's end.
+        let window_ns = config.window as f64 / config.sample_rate_hz * 1e9;
+        let span = if window_ns.is_finite() {
+            (2.0 * window_ns).min(u64::MAX as f64) as u64
+        } else {
+            u64::MAX
+        };
+        let wheel = WheelTrack::with_capacity(WheelTrack::capacity_for(span, 200.0));
         let extractor = FeatureExtractor::new(config)?;
         Ok(FeatureStream {
-            features: vec![0.0; extractor.dim()],
+            features: vec![0.0; extractor.config().dim()],
             framer,
             extractor,
+            wheel,
+            wheel_window: None,
         })
     }
 
@@ -499,10 +563,50 @@ impl FeatureStream {
     pub fn push(&mut self, r: &ImuReading) -> Result<PushOutcome, DspError> {
         let out = self.framer.push(r);
         if out.window_ready {
-            self.extractor
-                .compute_from(&self.framer, &mut self.features)?;
+            let imu = self.extractor.dim();
+            let (head, tail) = self.features.split_at_mut(imu);
+            self.extractor.compute_from(&self.framer, head)?;
+            if let (Some(params), Ok(tail)) = (
+                &self.extractor.config().wheel,
+                <&mut [f64; WHEEL_FEATURE_LEN]>::try_from(tail),
+            ) {
+                self.wheel_window = Some(wheel_features(
+                    &self.wheel,
+                    self.framer.window_start_ns(),
+                    self.framer.window_end_ns(),
+                    params,
+                    tail,
+                ));
+            }
         }
         Ok(out)
+    }
+
+    /// Offers one wheel-service reading (any time between IMU readings). It
+    /// is checked and kept for the windows it falls in. Does not allocate.
+    ///
+    /// # Errors
+    ///
+    /// The [`WheelFault`] it was refused for (counted in
+    /// [`FeatureStream::wheel_counters`]); the IMU path is untouched.
+    pub fn push_wheel(&mut self, w: &WheelReading) -> Result<(), WheelFault> {
+        self.wheel.push(w)
+    }
+
+    /// The wheel readings' counters.
+    pub fn wheel_counters(&self) -> WheelCounters {
+        self.wheel.counters()
+    }
+
+    /// How the latest window's wheel features were found (`None` without
+    /// wheel features or before the first window).
+    pub fn wheel_window(&self) -> Option<WheelWindow> {
+        self.wheel_window
+    }
+
+    /// Forgets the wheel readings (a new source); the counters stay.
+    pub fn clear_wheel(&mut self) {
+        self.wheel.clear();
     }
 
     /// Features of the latest complete window.
@@ -961,6 +1065,97 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn wheel_columns_follow_the_imu_columns() {
+        let c = FeatureConfig {
+            channels: vec![Channel::Az, Channel::Ax],
+            wheel: Some(WheelFeatureParams::default()),
+            ..FeatureConfig::default()
+        };
+        assert_eq!((c.imu_dim(), c.wheel_dim(), c.dim()), (12, 8, 20));
+        let names = c.column_names();
+        assert_eq!(names[11], "ax.lb5");
+        assert_eq!(&names[12..], WHEEL_FEATURE_NAMES.map(String::from));
+        assert!(c.needs_wheel() && !FeatureConfig::default().needs_wheel());
+        // Wheel alone: no IMU column kept, allowed only with wheel features.
+        let alone = FeatureConfig {
+            columns: Some(vec![]),
+            ..c.clone()
+        };
+        assert!(alone.validate().is_ok());
+        assert_eq!(alone.column_names(), WHEEL_FEATURE_NAMES.map(String::from));
+        let none = FeatureConfig {
+            wheel: None,
+            ..alone.clone()
+        };
+        assert!(none.validate().is_err());
+        let bad = FeatureConfig {
+            wheel: Some(WheelFeatureParams { max_age_ms: -1.0 }),
+            ..c.clone()
+        };
+        assert!(bad.validate().is_err());
+        let s = serde_json::to_string(&c).unwrap();
+        assert!(s.contains(r#""wheel":{"max_age_ms":1000.0}"#), "{s}");
+        assert_eq!(serde_json::from_str::<FeatureConfig>(&s).unwrap(), c);
+        let old = serde_json::to_string(&FeatureConfig::default()).unwrap();
+        assert!(!old.contains("wheel"), "{old}");
+    }
+
+    #[test]
+    fn streamed_wheel_features_equal_the_oracle() {
+        use crate::wheel_features::tests::{oracle, reading};
+        let config = FeatureConfig {
+            channels: vec![Channel::Az, Channel::Gx],
+            wheel: Some(WheelFeatureParams::default()),
+            ..FeatureConfig::default()
+        };
+        let imu_only = FeatureConfig {
+            wheel: None,
+            ..config.clone()
+        };
+        let mut stream = FeatureStream::new(config).unwrap();
+        let mut plain = FeatureStream::new(imu_only).unwrap();
+        let wheel: Vec<WheelReading> = (0..40).map(reading).collect();
+        let mut next = 0;
+        let mut windows = 0;
+        for i in 0..500u64 {
+            let r = ImuReading {
+                timestamp_ns: i * 10_000_000,
+                accel: [0.0, 0.0, 9.81 + (i as f64 * 0.37).sin()],
+                gyro: [(i as f64 * 0.11).cos(), 0.0, 0.0],
+            };
+            // Wheel readings arrive between IMU samples, as they do live.
+            while next < wheel.len() && wheel[next].timestamp_ns <= r.timestamp_ns {
+                stream.push_wheel(&wheel[next]).unwrap();
+                next += 1;
+            }
+            plain.push(&r).unwrap();
+            if stream.push(&r).unwrap().window_ready {
+                windows += 1;
+                let f = stream.framer();
+                let (s, e) = (f.window_start_ns(), f.window_end_ns());
+                let inside: Vec<WheelReading> = wheel
+                    .iter()
+                    .filter(|w| (s..=e).contains(&w.timestamp_ns))
+                    .copied()
+                    .collect();
+                assert!(!inside.is_empty());
+                assert_eq!(
+                    stream.wheel_window(),
+                    Some(WheelWindow::Inside(inside.len()))
+                );
+                let (imu, tail) = stream.features().split_at(12);
+                assert_eq!(imu, plain.features(), "the IMU columns are unchanged");
+                let want = oracle(&inside);
+                for (j, (a, b)) in tail.iter().zip(&want).enumerate() {
+                    assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{j}: {a} {b}");
+                }
+            }
+        }
+        assert_eq!(windows, 4);
+        assert_eq!(plain.wheel_window(), None);
     }
 
     #[test]

@@ -59,6 +59,7 @@ mod low_energy;
 pub mod oracle;
 mod pca;
 mod sample_checks;
+pub mod wheel_features;
 mod wheel_track;
 mod zscore;
 
@@ -80,6 +81,10 @@ pub use sample_checks::{
     Verdict,
 };
 pub use terrain_math::CheckError;
+pub use wheel_features::{
+    DEFAULT_MAX_AGE_MS, WHEEL_FEATURE_LEN, WHEEL_FEATURE_NAMES, WheelFeatureParams, WheelWindow,
+    wheel_features,
+};
 pub use wheel_track::{
     MAX_WHEELS, WHEEL_EFFORT_VALID, WHEEL_VELOCITY_VALID, WheelCounters, WheelFault, WheelReading,
     WheelTrack,

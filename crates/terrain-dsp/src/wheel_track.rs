@@ -225,6 +225,16 @@ impl WheelTrack {
         (self.len > 0).then(|| self.get(self.len - 1))
     }
 
+    /// The latest reading at or before `t_ns` (the ring may hold newer
+    /// ones, pushed before the IMU sample that ends a window). Does not
+    /// allocate.
+    pub fn latest_at(&self, t_ns: u64) -> Option<&WheelReading> {
+        (0..self.len)
+            .rev()
+            .map(|i| self.get(i))
+            .find(|w| w.timestamp_ns <= t_ns)
+    }
+
     /// Age of the latest reading at time `now_ns` (0 if it is newer than
     /// `now_ns`); `None` if no reading was ever accepted.
     pub fn age_ns(&self, now_ns: u64) -> Option<u64> {
@@ -275,6 +285,9 @@ mod tests {
         assert_eq!(inside, [400, 500], "both ends are inclusive");
         assert_eq!(track.age_ns(650), Some(150));
         assert_eq!(track.age_ns(10), Some(0));
+        assert_eq!(track.latest_at(450).map(|w| w.timestamp_ns), Some(400));
+        assert_eq!(track.latest_at(500).map(|w| w.timestamp_ns), Some(500));
+        assert!(track.latest_at(299).is_none());
     }
 
     #[test]

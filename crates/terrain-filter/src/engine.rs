@@ -27,7 +27,7 @@ use std::sync::Arc;
 
 use terrain_dsp::{
     CheckOptions, CheckedFeatureStream, DspError, Fault, FeatureConfig, RawSample, ResetReason,
-    SampleCounters, Verdict, WheelCounters, WheelFault, WheelReading, WheelTrack, ZScore,
+    SampleCounters, Verdict, WheelCounters, WheelFault, WheelReading, ZScore,
 };
 use thiserror::Error;
 
@@ -163,6 +163,9 @@ pub struct EngineCounters {
     pub filter_resets: u64,
     /// Estimates flagged degraded.
     pub degraded: u64,
+    /// Estimates of a wheel model whose window had no wheel reading within
+    /// the maximum age (`wheel.max_age_ms`; also counted in `degraded`).
+    pub wheel_stale: u64,
 }
 
 /// Samples in, estimates out. See the module docs.
@@ -178,7 +181,6 @@ pub struct Engine {
     degraded_next: bool,
     last_reset: Option<ResetReason>,
     counters: EngineCounters,
-    wheel: WheelTrack,
 }
 
 impl std::fmt::Debug for Engine {
@@ -219,13 +221,7 @@ impl Engine {
         mismatch("classifier dimension", classifier.dim(), dim)?;
         mismatch("filter classes", filter.n_classes, classifier.n_classes())?;
         let filter = FilterStage::new(filter)?;
-        // The ring covers two windows of wheel readings at up to 200 Hz, the
-        // fastest wheel service DESIGN.md expects (5–100 Hz) with slack.
-        let fc = front.config();
-        let window_ns = (fc.window as f64 / fc.sample_rate_hz * 1e9) as u64;
-        let wheel = WheelTrack::with_capacity(WheelTrack::capacity_for(2 * window_ns, 200.0));
         Ok(Engine {
-            wheel,
             row: vec![0.0; dim],
             scratch: vec![0.0; classifier.scratch_len()],
             posterior: vec![0.0; classifier.n_classes()],
@@ -273,10 +269,15 @@ impl Engine {
         // failed window passes them on to the next one.
         let framer_degraded = std::mem::take(&mut self.degraded_next);
         let input_degraded = self.front.checker_mut().take_degraded();
-        let degraded = framer_degraded || input_degraded;
+        // A wheel model's window without a recent wheel reading: its wheel
+        // columns were filled by the documented rule, so the estimate is
+        // still made, but flagged.
+        let wheel_stale = self.front.wheel_window().is_some_and(|w| w.is_stale());
+        let degraded = framer_degraded || input_degraded || wheel_stale;
         let f = self.front.framer();
         self.counters.windows += 1;
         self.counters.degraded += u64::from(degraded);
+        self.counters.wheel_stale += u64::from(wheel_stale);
         Ok(EngineStep::Window(Estimate {
             window_start_ns: f.window_start_ns(),
             window_end_ns: f.window_end_ns(),
@@ -318,7 +319,11 @@ impl Engine {
 
     /// Offers one wheel-service reading (any time between IMU samples; the
     /// streams are not synchronised). It is checked and kept for the wheel
-    /// features of the windows it falls in. Does not allocate.
+    /// features of the windows it falls in (terrain-dsp's `wheel_features`:
+    /// the readings inside the window, else the latest within the maximum
+    /// age, else the window is stale and degraded). Readings are kept even
+    /// for a model without wheel features (they are only counted then).
+    /// Does not allocate.
     ///
     /// # Errors
     ///
@@ -326,18 +331,23 @@ impl Engine {
     /// [`Engine::wheel_counters`] and the IMU path is untouched.
     #[inline]
     pub fn push_wheel(&mut self, w: &WheelReading) -> Result<(), WheelFault> {
-        self.wheel.push(w)
+        self.front.push_wheel(w)
     }
 
     /// The wheel readings' counters.
     pub fn wheel_counters(&self) -> WheelCounters {
-        self.wheel.counters()
+        self.front.wheel_counters()
+    }
+
+    /// Whether the model uses wheel features, so the input must carry
+    /// wheel-service readings (without them every estimate is degraded).
+    pub fn needs_wheel(&self) -> bool {
+        self.front.config().needs_wheel()
     }
 
     /// Drops the partial window, the checks' clock and the filter's memory
     /// (a new source, a replayed file's start).
     pub fn reset(&mut self) {
-        self.wheel.clear();
         self.front.reset();
         self.filter.reset();
         self.degraded_next = false;
