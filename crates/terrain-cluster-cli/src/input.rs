@@ -68,6 +68,7 @@ pub fn read_mcap(path: &Path, topic: Option<&str>) -> Result<Recording> {
         samples,
         has_gyro: true,
         labels: Labels::None,
+        wheel: Vec::new(),
     })
 }
 
@@ -289,6 +290,7 @@ mod tests {
                 .collect(),
             has_gyro: true,
             labels: Labels::None,
+            wheel: Vec::new(),
         }
     }
 

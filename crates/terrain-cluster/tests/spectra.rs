@@ -74,6 +74,7 @@ fn a_gyro_channel_without_angular_rates_is_named() {
             samples,
             has_gyro: false,
             labels: Labels::None,
+            wheel: Vec::new(),
         }],
         sources: vec![],
     };

@@ -229,3 +229,119 @@ fn an_endless_run_index_is_an_error() {
     let e = read_run_index(&dir).unwrap_err().to_string();
     assert!(e.contains("runs.csv:2") && e.contains("longer than"), "{e}");
 }
+
+#[test]
+fn bundled_runs_carry_their_wheel_data() {
+    let data = open(&[mini()]).unwrap();
+    // runs.csv's `pro_samples` column (8th) counts each run's wheel rows.
+    let index = std::fs::read_to_string(mini().join("runs.csv")).unwrap();
+    let counts: Vec<usize> = index
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(7).unwrap().parse().unwrap())
+        .collect();
+    for (rec, &n) in data.recordings.iter().zip(&counts) {
+        assert_eq!(rec.wheel.len(), n, "{}", rec.run_id);
+        let (first, last) = (
+            rec.wheel[0].timestamp_ns,
+            rec.wheel.last().unwrap().timestamp_ns,
+        );
+        assert!(first <= rec.samples.last().unwrap().timestamp_ns && last >= first);
+        assert!(rec.wheel.iter().all(|w| w.complete() && w.n_wheels == 2));
+    }
+    // ASPHALT/pro_00.csv row 2: `0.15384615384615385,10.18,2.04,0.236…,0.236…`.
+    let w = data.recordings[0].wheel[1];
+    assert_eq!(w.timestamp_ns, 153_846_154);
+    assert_eq!(w.efforts(), [10.18, 2.04]);
+}
+
+/// A BorealTC folder of one run, its wheel file given as `pro`.
+fn one_run(name: &str, pro: Option<&str>) -> PathBuf {
+    let dir = temp_dir(name);
+    std::fs::create_dir_all(dir.join("A")).unwrap();
+    let imu: String = (0..300)
+        .map(|i| {
+            format!(
+                "{},0,0,0,0.1,0.2,{}\n",
+                i as f64 * 0.01,
+                9.8 + (i as f64).sin()
+            )
+        })
+        .collect();
+    std::fs::write(
+        dir.join("A/imu_00.csv"),
+        format!("time,wx,wy,wz,ax,ay,az\n{imu}"),
+    )
+    .unwrap();
+    let index = match pro {
+        Some(text) => {
+            std::fs::write(dir.join("A/pro_00.csv"), text).unwrap();
+            "run_id,terrain,imu_file,pro_file\nA/00,A,A/imu_00.csv,A/pro_00.csv\n"
+        }
+        None => "run_id,terrain,imu_file\nA/00,A,A/imu_00.csv\n",
+    };
+    std::fs::write(dir.join("runs.csv"), index).unwrap();
+    dir
+}
+
+#[test]
+fn wheel_files_bad_input_is_named() {
+    let head = "time,curL,curR,velL,velR\n";
+    let imu_only = read_borealtc(&one_run("nopro", None)).unwrap();
+    assert!(
+        imu_only.recordings[0].wheel.is_empty(),
+        "no pro_file column: IMU only"
+    );
+    let ok = read_borealtc(&one_run(
+        "pro",
+        Some(&format!("{head}0,1,2,0.1,0.1\n0.5,1,2,0.1,0.1\n")),
+    ))
+    .unwrap();
+    assert_eq!(ok.recordings[0].wheel.len(), 2);
+    for (name, text, want) in [
+        (
+            "nan",
+            format!("{head}0,1,2,0.1,0.1\n0.15,1,nan,0.1,0.1\n"),
+            "pro_00.csv:3: column curR: value \"nan\" is not finite",
+        ),
+        (
+            "back",
+            format!("{head}0,1,2,0.1,0.1\n0.3,1,2,0.1,0.1\n0.15,1,2,0.1,0.1\n"),
+            "pro_00.csv:4: column time: time 0.15 s does not increase",
+        ),
+        (
+            "gap",
+            format!("{head}0,1,2,0.1,0.1\n2.5,1,2,0.1,0.1\n"),
+            "pro_00.csv:3: column time: value \"2.5\" is more than 1 s after",
+        ),
+        (
+            "clock",
+            format!("{head}1700000000,1,2,0.1,0.1\n1700000000.2,1,2,0.1,0.1\n"),
+            "does not overlap the IMU's 0.000 s to 2.990 s",
+        ),
+    ] {
+        let e = read_borealtc(&one_run(name, Some(&text)))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(want), "{name}: {e}");
+    }
+}
+
+#[test]
+fn a_generic_csv_takes_the_wheel_file_beside_it() {
+    let dir = temp_dir("sibling");
+    let imu: String = (0..300)
+        .map(|i| format!("{},0.1,0.2,{}\n", i as f64 * 0.01, 9.8 + (i as f64).sin()))
+        .collect();
+    std::fs::write(dir.join("drive.csv"), format!("t,ax,ay,az\n{imu}")).unwrap();
+    std::fs::write(dir.join("plain.csv"), format!("t,ax,ay,az\n{imu}")).unwrap();
+    std::fs::write(
+        dir.join("drive.wheel.csv"),
+        "t,vel_l,vel_r,effort_l,effort_r\n0.5,0.2,0.3,4,5\n",
+    )
+    .unwrap();
+    let data = open(&[dir.join("drive.csv"), dir.join("plain.csv")]).unwrap();
+    assert_eq!(data.recordings[0].wheel.len(), 1);
+    assert_eq!(data.recordings[0].wheel[0].efforts(), [4.0, 5.0]);
+    assert!(data.recordings[1].wheel.is_empty());
+}

@@ -1,13 +1,17 @@
 //! The BorealTC folder layout: `runs.csv` (columns `run_id`, `terrain`,
-//! `imu_file`, …) indexing `<CLASS>/imu_XX.csv` files of one run each (columns
-//! `time, wx, wy, wz, ax, ay, az`). Every run is one terrain; its `run_id` is the
-//! cross-validation group. Runs are read in parallel.
+//! `imu_file`, optionally `pro_file`, …) indexing `<CLASS>/imu_XX.csv` files
+//! of one run each (columns `time, wx, wy, wz, ax, ay, az`) and their
+//! wheel-service ("proprioception") files `<CLASS>/pro_XX.csv` (`time, curL,
+//! curR, velL, velR`, ≈ 6.5 Hz, the IMU's clock; read by `csv_wheel`). Every
+//! run is one terrain; its `run_id` is the cross-validation group. Runs are
+//! read in parallel.
 
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
 use super::csv_imu::{FaultyRows, csv_error, read_imu_csv_with};
+use super::csv_wheel::{check_same_clock, read_wheel_csv_with};
 use super::error::DataError;
 use super::recording::{Dataset, Labels, Recording};
 use crate::input_file::open_regular;
@@ -22,6 +26,9 @@ pub struct RunEntry {
     pub terrain: String,
     /// The IMU file, relative to the folder.
     pub imu_file: String,
+    /// The wheel-service file, relative to the folder (column `pro_file`;
+    /// `None` if the column is absent or the cell empty).
+    pub pro_file: Option<String>,
 }
 
 /// Whether `dir` looks like a BorealTC folder (it holds a `runs.csv`).
@@ -57,6 +64,7 @@ pub fn read_run_index(dir: &Path) -> Result<Vec<RunEntry>, DataError> {
             })
     };
     let (c_run, c_terrain, c_imu) = (col("run_id")?, col("terrain")?, col("imu_file")?);
+    let c_pro = col("pro_file").ok();
     let mut runs: Vec<RunEntry> = Vec::new();
     for record in reader.records() {
         let record = record.map_err(|e| csv_error(&path, e))?;
@@ -79,6 +87,11 @@ pub fn read_run_index(dir: &Path) -> Result<Vec<RunEntry>, DataError> {
             run_id: get(c_run, "run_id")?,
             terrain: get(c_terrain, "terrain")?,
             imu_file: get(c_imu, "imu_file")?,
+            pro_file: c_pro
+                .and_then(|i| record.get(i))
+                .map(str::trim)
+                .filter(|v| !v.is_empty())
+                .map(str::to_string),
         };
         if runs.iter().any(|r| r.run_id == entry.run_id) {
             return Err(DataError::BadValue {
@@ -115,6 +128,15 @@ pub fn read_borealtc_with(dir: &Path, faulty: FaultyRows) -> Result<Dataset, Dat
         .map(|run| {
             let path: PathBuf = dir.join(&run.imu_file);
             let csv = read_imu_csv_with(&path, faulty)?;
+            let wheel = match &run.pro_file {
+                Some(pro) => {
+                    let pro = dir.join(pro);
+                    let wheel = read_wheel_csv_with(&pro, faulty)?;
+                    check_same_clock(&path, &csv.samples, &pro, &wheel)?;
+                    wheel
+                }
+                None => Vec::new(),
+            };
             let class = class_names
                 .binary_search(&run.terrain)
                 .map_err(|_| DataError::Layout {
@@ -127,6 +149,7 @@ pub fn read_borealtc_with(dir: &Path, faulty: FaultyRows) -> Result<Dataset, Dat
                 samples: csv.samples,
                 has_gyro: csv.has_gyro,
                 labels: Labels::Constant(class as u32),
+                wheel,
             })
         })
         .collect::<Result<Vec<_>, DataError>>()?;

@@ -272,7 +272,7 @@ pub fn read_imu_csv_with(path: &Path, faulty: FaultyRows) -> Result<ImuCsv, Data
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use std::io::Write;
 

@@ -17,6 +17,7 @@
 
 mod borealtc;
 mod csv_imu;
+mod csv_wheel;
 mod error;
 mod recording;
 mod windows;
@@ -27,25 +28,41 @@ use rayon::prelude::*;
 
 pub use borealtc::{RunEntry, is_borealtc_dir, read_borealtc, read_borealtc_with, read_run_index};
 pub use csv_imu::{FaultyRows, ImuCsv, read_imu_csv, read_imu_csv_with};
+pub use csv_wheel::{
+    WHEEL_GAP_LIMIT_S, check_same_clock, read_wheel_csv, read_wheel_csv_with, wheel_sibling,
+};
 pub use error::DataError;
 pub use recording::{Dataset, Labels, Recording};
 pub use windows::{WindowSet, extract_windows};
 
 /// Reads IMU CSV files as one data set, one recording per file; class names are
-/// the sorted distinct label cells over all files. A faulty row is an error.
+/// the sorted distinct label cells over all files. A file `drive.csv` with a
+/// `drive.wheel.csv` beside it ([`wheel_sibling`]) gets that file's wheel
+/// readings. A faulty row is an error.
 pub fn read_csv_files(paths: &[PathBuf]) -> Result<Dataset, DataError> {
     read_csv_files_with(paths, FaultyRows::Refuse)
 }
 
 /// [`read_csv_files`], faulty rows as `faulty` says.
 pub fn read_csv_files_with(paths: &[PathBuf], faulty: FaultyRows) -> Result<Dataset, DataError> {
-    let parsed: Vec<ImuCsv> = paths
+    let parsed: Vec<(ImuCsv, Vec<terrain_dsp::WheelReading>)> = paths
         .par_iter()
-        .map(|p| read_imu_csv_with(p, faulty))
-        .collect::<Result<_, _>>()?;
+        .map(|p| {
+            let imu = read_imu_csv_with(p, faulty)?;
+            let sibling = wheel_sibling(p);
+            let wheel = if sibling.is_file() {
+                let wheel = read_wheel_csv_with(&sibling, faulty)?;
+                check_same_clock(p, &imu.samples, &sibling, &wheel)?;
+                wheel
+            } else {
+                Vec::new()
+            };
+            Ok((imu, wheel))
+        })
+        .collect::<Result<_, DataError>>()?;
     let mut class_names: Vec<String> = parsed
         .iter()
-        .filter_map(|c| c.labels.as_ref())
+        .filter_map(|(c, _)| c.labels.as_ref())
         .flatten()
         .flatten()
         .cloned()
@@ -55,7 +72,7 @@ pub fn read_csv_files_with(paths: &[PathBuf], faulty: FaultyRows) -> Result<Data
     let recordings = parsed
         .into_iter()
         .zip(paths)
-        .map(|(c, path)| {
+        .map(|((c, wheel), path)| {
             let labels = match c.labels {
                 None => Labels::None,
                 Some(cells) => Labels::PerSample(
@@ -75,6 +92,7 @@ pub fn read_csv_files_with(paths: &[PathBuf], faulty: FaultyRows) -> Result<Data
                 samples: c.samples,
                 has_gyro: c.has_gyro,
                 labels,
+                wheel,
             }
         })
         .collect();

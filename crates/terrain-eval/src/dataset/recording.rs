@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use terrain_dsp::ImuReading;
+use terrain_dsp::{ImuReading, WheelReading};
 
 /// Terrain labels of a recording's samples (class indices into
 /// [`Dataset::class_names`]).
@@ -34,6 +34,10 @@ pub struct Recording {
     pub has_gyro: bool,
     /// Per-sample terrain labels.
     pub labels: Labels,
+    /// Wheel-service readings on the samples' clock, in file order (empty
+    /// when the recording has none: a BorealTC run without `pro_file`, a CSV
+    /// file without a `.wheel.csv` beside it). See `csv_wheel`.
+    pub wheel: Vec<WheelReading>,
 }
 
 impl Recording {
@@ -125,6 +129,7 @@ mod tests {
             samples: vec![ImuReading::default(); n],
             has_gyro: true,
             labels,
+            wheel: vec![],
         }
     }
 

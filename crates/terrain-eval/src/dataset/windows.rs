@@ -225,6 +225,7 @@ mod tests {
                 samples,
                 has_gyro: false,
                 labels: Labels::PerSample(labels),
+                wheel: vec![],
             }],
             sources: vec![],
         }
