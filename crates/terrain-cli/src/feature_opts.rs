@@ -5,7 +5,19 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use terrain_dsp::{Channel, Compression, DcBin, DspError, FeatureConfig, FeatureKind};
+use terrain_dsp::{
+    Channel, Compression, DcBin, DspError, FeatureConfig, FeatureKind, WheelFeatureParams,
+};
+
+/// `--wheel`: whether the wheel features are appended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum WheelArg {
+    /// IMU features only (the default).
+    Off,
+    /// Append the eight wheel features (`wheel.cur_l` …); the input must
+    /// carry wheel-service data.
+    On,
+}
 
 /// A `--channels` item: a channel, or `all` (the six raw axes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -107,7 +119,7 @@ impl FeatureDefaults {
 pub struct FeatureOpts {
     /// Feature configuration file (TOML, as `terrain-cluster select --out`
     /// writes it); replaces the other feature flags.
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["channels", "features", "window", "hop", "sample_rate", "compression", "dc"])]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["channels", "features", "window", "hop", "sample_rate", "compression", "dc", "wheel", "wheel_max_age_ms"])]
     pub feature_config: Option<PathBuf>,
     /// Channels, comma-separated: ax, ay, az, gx, gy, gz (or wx, wy, wz), amag,
     /// or `all` (the six axes) [default: az; `terraind train`: all].
@@ -127,6 +139,17 @@ pub struct FeatureOpts {
     /// [default: keep].
     #[arg(long, value_name = "KEEP|DROP", value_parser = parse_dc)]
     pub dc: Option<DcBin>,
+    /// Wheel features: on appends the eight per-window wheel-service
+    /// features (mean |current| left/right, current sd, mean |velocity|
+    /// left/right, turn, speed, current per speed; columns `wheel.*` after
+    /// the IMU columns), which need wheel data (BorealTC `pro_XX.csv`, a
+    /// `.wheel.csv` beside a CSV file) [default: off].
+    #[arg(long, value_enum, value_name = "ON|OFF")]
+    pub wheel: Option<WheelArg>,
+    /// With --wheel on: a window without a wheel reading of its own uses the
+    /// latest earlier one up to this age; older, the estimate is degraded.
+    #[arg(long, value_name = "MS", default_value_t = terrain_dsp::DEFAULT_MAX_AGE_MS)]
+    pub wheel_max_age_ms: f64,
     /// Samples per window.
     #[arg(long, default_value_t = 128)]
     pub window: usize,
@@ -173,10 +196,13 @@ impl FeatureOpts {
             features,
             compression: self.compression.unwrap_or(defaults.compression),
             dc,
+            wheel: (self.wheel == Some(WheelArg::On)).then_some(WheelFeatureParams {
+                max_age_ms: self.wheel_max_age_ms,
+            }),
             ..FeatureConfig::default()
         };
         c.validate().context(
-            "feature options (--channels, --features, --compression, --dc, --window, --hop, --sample-rate)",
+            "feature options (--channels, --features, --compression, --dc, --wheel, --wheel-max-age-ms, --window, --hop, --sample-rate)",
         )?;
         Ok(c)
     }
@@ -260,6 +286,24 @@ mod tests {
             (vec![Channel::Az], Compression::None, DcBin::Keep)
         );
         assert_eq!(with(&["--features", "ld"]).dc, DcBin::Keep);
+    }
+
+    #[test]
+    fn wheel_flag_appends_the_wheel_features() {
+        let c = config(&["--channels", "all", "--wheel", "on"]).unwrap();
+        assert_eq!(c.wheel, Some(WheelFeatureParams::default()));
+        assert_eq!(
+            (c.dim(), c.column_names()[36].as_str()),
+            (44, "wheel.cur_l")
+        );
+        let c = config(&["--wheel", "on", "--wheel-max-age-ms", "250"]).unwrap();
+        assert_eq!(c.wheel, Some(WheelFeatureParams { max_age_ms: 250.0 }));
+        assert_eq!(config(&["--wheel", "off"]).unwrap().wheel, None);
+        assert_eq!(config(&[]).unwrap().wheel, None);
+        let e = config(&["--wheel", "on", "--wheel-max-age-ms=-5"]).unwrap_err();
+        assert!(format!("{e:#}").contains("max_age_ms"), "{e:#}");
+        let e = config(&["--wheel", "yes"]).unwrap_err().to_string();
+        assert!(e.contains("--wheel") && e.contains("yes"), "{e}");
     }
 
     #[test]

@@ -14,7 +14,7 @@ pub mod choices;
 mod feature_opts;
 mod progress;
 
-pub use feature_opts::{ChannelArg, FeatureDefaults, FeatureOpts, channels_of};
+pub use feature_opts::{ChannelArg, FeatureDefaults, FeatureOpts, WheelArg, channels_of};
 pub use progress::Progress;
 
 use std::process::ExitCode;

@@ -345,3 +345,63 @@ fn a_generic_csv_takes_the_wheel_file_beside_it() {
     assert_eq!(data.recordings[0].wheel[0].efforts(), [4.0, 5.0]);
     assert!(data.recordings[1].wheel.is_empty());
 }
+
+#[test]
+fn wheel_features_are_windowed_from_the_runs_wheel_data() {
+    let data = open(&[mini()]).unwrap();
+    let config = FeatureConfig {
+        channels: Channel::SIX_AXES.to_vec(),
+        wheel: Some(terrain_dsp::WheelFeatureParams::default()),
+        ..FeatureConfig::default()
+    };
+    let set = extract_windows(&data, &config).unwrap();
+    let imu = extract_windows(
+        &data,
+        &FeatureConfig {
+            wheel: None,
+            ..config.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!((set.dim(), set.len()), (44, imu.len()));
+    assert_eq!(set.columns[36], "wheel.cur_l");
+    for i in (0..set.len()).step_by(37) {
+        let (row, plain) = (set.row(i), imu.row(i));
+        assert_eq!(&row[..36], plain, "the IMU columns are unchanged");
+        // wheel.speed by hand: mean |velL + velR| of the run's readings in
+        // the window's time span.
+        let rec = &data.recordings[set.run[i] as usize];
+        let span = set.start_ns[i]..=set.end_ns[i];
+        let inside: Vec<f64> = rec
+            .wheel
+            .iter()
+            .filter(|w| span.contains(&w.timestamp_ns))
+            .map(|w| (w.velocity[0] + w.velocity[1]).abs())
+            .collect();
+        assert!(inside.len() >= 7, "≈ 6.5 Hz over 1.27 s: {}", inside.len());
+        let speed = inside.iter().sum::<f64>() / inside.len() as f64;
+        assert!(
+            (row[42] - speed).abs() < 1e-12,
+            "window {i}: {} vs {speed}",
+            row[42]
+        );
+    }
+    // Wheel alone: no IMU column kept.
+    let alone = FeatureConfig {
+        columns: Some(vec![]),
+        ..config.clone()
+    };
+    let w = extract_windows(&data, &alone).unwrap();
+    assert_eq!(w.dim(), 8);
+    assert_eq!(w.row(5), &set.row(5)[36..]);
+    // Data without wheel readings is refused, naming the file and the reason.
+    let mut bare = data.clone();
+    bare.recordings[2].wheel.clear();
+    let e = extract_windows(&bare, &config).unwrap_err();
+    assert!(matches!(e, DataError::NoWheelData { .. }), "{e}");
+    let e = e.to_string();
+    assert!(
+        e.contains("imu_06.csv") && e.contains("no wheel-service data"),
+        "{e}"
+    );
+}

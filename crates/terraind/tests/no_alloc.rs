@@ -263,3 +263,97 @@ fn every_classifier_kind_and_scheme_allocates_nothing_per_sample() {
         failures.join("\n")
     );
 }
+
+/// The wheel path: a model with wheel features (log LB of six axes + the
+/// eight wheel features), every classifier kind; wheel readings (a BorealTC
+/// run's, at its 6.5 Hz) are pushed between the IMU samples through
+/// `Engine::push_wheel`, and the wheel features computed at each window end.
+/// After a warm-up, 200 windows allocate nothing, and none is stale.
+#[test]
+fn a_wheel_model_allocates_nothing_per_sample_or_wheel_reading() {
+    use std::sync::Arc;
+    use terrain_dsp::{
+        Channel, Compression, FeatureConfig, ImuReading, RawSample, WheelFeatureParams,
+        WheelReading,
+    };
+    use terrain_filter::bayes_filter::BayesFilterParams;
+    use terrain_filter::model::ClassifierKind;
+    use terrain_filter::training::LabelledRows;
+    use terrain_filter::{Engine, EngineParams};
+
+    let data = terrain_eval::dataset::open(&[mini()]).unwrap();
+    let config = FeatureConfig {
+        channels: Channel::SIX_AXES.to_vec(),
+        compression: Compression::LOG,
+        wheel: Some(WheelFeatureParams::default()),
+        ..FeatureConfig::default()
+    };
+    let set = terrain_eval::dataset::extract_windows(&data, &config).unwrap();
+    let labels = set.labels().unwrap();
+    let rows = LabelledRows {
+        x: &set.features,
+        d: set.dim(),
+        labels: &labels,
+        groups: &set.run,
+        n_classes: set.class_names.len(),
+    };
+    let all: Vec<usize> = (0..labels.len()).collect();
+    let rec = &data.recordings[0];
+    let samples: &[ImuReading] = &rec.samples;
+    let wheel: &[WheelReading] = &rec.wheel;
+    let sample = |i: usize| {
+        let mut r = samples[i % samples.len()];
+        r.timestamp_ns = i as u64 * 10_000_000;
+        RawSample::from(r)
+    };
+    // The run's readings, looped on the same clock, 1/6.5 s apart.
+    let reading = |j: usize| {
+        let mut w = wheel[j % wheel.len()];
+        w.timestamp_ns = j as u64 * 153_846_154;
+        w
+    };
+    let mut failures = vec![];
+    for kind in ClassifierKind::ALL {
+        let (z, model) = rows.fit(&all, &kind.default_params(), 0).unwrap();
+        let filter = BayesFilterParams::new(set.class_names.len());
+        let mut engine = Engine::new(
+            config.clone(),
+            z,
+            Arc::new(model),
+            filter,
+            EngineParams::default(),
+        )
+        .unwrap();
+        let mut next = 0usize;
+        let mut step = |engine: &mut Engine, i: usize| {
+            let s = sample(i);
+            while reading(next).timestamp_ns <= s.reading.timestamp_ns {
+                engine.push_wheel(&reading(next)).unwrap();
+                next += 1;
+            }
+            engine.push(&s).unwrap().estimate().is_some()
+        };
+        for i in 0..5_000 {
+            step(&mut engine, i);
+        }
+        let mut estimates = 0u32;
+        let allocations = allocations_in(|| {
+            for i in 5_000..25_000 {
+                if step(&mut engine, i) {
+                    estimates += 1;
+                }
+            }
+        });
+        assert_eq!(estimates, 200, "{kind}");
+        assert_eq!(engine.counters().wheel_stale, 0, "{kind}");
+        assert!(engine.wheel_counters().accepted > 1600, "{kind}");
+        if allocations != 0 {
+            failures.push(format!("{kind}: {allocations} allocations"));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "allocations in 20000 samples + 1300 wheel readings / 200 windows (NO_ALLOC_TRACE=1 prints the first):\n{}",
+        failures.join("\n")
+    );
+}

@@ -124,6 +124,16 @@ pub enum DataError {
         /// The column it needs.
         column: &'static str,
     },
+    /// The feature configuration has wheel features, and a recording has no
+    /// wheel-service data to compute them from.
+    #[error(
+        "{}: the features include wheel features (wheel.cur_l …), but this recording has no wheel-service data (a BorealTC run needs its runs.csv pro_file, a CSV file a .wheel.csv beside it); use IMU-only features or give the wheel data",
+        path.display()
+    )]
+    NoWheelData {
+        /// The recording's file.
+        path: PathBuf,
+    },
     /// A data set folder or list is inconsistent.
     #[error("{}: {reason}", path.display())]
     Layout {

@@ -9,6 +9,13 @@
 //! them, as `terraind --replay` reads a CSV file), so a file gives the
 //! windows a replay of it gives: duplicate, backward and non-finite samples
 //! are rejected and counted ([`WindowSet::checks`]), gaps restart the window.
+//!
+//! Wheel features (`FeatureConfig::wheel`) come from the same stream: each
+//! recording's wheel readings ([`Recording::wheel`]) are pushed into it in
+//! time order, every reading at or before an IMU sample's time before that
+//! sample, as a replay interleaves them, so the wheel ring and the wheel
+//! features of every window are the engine's. A recording without wheel data
+//! is refused ([`DataError::NoWheelData`]) when the features need it.
 //! Recordings are framed in parallel; the rows are then laid out run-major in
 //! time order, so that two windows are consecutive in time iff they have the
 //! same run and adjacent row indices (what path generation and the MRF rely
@@ -130,7 +137,13 @@ fn frame_recording(
             }
         }
     }
+    if config.needs_wheel() && rec.wheel.is_empty() {
+        return Err(DataError::NoWheelData {
+            path: rec.path.clone(),
+        });
+    }
     let mut stream = CheckedFeatureStream::new(config.clone(), &CheckOptions::default())?;
+    let mut wheel = rec.wheel.iter().peekable();
     let expect = (rec.samples.len() / config.hop.max(1)) + 1;
     let mut out = RunWindows {
         features: Vec::with_capacity(expect * config.dim()),
@@ -150,6 +163,10 @@ fn frame_recording(
             accel_valid: true,
             gyro_valid: rec.has_gyro,
         };
+        // A faulty reading is refused and counted by the ring, as live.
+        while let Some(w) = wheel.next_if(|w| w.timestamp_ns <= s.timestamp_ns) {
+            let _ = stream.push_wheel(w);
+        }
         let pushed = stream.push(&raw)?;
         if pushed.verdict == Verdict::Accept {
             accepted.push(i);
