@@ -5,7 +5,10 @@
 //! window and model size (the dissertation's Tables 5.4–5.7), beside a plain
 //! scikit-learn line computed on the same folds and feature matrices
 //! (`--sklearn`, [`crate::sklearn`]), and the confusion matrix of the best
-//! configuration.
+//! configuration. Configurations with `/wheel` append the eight wheel-service
+//! features (terrain-dsp's `wheel_features`) to the IMU ones, `wheel` alone
+//! uses only them; a table then shows what they do on runs of different
+//! speeds (held-out runs by tercile of runs.csv's `mean_abs_linear_speed`).
 
 use std::fmt::{self, Write as _};
 use std::path::PathBuf;
@@ -16,7 +19,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use terrain_cli::Progress;
 use terrain_cli::choices::{ClassifierItem, classifiers_of};
-use terrain_dsp::{Channel, Compression, DcBin, FeatureConfig, FeatureKind};
+use terrain_dsp::{Channel, Compression, DcBin, FeatureConfig, FeatureKind, WheelFeatureParams};
 use terrain_eval::dataset::{Dataset, WindowSet, extract_windows, open};
 use terrain_eval::metrics::{ConfusionMatrix, average_tpr, per_class_tpr};
 use terrain_filter::PosteriorClassifier;
@@ -30,7 +33,8 @@ use crate::sklearn::{Exported, SklearnLine, SklearnOutcome, export, run_script};
 /// The configurations of the report, cheap first (the LB families take
 /// seconds per fold, the DAS of six axes minutes for the SVM and the MLP).
 pub const DEFAULT_CONFIGS: &str = "lb/az,lb/six,loglb/az,loglb/six,lb/az/nodc,lb/six/nodc,\
-loglb/az/nodc,loglb/six/nodc,logdas/az,logdas/six";
+loglb/az/nodc,loglb/six/nodc,logdas/az,logdas/six,wheel,loglb/az/wheel,loglb/six/wheel,\
+logdas/six/wheel";
 
 /// Arguments of `terrain-lab classifiers`.
 #[derive(Debug, Args)]
@@ -42,9 +46,11 @@ pub struct ClassifiersArgs {
     #[arg(long, value_enum, value_delimiter = ',', default_value = "svm")]
     pub classifier: Vec<ClassifierItem>,
     /// Feature configurations, comma-separated, in table order: each is
-    /// `[log]KIND/CHANNELS[/nodc]` with KIND das, lb, le:M or ld, CHANNELS
-    /// az or six (the six axes), `log` for log compression with the default
-    /// floor (ln(v + 0.001)) and `/nodc` for the DC bin dropped.
+    /// `[log]KIND/CHANNELS[/nodc][/wheel]` with KIND das, lb, le:M or ld,
+    /// CHANNELS az or six (the six axes), `log` for log compression with the
+    /// default floor (ln(v + 0.001)), `/nodc` for the DC bin dropped and
+    /// `/wheel` for the eight wheel features appended; or `wheel` alone (the
+    /// wheel features only).
     #[arg(long, value_delimiter = ',', default_value = DEFAULT_CONFIGS)]
     pub configs: Vec<ConfigSpec>,
     /// Add the plain scikit-learn line of `scripts/sklearn_classifiers.py`,
@@ -94,6 +100,10 @@ pub struct ConfigSpec {
     pub six: bool,
     /// The DC bin dropped.
     pub no_dc: bool,
+    /// The wheel features appended.
+    pub wheel: bool,
+    /// The wheel features only (no IMU column; `wheel` is set too).
+    pub wheel_only: bool,
 }
 
 impl FromStr for ConfigSpec {
@@ -105,7 +115,17 @@ impl FromStr for ConfigSpec {
                 "configuration `{s}`: {why}; expected [log]KIND/CHANNELS[/nodc], e.g. loglb/six/nodc"
             )
         };
-        let mut parts = s.split('/');
+        if s == "wheel" {
+            return Ok(ConfigSpec {
+                kind: FeatureKind::Lb,
+                log: false,
+                six: false,
+                no_dc: false,
+                wheel: true,
+                wheel_only: true,
+            });
+        }
+        let mut parts = s.split('/').peekable();
         let kind_s = parts.next().unwrap_or_default();
         let (log, kind_s) = match kind_s.strip_prefix("log") {
             Some(rest) => (true, rest),
@@ -118,19 +138,20 @@ impl FromStr for ConfigSpec {
             Some(other) => return Err(bad(&format!("channels `{other}` (az or six)"))),
             None => return Err(bad("no channels")),
         };
-        let no_dc = match parts.next() {
-            None => false,
-            Some("nodc") => true,
-            Some(other) => return Err(bad(&format!("`{other}` (only nodc may follow)"))),
-        };
-        if parts.next().is_some() {
-            return Err(bad("too many parts"));
+        let no_dc = parts.next_if_eq(&"nodc").is_some();
+        let wheel = parts.next_if_eq(&"wheel").is_some();
+        if let Some(other) = parts.next() {
+            return Err(bad(&format!(
+                "`{other}` (only nodc, then wheel, may follow the channels)"
+            )));
         }
         let spec = ConfigSpec {
             kind,
             log,
             six,
             no_dc,
+            wheel,
+            wheel_only: false,
         };
         spec.config().validate().map_err(|e| bad(&e.to_string()))?;
         Ok(spec)
@@ -138,8 +159,12 @@ impl FromStr for ConfigSpec {
 }
 
 impl fmt::Display for ConfigSpec {
-    /// The table heading: `LB six`, `logLB six noDC`.
+    /// The table heading: `LB six`, `logLB six noDC`, `logLB six + wheel`,
+    /// `wheel`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.wheel_only {
+            return f.write_str("wheel");
+        }
         let kind = match self.kind {
             FeatureKind::Das => "DAS".to_string(),
             FeatureKind::Lb => "LB".to_string(),
@@ -152,7 +177,11 @@ impl fmt::Display for ConfigSpec {
             if self.log { "log" } else { "" },
             if self.six { "six" } else { "az" },
             if self.no_dc { " noDC" } else { "" }
-        )
+        )?;
+        if self.wheel {
+            f.write_str(" + wheel")?;
+        }
+        Ok(())
     }
 }
 
@@ -172,8 +201,21 @@ impl ConfigSpec {
                 Compression::None
             },
             dc: if self.no_dc { DcBin::Drop } else { DcBin::Keep },
+            // Wheel alone keeps no IMU column (the stack is still framed,
+            // so the windows are those of every other configuration).
+            columns: self.wheel_only.then(Vec::new),
+            wheel: self.wheel.then(WheelFeatureParams::default),
             ..FeatureConfig::default()
         }
+    }
+
+    /// The same configuration without the wheel features, for the
+    /// comparisons (`None` for wheel alone).
+    fn imu_part(&self) -> Option<ConfigSpec> {
+        (!self.wheel_only).then(|| ConfigSpec {
+            wheel: false,
+            ..self.clone()
+        })
     }
 }
 
@@ -284,6 +326,13 @@ pub fn run(a: &ClassifiersArgs) -> Result<()> {
         bail!("--configs: name at least one configuration");
     }
     let data = open(std::slice::from_ref(&a.input))?;
+    let needs_wheel = a.configs.iter().any(|c| c.wheel);
+    if needs_wheel && let Some(r) = data.recordings.iter().find(|r| r.wheel.is_empty()) {
+        bail!(
+            "--configs names wheel configurations, but run {} has no wheel data (runs.csv pro_file)",
+            r.run_id
+        );
+    }
     let md = experiment(&data, &kinds, a)?;
     write_report(
         &a.report,
@@ -299,6 +348,8 @@ struct Group {
     spec: ConfigSpec,
     cells: Vec<Cell>,
     sklearn: Option<SklearnOutcome>,
+    /// Run index of every window (into the data set's recordings).
+    runs: Vec<u32>,
 }
 
 impl Group {
@@ -353,6 +404,7 @@ fn experiment(data: &Dataset, kinds: &[ClassifierKind], a: &ClassifiersArgs) -> 
             spec: spec.clone(),
             cells,
             sklearn,
+            runs: p.set.run.clone(),
         });
         // A long report is written after each configuration, marked
         // incomplete until the last, so that an interrupted run leaves the
@@ -385,7 +437,8 @@ fn render(data: &Dataset, groups: &[Group], a: &ClassifiersArgs, windows: usize)
         "Leave-runs-out: {}-fold grouped cross-validation with whole runs as groups \
          (seed {}); the z-score normaliser is fitted on each fold's training runs. \
          Single-observation average per-class TPR (eq. 2.1) of the pooled out-of-fold \
-         predictions over {windows} windows of {} runs, IMU only. Every classifier runs \
+         predictions over {windows} windows of {} runs (IMU only unless the configuration \
+         says `wheel`). Every classifier runs \
          with its documented default hyper-parameters (listed at the end; `terraind train` \
          searches a grid). Posterior time is one window at a time through the same call \
          the engine makes, on this 2-core machine shared with other jobs (1-minute load \
@@ -399,7 +452,12 @@ fn render(data: &Dataset, groups: &[Group], a: &ClassifiersArgs, windows: usize)
         md,
         "Feature configurations: `LB`/`DAS` raw amplitudes; `log` = ln(v + 0.001) of every \
          value (`--compression log`); `noDC` = the DC bin (DAS/LB bin 0, the window mean: \
-         gravity on the axis) dropped (`--dc drop`); `az` alone or the six axes.\n"
+         gravity on the axis) dropped (`--dc drop`); `az` alone or the six axes; `+ wheel` \
+         = the eight wheel-service features of `pro_XX.csv` appended (`--wheel on`: mean \
+         |current| left and right, current sd, mean |velocity| left and right, mean |vL − vR|, \
+         mean |vL + vR|, mean current per speed, over the readings inside each window; \
+         terrain-dsp `wheel_features`), `wheel` = those eight alone. Configurations without \
+         `wheel` are IMU only.\n"
     );
     sklearn_note(&mut md, groups, a);
 
@@ -492,6 +550,7 @@ fn render(data: &Dataset, groups: &[Group], a: &ClassifiersArgs, windows: usize)
         let _ = writeln!(md);
     }
 
+    speed_tables(&mut md, data, groups, &a.input);
     losers(&mut md, groups);
     best_confusion(&mut md, groups, names);
 
@@ -568,7 +627,14 @@ fn effects(md: &mut String, groups: &[Group]) {
     for (i, a) in groups.iter().enumerate() {
         for (j, b) in groups.iter().enumerate() {
             let (x, y) = (&a.spec, &b.spec);
-            let same = x.kind == y.kind && x.six == y.six;
+            if !x.wheel && y.wheel && x.imu_part().is_some() && y.imu_part().as_ref() == Some(x) {
+                pairs.push((format!("wheel − IMU, {}", x), i, j));
+            }
+            let same = x.kind == y.kind
+                && x.six == y.six
+                && x.wheel == y.wheel
+                && !x.wheel_only
+                && !y.wheel_only;
             if same && x.no_dc == y.no_dc && !x.log && y.log {
                 pairs.push((format!("log − raw, {}", x), i, j));
             }
@@ -582,7 +648,7 @@ fn effects(md: &mut String, groups: &[Group]) {
     }
     let _ = writeln!(
         md,
-        "## Effect of log compression and of dropping the DC bin\n\nTPR of the second \
+        "## Effect of log compression, of dropping the DC bin and of the wheel features\n\nTPR of the second \
          configuration minus the first, per method (positive: the option helps on runs \
          held out).\n\n| method | {} |\n|---|{}",
         pairs
@@ -623,6 +689,119 @@ fn effects(md: &mut String, groups: &[Group]) {
         );
     }
     let _ = writeln!(md);
+}
+
+/// Each held-out run's mean |linear speed| (runs.csv column
+/// `mean_abs_linear_speed`), by run id; `None` if the column is absent.
+fn run_speeds(input: &std::path::Path) -> Option<std::collections::HashMap<String, f64>> {
+    let text = std::fs::read_to_string(input.join("runs.csv")).ok()?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next()?.split(',').map(str::trim).collect();
+    let id = header.iter().position(|h| *h == "run_id")?;
+    let speed = header.iter().position(|h| *h == "mean_abs_linear_speed")?;
+    lines
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            Some((
+                c.get(id)?.trim().to_string(),
+                c.get(speed)?.trim().parse().ok()?,
+            ))
+        })
+        .collect()
+}
+
+/// What the wheel features do on runs of different speeds: the runs split
+/// into terciles by their mean |linear speed|, and each classifier's TPR
+/// over the held-out windows of each tercile, IMU only beside IMU + wheel.
+fn speed_tables(md: &mut String, data: &Dataset, groups: &[Group], input: &std::path::Path) {
+    let pairs: Vec<(&Group, &Group)> = groups
+        .iter()
+        .filter(|g| g.spec.wheel && !g.spec.wheel_only)
+        .filter_map(|g| {
+            let imu = g.spec.imu_part()?;
+            groups.iter().find(|h| h.spec == imu).map(|h| (h, g))
+        })
+        .collect();
+    if pairs.is_empty() {
+        return;
+    }
+    let Some(speeds) = run_speeds(input) else {
+        let _ = writeln!(
+            md,
+            "## By speed\n\nNo table: runs.csv has no `mean_abs_linear_speed` column.\n"
+        );
+        return;
+    };
+    let speed_of: Vec<f64> = data
+        .recordings
+        .iter()
+        .map(|r| speeds.get(&r.run_id).copied().unwrap_or(f64::NAN))
+        .collect();
+    let mut order: Vec<usize> = (0..speed_of.len()).collect();
+    order.sort_by(|&a, &b| speed_of[a].total_cmp(&speed_of[b]));
+    let n = order.len();
+    let mut tercile = vec![0usize; n];
+    for (rank, &r) in order.iter().enumerate() {
+        tercile[r] = (rank * 3 / n.max(1)).min(2);
+    }
+    let range = |t: usize| {
+        let v: Vec<f64> = (0..n)
+            .filter(|&r| tercile[r] == t)
+            .map(|r| speed_of[r])
+            .collect();
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        format!("{lo:.2}–{hi:.2} m/s, {} runs", v.len())
+    };
+    let names = ["slow", "middle", "fast"];
+    let _ = writeln!(
+        md,
+        "## By speed: what the wheel features do\n\nThe {n} runs split into terciles by their mean \
+         |linear speed| (runs.csv `mean_abs_linear_speed`): slow {}, middle {}, fast {}. Each \
+         cell is the average per-class TPR over the held-out windows of that tercile's runs \
+         (the same out-of-fold predictions as above), IMU only → IMU + wheel.\n",
+        range(0),
+        range(1),
+        range(2)
+    );
+    // The TPR of one cell over the windows of tercile `t`'s runs.
+    let tpr_in = |g: &Group, c: &Cell, t: usize| -> Option<f64> {
+        let (truth, pred): (Vec<u32>, Vec<u32>) = g
+            .runs
+            .iter()
+            .zip(c.truth_pred.0.iter().zip(&c.truth_pred.1))
+            .filter(|(r, _)| tercile.get(**r as usize) == Some(&t))
+            .map(|(_, (a, b))| (*a, *b))
+            .unzip();
+        average_tpr(&truth, &pred).ok()
+    };
+    for (imu, wheel) in pairs {
+        let _ = writeln!(
+            md,
+            "### {} → {}\n\n| classifier | {} | all |\n|---|---|---|---|---|",
+            imu.spec,
+            wheel.spec,
+            names.join(" | ")
+        );
+        for (a, b) in imu.cells.iter().zip(&wheel.cells) {
+            let cells: Vec<String> = (0..3)
+                .map(|t| match (tpr_in(imu, a, t), tpr_in(wheel, b, t)) {
+                    (Some(x), Some(y)) => format!("{x:.3} → {y:.3} ({:+.3})", y - x),
+                    _ => "–".to_string(),
+                })
+                .collect();
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.3} → {:.3} ({:+.3}) |",
+                a.kind,
+                cells.join(" | "),
+                a.tpr,
+                b.tpr,
+                b.tpr - a.tpr
+            );
+        }
+        let _ = writeln!(md);
+    }
 }
 
 /// Every classifier below the scikit-learn SVC line of its configuration.
@@ -723,10 +902,33 @@ mod tests {
             "mfcc/az",
             "ld/az/nodc",
             "lb/az/nodc/x",
+            "lb/az/wheel/nodc",
+            "wheel/az",
         ] {
             let e = bad.parse::<ConfigSpec>().unwrap_err();
             assert!(e.contains(bad), "{e}");
         }
+        let w: ConfigSpec = "loglb/six/wheel".parse().unwrap();
+        assert_eq!(w.to_string(), "logLB six + wheel");
+        let c = w.config();
+        assert_eq!(
+            (c.dim(), c.column_names()[36].as_str()),
+            (44, "wheel.cur_l")
+        );
+        assert_eq!(w.imu_part().unwrap(), "loglb/six".parse().unwrap());
+        let alone: ConfigSpec = "wheel".parse().unwrap();
+        assert_eq!(
+            (alone.to_string().as_str(), alone.config().dim()),
+            ("wheel", 8)
+        );
+        assert!(alone.imu_part().is_none());
+        assert_eq!(
+            "lb/az/nodc/wheel"
+                .parse::<ConfigSpec>()
+                .unwrap()
+                .to_string(),
+            "LB az noDC + wheel"
+        );
         for spec in DEFAULT_CONFIGS.split(',') {
             assert!(spec.parse::<ConfigSpec>().is_ok(), "{spec}");
         }

@@ -78,6 +78,17 @@ fn classifiers_writes_every_table_and_the_confusion_matrix() {
     );
     assert!(md.contains("### logDAS six\n"), "{md}");
     assert!(md.contains("made without `--sklearn`"), "{md}");
+    // The wheel configurations, their effect and the speed table.
+    assert!(
+        md.contains("| wheel | logLB az + wheel | logLB six + wheel | logDAS six + wheel |"),
+        "{md}"
+    );
+    assert!(md.contains("wheel − IMU, logLB six"), "{md}");
+    assert!(
+        md.contains("## By speed: what the wheel features do"),
+        "{md}"
+    );
+    assert!(md.contains("### logLB six → logLB six + wheel\n"), "{md}");
 }
 
 /// The scikit-learn line: the lab exports each configuration's windows and
