@@ -102,14 +102,17 @@ proptest! {
 
     /// A BorealTC folder whose `runs.csv` or one run file is mutated.
     #[test]
-    fn mutated_borealtc_layout_never_panics(seed in any::<u64>(), target in 0usize..2) {
+    fn mutated_borealtc_layout_never_panics(seed in any::<u64>(), target in 0usize..3) {
         let (index, imu_a) = layout_seeds();
-        let (index, imu_a) = if target == 0 {
-            (terrain_fuzz::mutate_text(&index, seed, MAX_LEN), imu_a.into_bytes())
+        let pro = head(&mini().join("ASPHALT/pro_00.csv"), 40);
+        let mutate = |t: &str, i| if target == i {
+            terrain_fuzz::mutate_text(t, seed, MAX_LEN)
         } else {
-            (index.into_bytes(), terrain_fuzz::mutate_text(&imu_a, seed, MAX_LEN))
+            t.as_bytes().to_vec()
         };
-        let dir = write_layout("borealtc", &index, &imu_a);
+        let dir = write_layout("borealtc", &mutate(&index, 0), &mutate(&imu_a, 1));
+        // The wheel file of the first run: mutated too (target 2).
+        std::fs::write(dir.join("ASPHALT/pro_00.csv"), mutate(&pro, 2)).unwrap();
         if let Ok(data) = read_borealtc_with(&dir, FaultyRows::Keep) {
             let _ = extract_windows(&data, &six_axes());
         }
@@ -168,6 +171,17 @@ fn seeds_read() {
     let dir = write_layout("borealtc-seed", index.as_bytes(), imu_a.as_bytes());
     let data = read_borealtc_with(&dir, FaultyRows::Refuse).unwrap();
     assert_eq!(data.recordings.len(), 2);
+    assert!(
+        data.recordings.iter().all(|r| r.wheel.is_empty()),
+        "no pro file in the folder: IMU only"
+    );
+    std::fs::write(
+        dir.join("ASPHALT/pro_00.csv"),
+        head(&mini().join("ASPHALT/pro_00.csv"), 40),
+    )
+    .unwrap();
+    let data = read_borealtc_with(&dir, FaultyRows::Refuse).unwrap();
+    assert_eq!(data.recordings[0].wheel.len(), 39);
     assert!(extract_windows(&data, &six_axes()).unwrap().len() >= 4);
 }
 

@@ -2,7 +2,8 @@
 //! `imu_file`, optionally `pro_file`, …) indexing `<CLASS>/imu_XX.csv` files
 //! of one run each (columns `time, wx, wy, wz, ax, ay, az`) and their
 //! wheel-service ("proprioception") files `<CLASS>/pro_XX.csv` (`time, curL,
-//! curR, velL, velR`, ≈ 6.5 Hz, the IMU's clock; read by `csv_wheel`). Every
+//! curR, velL, velR`, ≈ 6.5 Hz, the IMU's clock; read by `csv_wheel`; a
+//! run whose `pro_file` is absent from the folder reads as IMU only). Every
 //! run is one terrain; its `run_id` is the cross-validation group. Runs are
 //! read in parallel.
 
@@ -128,14 +129,17 @@ pub fn read_borealtc_with(dir: &Path, faulty: FaultyRows) -> Result<Dataset, Dat
         .map(|run| {
             let path: PathBuf = dir.join(&run.imu_file);
             let csv = read_imu_csv_with(&path, faulty)?;
+            // A run whose wheel file is absent (an IMU-only copy of the
+            // set) reads as IMU only, as before wheel data was read; a model
+            // with wheel features then refuses it (`DataError::NoWheelData`).
             let wheel = match &run.pro_file {
-                Some(pro) => {
+                Some(pro) if dir.join(pro).exists() => {
                     let pro = dir.join(pro);
                     let wheel = read_wheel_csv_with(&pro, faulty)?;
                     check_same_clock(&path, &csv.samples, &pro, &wheel)?;
                     wheel
                 }
-                None => Vec::new(),
+                _ => Vec::new(),
             };
             let class = class_names
                 .binary_search(&run.terrain)
