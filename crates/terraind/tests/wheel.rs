@@ -163,6 +163,12 @@ fn train_and_features_take_the_wheel_option() {
     assert_eq!(again, model, "the model file round-trips");
     let engine = model.engine(EngineParams::default()).unwrap();
     assert!(engine.needs_wheel());
+    // The wheel files it read are among the hashed inputs.
+    let hashed = json["provenance"]["inputs"].to_string();
+    assert!(
+        hashed.contains("pro_00.csv") && hashed.contains("imu_00.csv"),
+        "{hashed:.300}"
+    );
 
     let feat = dir.join("features.csv");
     let o = terraind()

@@ -9,7 +9,9 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use anyhow::{Context, Result, bail};
 use terrain_cli::FeatureDefaults;
 use terrain_dsp::{Channel, Compression, DcBin, FeatureConfig, FeatureKind};
-use terrain_eval::dataset::{Dataset, FaultyRows, extract_windows, open_with};
+use terrain_eval::dataset::{
+    Dataset, FaultyRows, extract_windows, open_with, read_run_index, wheel_sibling,
+};
 use terrain_eval::output_file::{OutputFile, Overwrite, check_output};
 use terrain_filter::model::{
     ClassifierKind, CvSummary, InputFile, MODEL_FORMAT, MODEL_VERSION, Model, Provenance,
@@ -78,8 +80,10 @@ impl TrainJob {
     }
 }
 
-/// Input files with their hashes: a BorealTC folder's index and every run file.
-fn input_files(inputs: &[PathBuf], data: &Dataset) -> Result<Vec<InputFile>> {
+/// Input files with their hashes: a BorealTC folder's index and every run
+/// file, and for a model with wheel features the wheel files it read
+/// (`pro_file` of each run, `X.wheel.csv` beside a CSV input).
+fn input_files(inputs: &[PathBuf], data: &Dataset, wheel: bool) -> Result<Vec<InputFile>> {
     let mut files: Vec<PathBuf> = vec![];
     for p in inputs {
         if p.is_dir() {
@@ -87,6 +91,21 @@ fn input_files(inputs: &[PathBuf], data: &Dataset) -> Result<Vec<InputFile>> {
         }
     }
     files.extend(data.recordings.iter().map(|r| r.path.clone()));
+    if wheel {
+        for p in inputs {
+            if p.is_dir() {
+                for run in read_run_index(p)? {
+                    let pro = run.pro_file.map(|f| p.join(f));
+                    files.extend(pro.filter(|f| f.is_file()));
+                }
+            } else {
+                let sibling = wheel_sibling(p);
+                if sibling.is_file() {
+                    files.push(sibling);
+                }
+            }
+        }
+    }
     files
         .iter()
         .map(|p| InputFile::hash(p).map_err(Into::into))
@@ -134,7 +153,7 @@ pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
             .duration_since(UNIX_EPOCH)
             .map_or(0, |d| d.as_secs()),
         command: std::env::args().collect::<Vec<_>>().join(" "),
-        inputs: input_files(&job.inputs, &data)?,
+        inputs: input_files(&job.inputs, &data, job.config.needs_wheel())?,
         windows: outcome.rows.len(),
         cv: Some(CvSummary {
             folds: job.options.folds,
