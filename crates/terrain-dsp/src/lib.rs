@@ -12,7 +12,9 @@
 //! rejects and counts duplicate, backward and non-finite samples;
 //! [`CheckedFeatureStream`] (checks + framer + features) is the front end that
 //! the engine and the batch windowing of data sets share, so that both cut
-//! the same windows. [`ZScore`] and [`Pca`] are fitted on batches and applied
+//! the same windows. Wheel-service readings ([`WheelReading`]) go into the
+//! same stream's [`WheelTrack`]; with [`FeatureConfig::wheel`] set, the
+//! [`wheel_features`] of each window's readings follow its IMU columns. [`ZScore`] and [`Pca`] are fitted on batches and applied
 //! per row.
 //!
 //! Units: time in ns, accelerations in m/s² (gravity included, z up), angular

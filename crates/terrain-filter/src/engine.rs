@@ -22,6 +22,12 @@
 //! [`EngineParams::filter_reset_after_ns`] or a new time base also resets the
 //! Bayes filter, because the terrain may have changed while no data came; a
 //! short gap keeps the filter's memory.
+//!
+//! Wheel-service readings ([`Engine::push_wheel`], any time between samples)
+//! go to the front end's wheel ring; a model with wheel features
+//! ([`Engine::needs_wheel`]) gets them appended to each window's IMU
+//! features at its end (terrain-dsp `wheel_features`), and a window without
+//! a recent reading is still estimated but marked degraded and counted.
 
 use std::sync::Arc;
 
@@ -104,7 +110,9 @@ pub struct Estimate {
     /// Whether the MSPRT accepted a change at this window.
     pub msprt_switched: bool,
     /// Whether the input was discontinuous or faulty since the previous
-    /// estimate (a gap, a new time base, a rejected sample, rate drift).
+    /// estimate (a gap, a new time base, a rejected sample, rate drift), or,
+    /// for a model with wheel features, no wheel reading within the maximum
+    /// age of this window (`EngineCounters::wheel_stale`).
     pub degraded: bool,
 }
 
