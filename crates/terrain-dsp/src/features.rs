@@ -118,7 +118,7 @@ pub struct FeatureConfig {
     /// dropped (see [`DcBin`]). The LD has no DC bin and takes only `keep`.
     #[serde(default, skip_serializing_if = "DcBin::is_keep")]
     pub dc: DcBin,
-    /// The wheel feature family ([`crate::wheel_features`]): `None` (the
+    /// The wheel feature family ([`crate::wheel_features`](mod@crate::wheel_features)): `None` (the
     /// default, and every file written before it existed) computes none;
     /// `Some` appends the [`WHEEL_FEATURE_NAMES`] columns after the IMU
     /// columns, and the model then needs wheel-service data. With it,
@@ -525,7 +525,7 @@ impl FeatureExtractor {
 /// with [`FeatureStream::push_wheel`], in time order of arrival); when a
 /// window completes, its features are in [`FeatureStream::features`]: the
 /// IMU columns, then the wheel columns of the readings in its time span
-/// ([`crate::wheel_features`]).
+/// ([`crate::wheel_features`](mod@crate::wheel_features)).
 #[derive(Debug, Clone)]
 pub struct FeatureStream {
     framer: Framer,

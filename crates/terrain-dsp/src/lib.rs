@@ -14,7 +14,7 @@
 //! the engine and the batch windowing of data sets share, so that both cut
 //! the same windows. Wheel-service readings ([`WheelReading`]) go into the
 //! same stream's [`WheelTrack`]; with [`FeatureConfig::wheel`] set, the
-//! [`wheel_features`] of each window's readings follow its IMU columns. [`ZScore`] and [`Pca`] are fitted on batches and applied
+//! [`wheel_features`](mod@wheel_features) of each window's readings follow its IMU columns. [`ZScore`] and [`Pca`] are fitted on batches and applied
 //! per row.
 //!
 //! Units: time in ns, accelerations in m/s² (gravity included, z up), angular
