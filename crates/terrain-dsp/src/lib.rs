@@ -12,7 +12,9 @@
 //! rejects and counts duplicate, backward and non-finite samples;
 //! [`CheckedFeatureStream`] (checks + framer + features) is the front end that
 //! the engine and the batch windowing of data sets share, so that both cut
-//! the same windows. [`ZScore`] and [`Pca`] are fitted on batches and applied
+//! the same windows. Wheel-service readings ([`WheelReading`]) go into the
+//! same stream's [`WheelTrack`]; with [`FeatureConfig::wheel`] set, the
+//! [`wheel_features`](mod@wheel_features) of each window's readings follow its IMU columns. [`ZScore`] and [`Pca`] are fitted on batches and applied
 //! per row.
 //!
 //! Units: time in ns, accelerations in m/s² (gravity included, z up), angular
@@ -59,6 +61,7 @@ mod low_energy;
 pub mod oracle;
 mod pca;
 mod sample_checks;
+pub mod wheel_features;
 mod wheel_track;
 mod zscore;
 
@@ -80,6 +83,10 @@ pub use sample_checks::{
     Verdict,
 };
 pub use terrain_math::CheckError;
+pub use wheel_features::{
+    DEFAULT_MAX_AGE_MS, WHEEL_FEATURE_LEN, WHEEL_FEATURE_NAMES, WheelFeatureParams, WheelWindow,
+    wheel_features,
+};
 pub use wheel_track::{
     MAX_WHEELS, WHEEL_EFFORT_VALID, WHEEL_VELOCITY_VALID, WheelCounters, WheelFault, WheelReading,
     WheelTrack,
