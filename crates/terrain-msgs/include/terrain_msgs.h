@@ -7,7 +7,8 @@
  * type name (.v2), never a silent change.
  *
  * Units: timestamps uint64 ns, accelerations m/s^2 (specific force, gravity
- * included, body frame, z up), angular rates rad/s.
+ * included, body frame, z up), angular rates rad/s, wheel velocities m/s,
+ * wheel efforts A (motor current) or N m (torque).
  *
  * With the iceoryx2 C or C++ binding, set the payload type name to the
  * TERRAIN_*_TYPE_NAME string, size sizeof(...) and alignment 8, and the user
@@ -29,6 +30,8 @@ extern "C" {
 #define TERRAIN_ESTIMATE_EVENT_SERVICE "terrain/estimate/event"
 #define TERRAIN_STATUS_SERVICE "terrain/status"
 #define TERRAIN_STATUS_EVENT_SERVICE "terrain/status/event"
+#define TERRAIN_WHEEL_SERVICE "terrain/wheel"
+#define TERRAIN_WHEEL_EVENT_SERVICE "terrain/wheel/event"
 /* Event id sent after each publish; listeners treat any id as "new data". */
 #define TERRAIN_NEW_DATA_EVENT_ID 1
 /* Service attributes of the estimate service. */
@@ -36,6 +39,7 @@ extern "C" {
 #define TERRAIN_ATTRIBUTE_CLASS_NAMES "terrain.class_names"
 
 #define TERRAIN_MAX_CLASSES 16
+#define TERRAIN_MAX_WHEELS 4
 
 /* ImuSample: one IMU reading, published on terrain/imu. */
 #define TERRAIN_IMU_SAMPLE_TYPE_NAME "terrain.ImuSample.v1"
@@ -118,14 +122,35 @@ typedef struct TerrainStatus {
     uint32_t reserved; /* always 0 */
 } TerrainStatus;
 
+/*
+ * WheelState: one wheel-service reading, published on terrain/wheel at the
+ * wheel process's own rate. Entries left first: n_wheels 2 is [left, right]
+ * (the two sides of a skid-steer robot), 4 is [front_left, front_right,
+ * rear_left, rear_right] (even index left, odd index right); unused entries 0.
+ */
+#define TERRAIN_WHEEL_STATE_TYPE_NAME "terrain.WheelState.v1"
+#define TERRAIN_WHEEL_STATE_VELOCITY_VALID 1u /* flags bit 0 */
+#define TERRAIN_WHEEL_STATE_EFFORT_VALID 2u   /* flags bit 1 */
+
+typedef struct TerrainWheelState {
+    uint64_t timestamp_ns;                /* time of the reading, ns, IMU clock */
+    uint64_t seq;                         /* +1 per reading; a jump means loss */
+    double velocity[TERRAIN_MAX_WHEELS];  /* m/s per side or wheel, left first */
+    double effort[TERRAIN_MAX_WHEELS];    /* motor current A (or torque), same order */
+    uint32_t n_wheels;                    /* entries used, 1..4 (2: skid-steer sides) */
+    uint32_t flags;                       /* bit 0 velocity valid, bit 1 effort valid */
+} TerrainWheelState;
+
 #if defined(__cplusplus)
 static_assert(sizeof(TerrainImuSample) == 72, "TerrainImuSample layout");
 static_assert(sizeof(TerrainEstimate) == 328, "TerrainEstimate layout");
 static_assert(sizeof(TerrainStatus) == 248, "TerrainStatus layout");
+static_assert(sizeof(TerrainWheelState) == 88, "TerrainWheelState layout");
 #elif defined(__STDC_VERSION__) && __STDC_VERSION__ >= 201112L
 _Static_assert(sizeof(TerrainImuSample) == 72, "TerrainImuSample layout");
 _Static_assert(sizeof(TerrainEstimate) == 328, "TerrainEstimate layout");
 _Static_assert(sizeof(TerrainStatus) == 248, "TerrainStatus layout");
+_Static_assert(sizeof(TerrainWheelState) == 88, "TerrainWheelState layout");
 #endif
 
 #ifdef __cplusplus

@@ -22,7 +22,8 @@ field offset and type) is checked against the Rust crate by its tests. Copy a
 payload out of shared memory (``from_buffer_copy``) before releasing the sample.
 
 Units: timestamps ns, accelerations m/s^2 (specific force, gravity included,
-body frame, z up), angular rates rad/s.
+body frame, z up), angular rates rad/s, wheel velocities m/s, wheel efforts A
+(motor current) or N m (torque).
 """
 
 import ctypes
@@ -33,6 +34,8 @@ ESTIMATE_SERVICE = "terrain/estimate"
 ESTIMATE_EVENT_SERVICE = "terrain/estimate/event"
 STATUS_SERVICE = "terrain/status"
 STATUS_EVENT_SERVICE = "terrain/status/event"
+WHEEL_SERVICE = "terrain/wheel"
+WHEEL_EVENT_SERVICE = "terrain/wheel/event"
 #: Event id sent after each publish; listeners treat any id as "new data".
 NEW_DATA_EVENT_ID = 1
 #: Estimate-service attribute: model id, 16 lower-case hex digits.
@@ -41,6 +44,8 @@ ATTRIBUTE_MODEL_ID = "terrain.model_id"
 ATTRIBUTE_CLASS_NAMES = "terrain.class_names"
 
 MAX_CLASSES = 16
+#: Most wheels (or sides) a WheelState carries.
+MAX_WHEELS = 4
 
 
 class _Payload(ctypes.Structure):
@@ -191,10 +196,58 @@ class Status(_Payload):
         return {name: getattr(self, name) for name, _ in self._fields_}
 
 
+class WheelState(_Payload):
+    """One wheel-service reading, published on ``terrain/wheel`` (88 bytes).
+
+    Entries left first: ``n_wheels`` 2 is [left, right] (the two sides of a
+    skid-steer robot), 4 is [front_left, front_right, rear_left, rear_right]
+    (even index left, odd index right); unused entries 0.
+    """
+
+    TYPE_NAME = "terrain.WheelState.v1"
+
+    _fields_ = [
+        ("timestamp_ns", ctypes.c_uint64),
+        ("seq", ctypes.c_uint64),
+        ("velocity", ctypes.c_double * MAX_WHEELS),
+        ("effort", ctypes.c_double * MAX_WHEELS),
+        ("n_wheels", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+    ]
+
+    VELOCITY_VALID = 1 << 0
+    EFFORT_VALID = 1 << 1
+
+
+    @classmethod
+    def new(cls, timestamp_ns, seq, velocity, effort):
+        """A reading of len(velocity) wheels with velocity and effort marked valid."""
+        n = len(velocity)
+        if not 1 <= n <= MAX_WHEELS or len(effort) != n:
+            raise ValueError(f"{n} velocities and {len(effort)} efforts: need 1..{MAX_WHEELS} of each, as many")
+        pad = [0.0] * (MAX_WHEELS - n)
+        return cls(
+            timestamp_ns=timestamp_ns,
+            seq=seq,
+            velocity=(ctypes.c_double * MAX_WHEELS)(*velocity, *pad),
+            effort=(ctypes.c_double * MAX_WHEELS)(*effort, *pad),
+            n_wheels=n,
+            flags=cls.VELOCITY_VALID | cls.EFFORT_VALID,
+        )
+
+    def __repr__(self) -> str:
+        n = min(self.n_wheels, MAX_WHEELS)
+        return (
+            f"WheelState(timestamp_ns={self.timestamp_ns}, seq={self.seq}, "
+            f"velocity={list(self.velocity[:n])}, effort={list(self.effort[:n])}, flags={self.flags})"
+        )
+
+
 # Fail at import rather than corrupt shared memory if ctypes ever disagrees.
 assert ctypes.sizeof(ImuSample) == 72 and ctypes.alignment(ImuSample) == 8
 assert ctypes.sizeof(TerrainEstimate) == 328 and ctypes.alignment(TerrainEstimate) == 8
 assert ctypes.sizeof(Status) == 248 and ctypes.alignment(Status) == 8
+assert ctypes.sizeof(WheelState) == 88 and ctypes.alignment(WheelState) == 8
 
 __all__ = [
     "IMU_SERVICE",
@@ -203,11 +256,15 @@ __all__ = [
     "ESTIMATE_EVENT_SERVICE",
     "STATUS_SERVICE",
     "STATUS_EVENT_SERVICE",
+    "WHEEL_SERVICE",
+    "WHEEL_EVENT_SERVICE",
     "NEW_DATA_EVENT_ID",
     "ATTRIBUTE_MODEL_ID",
     "ATTRIBUTE_CLASS_NAMES",
     "MAX_CLASSES",
+    "MAX_WHEELS",
     "ImuSample",
     "TerrainEstimate",
     "Status",
+    "WheelState",
 ]

@@ -1,6 +1,6 @@
 //! Shared-memory payloads of the terrain daemon and the names of its services.
 //!
-//! Three `#[repr(C)]` payload types travel over iceoryx2 publish-subscribe
+//! Four `#[repr(C)]` payload types travel over iceoryx2 publish-subscribe
 //! services, each with an explicit, versioned iceoryx2 type name:
 //!
 //! | type | type name | service | companion event service |
@@ -8,6 +8,7 @@
 //! | [`ImuSample`] | `terrain.ImuSample.v1` | [`IMU_SERVICE`] `terrain/imu` | [`IMU_EVENT_SERVICE`] |
 //! | [`TerrainEstimate`] | `terrain.TerrainEstimate.v1` | [`ESTIMATE_SERVICE`] `terrain/estimate` | [`ESTIMATE_EVENT_SERVICE`] |
 //! | [`Status`] | `terrain.Status.v1` | [`STATUS_SERVICE`] `terrain/status` | [`STATUS_EVENT_SERVICE`] |
+//! | [`WheelState`] | `terrain.WheelState.v1` | [`WHEEL_SERVICE`] `terrain/wheel` | [`WHEEL_EVENT_SERVICE`] |
 //!
 //! Publish-subscribe has no wake-up of its own in iceoryx2: a publisher that
 //! wants its subscribers woken also notifies the companion event service after
@@ -17,7 +18,8 @@
 //!
 //! Units: timestamps are `u64` nanoseconds (the IMU's clock, passed through
 //! unchanged), accelerations m/s² (specific force, gravity included, body
-//! frame, z up), angular rates rad/s, all values `f64`.
+//! frame, z up), angular rates rad/s, wheel velocities m/s, wheel efforts A
+//! (motor current) or N·m (torque), all values `f64`.
 //!
 //! The layout is frozen: every type has a fixed size, alignment 8 and tested
 //! field offsets ([`ImuSample::FIELDS`] and friends list them); adding or
@@ -44,7 +46,7 @@ mod layout;
 mod payloads;
 
 pub use layout::{FieldLayout, FieldType, Scalar};
-pub use payloads::{ImuSample, MAX_CLASSES, Status, TerrainEstimate};
+pub use payloads::{ImuSample, MAX_CLASSES, MAX_WHEELS, Status, TerrainEstimate, WheelState};
 
 /// Publish-subscribe service of [`ImuSample`]s (IMU process → daemon).
 pub const IMU_SERVICE: &str = "terrain/imu";
@@ -58,6 +60,10 @@ pub const ESTIMATE_EVENT_SERVICE: &str = "terrain/estimate/event";
 pub const STATUS_SERVICE: &str = "terrain/status";
 /// Event service paired with [`STATUS_SERVICE`] for wake-ups.
 pub const STATUS_EVENT_SERVICE: &str = "terrain/status/event";
+/// Publish-subscribe service of [`WheelState`]s (wheel process → daemon).
+pub const WHEEL_SERVICE: &str = "terrain/wheel";
+/// Event service paired with [`WHEEL_SERVICE`] for wake-ups.
+pub const WHEEL_EVENT_SERVICE: &str = "terrain/wheel/event";
 
 /// Event id that terrain publishers notify with after sending; listeners treat
 /// any id as "new data".

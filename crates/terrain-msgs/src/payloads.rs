@@ -236,9 +236,98 @@ impl Status {
     pub const DEGRADED: u32 = 1 << 1;
 }
 
+/// Most wheels (or sides) a [`WheelState`] carries.
+pub const MAX_WHEELS: usize = 4;
+
+payload! {
+    /// One wheel-service reading (odometry and motor effort of the drive
+    /// wheels), published by the robot's wheel process on `terrain/wheel` at
+    /// its own rate (5–100 Hz), not synchronised with the IMU.
+    ///
+    /// Order of the entries: left first. Two entries (`n_wheels` 2) are the
+    /// two sides of a skid-steer robot, `[left, right]`; four are
+    /// `[front_left, front_right, rear_left, rear_right]`, so an even index
+    /// is always a left wheel and an odd one a right wheel. Entries past
+    /// `n_wheels` are 0.
+    ///
+    /// Layout (`terrain.WheelState.v1`, 88 bytes, align 8): `timestamp_ns` @0,
+    /// `seq` @8, `velocity` @16, `effort` @48, `n_wheels` @80, `flags` @84.
+    #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+    #[type_name("terrain.WheelState.v1")]
+    #[repr(C)]
+    pub struct WheelState {
+        /// Time of the reading, ns, on the IMU's clock (the daemon aligns the
+        /// readings to IMU windows by it; must increase).
+        pub timestamp_ns: u64,
+        /// Publisher's sequence number, +1 per reading; a jump means readings were lost.
+        pub seq: u64,
+        /// Velocity of each side or wheel, m/s, left first (see above).
+        pub velocity: [f64; 4],
+        /// Motor current (A) or torque (N·m) of each, same order.
+        pub effort: [f64; 4],
+        /// Entries used: 2 for the two sides of a skid-steer robot, at most 4.
+        pub n_wheels: u32,
+        /// Bit 0 ([`WheelState::VELOCITY_VALID`]): `velocity` valid; bit 1
+        /// ([`WheelState::EFFORT_VALID`]): `effort` valid; other bits 0.
+        pub flags: u32,
+    }
+}
+
+impl WheelState {
+    /// The iceoryx2 type name (also `#[type_name]` of the derive).
+    pub const TYPE_NAME: &'static str = "terrain.WheelState.v1";
+    /// `flags` bit: `velocity` holds measurements.
+    pub const VELOCITY_VALID: u32 = 1 << 0;
+    /// `flags` bit: `effort` holds measurements.
+    pub const EFFORT_VALID: u32 = 1 << 1;
+
+    /// A two-sided (skid-steer) reading, `[left, right]`, both parts valid.
+    pub const fn two_sided(
+        timestamp_ns: u64,
+        seq: u64,
+        velocity: [f64; 2],
+        effort: [f64; 2],
+    ) -> Self {
+        Self {
+            timestamp_ns,
+            seq,
+            velocity: [velocity[0], velocity[1], 0.0, 0.0],
+            effort: [effort[0], effort[1], 0.0, 0.0],
+            n_wheels: 2,
+            flags: Self::VELOCITY_VALID | Self::EFFORT_VALID,
+        }
+    }
+
+    /// Number of used entries: `n_wheels`, capped at [`MAX_WHEELS`].
+    pub fn used_wheels(&self) -> usize {
+        (self.n_wheels as usize).min(MAX_WHEELS)
+    }
+
+    /// The used part of `velocity`.
+    pub fn velocities(&self) -> &[f64] {
+        &self.velocity[..self.used_wheels()]
+    }
+
+    /// The used part of `effort`.
+    pub fn efforts(&self) -> &[f64] {
+        &self.effort[..self.used_wheels()]
+    }
+
+    /// Whether bit [`Self::VELOCITY_VALID`] is set.
+    pub const fn velocity_valid(&self) -> bool {
+        self.flags & Self::VELOCITY_VALID != 0
+    }
+
+    /// Whether bit [`Self::EFFORT_VALID`] is set.
+    pub const fn effort_valid(&self) -> bool {
+        self.flags & Self::EFFORT_VALID != 0
+    }
+}
+
 // Compile-time freeze; the tests check every offset as well.
 const _: () = {
     assert!(size_of::<ImuSample>() == 72 && align_of::<ImuSample>() == 8);
     assert!(size_of::<TerrainEstimate>() == 328 && align_of::<TerrainEstimate>() == 8);
     assert!(size_of::<Status>() == 248 && align_of::<Status>() == 8);
+    assert!(size_of::<WheelState>() == 88 && align_of::<WheelState>() == 8);
 };

@@ -10,8 +10,9 @@ use std::process::Command;
 
 use terrain_msgs::{
     ATTRIBUTE_CLASS_NAMES, ATTRIBUTE_MODEL_ID, ESTIMATE_EVENT_SERVICE, ESTIMATE_SERVICE,
-    FieldLayout, IMU_EVENT_SERVICE, IMU_SERVICE, ImuSample, MAX_CLASSES, NEW_DATA_EVENT_ID,
-    STATUS_EVENT_SERVICE, STATUS_SERVICE, Status, TerrainEstimate,
+    FieldLayout, IMU_EVENT_SERVICE, IMU_SERVICE, ImuSample, MAX_CLASSES, MAX_WHEELS,
+    NEW_DATA_EVENT_ID, STATUS_EVENT_SERVICE, STATUS_SERVICE, Status, TerrainEstimate,
+    WHEEL_EVENT_SERVICE, WHEEL_SERVICE, WheelState,
 };
 
 struct Payload {
@@ -25,7 +26,7 @@ struct Payload {
     flags: &'static [(&'static str, u32)],
 }
 
-fn payloads() -> [Payload; 3] {
+fn payloads() -> [Payload; 4] {
     [
         Payload {
             rust: "ImuSample",
@@ -66,6 +67,19 @@ fn payloads() -> [Payload; 3] {
                 ("DEGRADED", Status::DEGRADED),
             ],
         },
+        Payload {
+            rust: "WheelState",
+            c: "TerrainWheelState",
+            c_prefix: "TERRAIN_WHEEL_STATE",
+            size: size_of::<WheelState>(),
+            align: align_of::<WheelState>(),
+            type_name: WheelState::TYPE_NAME,
+            fields: WheelState::FIELDS,
+            flags: &[
+                ("VELOCITY_VALID", WheelState::VELOCITY_VALID),
+                ("EFFORT_VALID", WheelState::EFFORT_VALID),
+            ],
+        },
     ]
 }
 
@@ -78,10 +92,13 @@ fn constants() -> Vec<(&'static str, String)> {
         ("ESTIMATE_EVENT_SERVICE", ESTIMATE_EVENT_SERVICE.to_string()),
         ("STATUS_SERVICE", STATUS_SERVICE.to_string()),
         ("STATUS_EVENT_SERVICE", STATUS_EVENT_SERVICE.to_string()),
+        ("WHEEL_SERVICE", WHEEL_SERVICE.to_string()),
+        ("WHEEL_EVENT_SERVICE", WHEEL_EVENT_SERVICE.to_string()),
         ("NEW_DATA_EVENT_ID", NEW_DATA_EVENT_ID.to_string()),
         ("ATTRIBUTE_MODEL_ID", ATTRIBUTE_MODEL_ID.to_string()),
         ("ATTRIBUTE_CLASS_NAMES", ATTRIBUTE_CLASS_NAMES.to_string()),
         ("MAX_CLASSES", MAX_CLASSES.to_string()),
+        ("MAX_WHEELS", MAX_WHEELS.to_string()),
     ]
 }
 
@@ -135,7 +152,7 @@ fn c_program() -> String {
     // The exact declared type of a field, arrays included (& keeps them from decaying).
     src.push_str(
         "#define KIND(e) _Generic(&(e), uint32_t *: \"u32\", uint64_t *: \"u64\", double *: \"f64\", \
-         double (*)[3]: \"f64[3]\", double (*)[16]: \"f64[16]\", default: \"unknown\")\n\n",
+         double (*)[3]: \"f64[3]\", double (*)[4]: \"f64[4]\", double (*)[16]: \"f64[16]\", default: \"unknown\")\n\n",
     );
     src.push_str("int main(void) {\n");
     for p in payloads() {
@@ -255,6 +272,7 @@ for cls, flags in [
     (tm.ImuSample, ["ACCEL_VALID", "GYRO_VALID"]),
     (tm.TerrainEstimate, ["MSPRT_SWITCHED", "DEGRADED"]),
     (tm.Status, ["RECORDING", "DEGRADED"]),
+    (tm.WheelState, ["VELOCITY_VALID", "EFFORT_VALID"]),
 ]:
     print(f"struct {cls.__name__} {ctypes.sizeof(cls)} {ctypes.alignment(cls)} {cls.type_name()}")
     for name, t in cls._fields_:
@@ -262,8 +280,9 @@ for cls, flags in [
     for flag in flags:
         print(f"flag {cls.__name__} {flag} {getattr(cls, flag)}")
 for name in ["IMU_SERVICE", "IMU_EVENT_SERVICE", "ESTIMATE_SERVICE", "ESTIMATE_EVENT_SERVICE",
-             "STATUS_SERVICE", "STATUS_EVENT_SERVICE", "NEW_DATA_EVENT_ID", "ATTRIBUTE_MODEL_ID",
-             "ATTRIBUTE_CLASS_NAMES", "MAX_CLASSES"]:
+             "STATUS_SERVICE", "STATUS_EVENT_SERVICE", "WHEEL_SERVICE", "WHEEL_EVENT_SERVICE",
+             "NEW_DATA_EVENT_ID", "ATTRIBUTE_MODEL_ID", "ATTRIBUTE_CLASS_NAMES", "MAX_CLASSES",
+             "MAX_WHEELS"]:
     print(f"const {name} {getattr(tm, name)}")
 "#;
 

@@ -9,7 +9,8 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::static_config::message_type_details::{TypeDetail, TypeVariant};
 use terrain_msgs::{
     ESTIMATE_EVENT_SERVICE, ESTIMATE_SERVICE, FieldLayout, IMU_EVENT_SERVICE, IMU_SERVICE,
-    ImuSample, MAX_CLASSES, STATUS_EVENT_SERVICE, STATUS_SERVICE, Status, TerrainEstimate,
+    ImuSample, MAX_CLASSES, MAX_WHEELS, STATUS_EVENT_SERVICE, STATUS_SERVICE, Status,
+    TerrainEstimate, WHEEL_EVENT_SERVICE, WHEEL_SERVICE, WheelState,
 };
 
 #[test]
@@ -45,6 +46,25 @@ fn terrain_estimate_layout_is_frozen() {
     assert_eq!(offset_of!(TerrainEstimate, filtered), 200);
     assert_eq!(MAX_CLASSES, 16);
     assert_eq!(TerrainEstimate::FIELDS.len(), 14);
+}
+
+#[test]
+fn wheel_state_layout_is_frozen() {
+    assert_eq!(size_of::<WheelState>(), 88);
+    assert_eq!(align_of::<WheelState>(), 8);
+    assert_eq!(offset_of!(WheelState, timestamp_ns), 0);
+    assert_eq!(offset_of!(WheelState, seq), 8);
+    assert_eq!(offset_of!(WheelState, velocity), 16);
+    assert_eq!(offset_of!(WheelState, effort), 48);
+    assert_eq!(offset_of!(WheelState, n_wheels), 80);
+    assert_eq!(offset_of!(WheelState, flags), 84);
+    assert_eq!(MAX_WHEELS, 4);
+    assert_eq!(WheelState::FIELDS.len(), 6);
+    assert_eq!(WheelState::FIELDS[2].ty.to_string(), "f64[4]");
+    assert_eq!(
+        (WheelState::VELOCITY_VALID, WheelState::EFFORT_VALID),
+        (1, 2)
+    );
 }
 
 #[test]
@@ -136,6 +156,7 @@ fn field_tables_tile_the_structs() {
         size_of::<TerrainEstimate>(),
     );
     check_tiling("Status", Status::FIELDS, size_of::<Status>());
+    check_tiling("WheelState", WheelState::FIELDS, size_of::<WheelState>());
     assert_eq!(ImuSample::FIELDS[2].ty.to_string(), "f64[3]");
     assert_eq!(TerrainEstimate::FIELDS[13].ty.to_string(), "f64[16]");
     assert_eq!(Status::FIELDS[31].ty.to_string(), "u32");
@@ -156,6 +177,11 @@ fn iceoryx2_sees_the_versioned_type_names() {
         detail(TypeDetail::new::<Status>(TypeVariant::FixedSize)),
         (Status::TYPE_NAME.to_string(), 248, 8)
     );
+    assert_eq!(
+        detail(TypeDetail::new::<WheelState>(TypeVariant::FixedSize)),
+        (WheelState::TYPE_NAME.to_string(), 88, 8)
+    );
+    assert_eq!(WheelState::TYPE_NAME, "terrain.WheelState.v1");
     assert_eq!(ImuSample::TYPE_NAME, "terrain.ImuSample.v1");
     assert_eq!(TerrainEstimate::TYPE_NAME, "terrain.TerrainEstimate.v1");
     assert_eq!(Status::TYPE_NAME, "terrain.Status.v1");
@@ -170,6 +196,8 @@ fn service_names_are_valid_and_distinct() {
         ESTIMATE_EVENT_SERVICE,
         STATUS_SERVICE,
         STATUS_EVENT_SERVICE,
+        WHEEL_SERVICE,
+        WHEEL_EVENT_SERVICE,
     ];
     assert_eq!(
         names,
@@ -179,7 +207,9 @@ fn service_names_are_valid_and_distinct() {
             "terrain/estimate",
             "terrain/estimate/event",
             "terrain/status",
-            "terrain/status/event"
+            "terrain/status/event",
+            "terrain/wheel",
+            "terrain/wheel/event"
         ]
     );
     for name in names {
@@ -235,6 +265,39 @@ fn payloads_travel_through_a_process_local_service() {
 }
 
 #[test]
+fn a_wheel_state_travels_through_a_process_local_service() {
+    set_log_level(LogLevel::Error);
+    let node = NodeBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<local::Service>()
+        .unwrap();
+    let name: ServiceName = format!("terrain-msgs-test/wheel/{}", std::process::id())
+        .as_str()
+        .try_into()
+        .unwrap();
+    let service = node
+        .service_builder(&name)
+        .publish_subscribe::<WheelState>()
+        .create()
+        .unwrap();
+    let publisher = service.publisher_builder().create().unwrap();
+    let subscriber = service.subscriber_builder().create().unwrap();
+    let w = WheelState {
+        timestamp_ns: 1_500_000_000,
+        seq: 9,
+        velocity: [0.25, -0.5, 0.75, -1.0],
+        effort: [1.5, 2.5, 3.5, 4.5],
+        n_wheels: 4,
+        flags: WheelState::VELOCITY_VALID,
+    };
+    publisher.send_copy(w).unwrap();
+    let got = *subscriber.receive().unwrap().unwrap();
+    assert_eq!(got, w);
+    assert_eq!(got.velocities(), &[0.25, -0.5, 0.75, -1.0]);
+    assert!(got.velocity_valid() && !got.effort_valid());
+}
+
+#[test]
 fn accessors_never_index_out_of_range() {
     let e = TerrainEstimate {
         n_classes: 1000,
@@ -246,4 +309,13 @@ fn accessors_never_index_out_of_range() {
         ..ImuSample::default()
     };
     assert!(!s.accel_valid() && s.gyro_valid());
+    let w = WheelState {
+        n_wheels: 1000,
+        ..WheelState::two_sided(0, 0, [1.0, 2.0], [3.0, 4.0])
+    };
+    assert_eq!(w.velocities().len(), MAX_WHEELS);
+    assert_eq!(w.efforts(), &[3.0, 4.0, 0.0, 0.0]);
+    let two = WheelState::two_sided(5, 1, [1.0, 2.0], [3.0, 4.0]);
+    assert_eq!(two.velocities(), &[1.0, 2.0]);
+    assert!(two.velocity_valid() && two.effort_valid());
 }
