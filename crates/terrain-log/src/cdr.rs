@@ -1,5 +1,6 @@
-//! Hand-written CDR (XCDR1) codec for `sensor_msgs/msg/Imu`, the layout the
-//! ROS 2 default middleware and rosbag2 use.
+//! Hand-written CDR (XCDR1) codecs for `sensor_msgs/msg/Imu` and
+//! `sensor_msgs/msg/JointState` ([`joint_state`]), the layout the ROS 2
+//! default middleware and rosbag2 use.
 //!
 //! Bytes 0–3 are the encapsulation header: representation id `0x0001` is
 //! little endian (CDR_LE), `0x0000` big endian; both decode, anything else is
@@ -10,6 +11,12 @@
 //!
 //! With frame id `"imu_link"` a message is 324 bytes (3 pad bytes after the
 //! string), with `"imu"` 316 bytes; always 37 doubles.
+
+mod joint_state;
+
+pub use joint_state::{
+    F64s, JointState, JointStateOut, Names, decode_joint_state, encode_joint_state,
+};
 
 /// Encapsulation header of little-endian CDR.
 pub const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
@@ -113,6 +120,26 @@ pub enum CdrError {
         /// What is wrong.
         reason: &'static str,
     },
+    /// A joint name (`name[index]` of a JointState) is malformed.
+    #[error("CDR string name[{index}] is malformed: {reason}")]
+    Name {
+        /// Index of the string in `name`.
+        index: u32,
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// A sequence length cannot fit the message.
+    #[error(
+        "CDR sequence {field} claims {count} elements, more than the {len}-byte message can hold"
+    )]
+    SequenceLength {
+        /// The sequence.
+        field: &'static str,
+        /// The element count found.
+        count: u32,
+        /// Message length.
+        len: u32,
+    },
 }
 
 /// Appends `msg` as little-endian CDR (header included) to `out`, after clearing it.
@@ -145,17 +172,22 @@ pub fn encode_imu(msg: &Imu<'_>, out: &mut Vec<u8>) {
 }
 
 /// Reads CDR primitives, aligning relative to byte 4.
-struct Cursor<'a> {
+pub(crate) struct Cursor<'a> {
     bytes: &'a [u8],
     pos: usize,
     little: bool,
 }
 
 impl<'a> Cursor<'a> {
-    fn take(&mut self, n: usize, align: usize, field: &'static str) -> Result<&'a [u8], CdrError> {
+    pub(crate) fn take(
+        &mut self,
+        n: usize,
+        align: usize,
+        field: &'static str,
+    ) -> Result<&'a [u8], CdrError> {
         let rel = self.pos - 4;
         let start = self.pos + (align - rel % align) % align;
-        let end = start + n;
+        let end = start.saturating_add(n);
         let chunk = self.bytes.get(start..end).ok_or(CdrError::TooShort {
             field,
             start: saturate(start),
@@ -172,7 +204,7 @@ impl<'a> Cursor<'a> {
         Ok(a)
     }
 
-    fn u32(&mut self, field: &'static str) -> Result<u32, CdrError> {
+    pub(crate) fn u32(&mut self, field: &'static str) -> Result<u32, CdrError> {
         let b = self.array::<4>(field)?;
         Ok(if self.little {
             u32::from_le_bytes(b)
@@ -195,46 +227,90 @@ impl<'a> Cursor<'a> {
     }
 }
 
-fn saturate(n: usize) -> u32 {
+pub(crate) fn saturate(n: usize) -> u32 {
     u32::try_from(n).unwrap_or(u32::MAX)
+}
+
+impl<'a> Cursor<'a> {
+    /// A cursor after the encapsulation header, which it checks.
+    pub(crate) fn open(bytes: &'a [u8]) -> Result<Self, CdrError> {
+        let header = bytes.get(..4).ok_or(CdrError::TooShort {
+            field: "encapsulation header",
+            start: 0,
+            end: 4,
+            len: saturate(bytes.len()),
+        })?;
+        let little = match u16::from_be_bytes([header[0], header[1]]) {
+            0x0001 => true,
+            0x0000 => false,
+            id => return Err(CdrError::Encapsulation { id }),
+        };
+        Ok(Cursor {
+            bytes,
+            pos: 4,
+            little,
+        })
+    }
+
+    /// A CDR string: `u32` length counting the NUL, the bytes, the NUL.
+    /// `Err` is the reason, for the caller's error variant.
+    pub(crate) fn string(
+        &mut self,
+        len_field: &'static str,
+        field: &'static str,
+    ) -> Result<Result<&'a str, &'static str>, CdrError> {
+        let len = self.u32(len_field)? as usize;
+        if len == 0 {
+            return Ok(Err("length 0 (it must count the terminating NUL)"));
+        }
+        let raw = self.take(len, 1, field)?;
+        let (text, nul) = raw.split_at(len - 1);
+        if nul != [0] {
+            return Ok(Err("no terminating NUL"));
+        }
+        Ok(std::str::from_utf8(text).map_err(|_| "not UTF-8"))
+    }
+
+    /// `header.stamp` and `header.frame_id` of a `std_msgs/Header`.
+    pub(crate) fn header(&mut self) -> Result<(Time, &'a str), CdrError> {
+        let sec = self.u32("header.stamp.sec")? as i32;
+        let nanosec = self.u32("header.stamp.nanosec")?;
+        let frame_id = self
+            .string("header.frame_id length", "header.frame_id")?
+            .map_err(|reason| CdrError::FrameId { reason })?;
+        Ok((Time { sec, nanosec }, frame_id))
+    }
+}
+
+/// Appends a `std_msgs/Header` (stamp, frame id) in little-endian CDR; `out`
+/// holds the encapsulation header already.
+pub(crate) fn put_header(out: &mut Vec<u8>, stamp: Time, frame_id: &str) {
+    out.extend_from_slice(&stamp.sec.to_le_bytes());
+    out.extend_from_slice(&stamp.nanosec.to_le_bytes());
+    put_string(out, frame_id);
+}
+
+/// Appends a CDR string (aligned to 4 for its length).
+pub(crate) fn put_string(out: &mut Vec<u8>, s: &str) {
+    pad_to(out, 4);
+    let len = u32::try_from(s.len() + 1).unwrap_or(u32::MAX);
+    out.extend_from_slice(&len.to_le_bytes());
+    out.extend_from_slice(s.as_bytes());
+    out.push(0);
+}
+
+/// Pads `out` with zeros to a multiple of `align` relative to byte 4.
+pub(crate) fn pad_to(out: &mut Vec<u8>, align: usize) {
+    while !(out.len() - 4).is_multiple_of(align) {
+        out.push(0);
+    }
 }
 
 /// Decodes a CDR `sensor_msgs/msg/Imu` (header included). Never panics.
 pub fn decode_imu(bytes: &[u8]) -> Result<Imu<'_>, CdrError> {
-    let header = bytes.get(..4).ok_or(CdrError::TooShort {
-        field: "encapsulation header",
-        start: 0,
-        end: 4,
-        len: saturate(bytes.len()),
-    })?;
-    let little = match u16::from_be_bytes([header[0], header[1]]) {
-        0x0001 => true,
-        0x0000 => false,
-        id => return Err(CdrError::Encapsulation { id }),
-    };
-    let mut c = Cursor {
-        bytes,
-        pos: 4,
-        little,
-    };
-    let sec = c.u32("header.stamp.sec")? as i32;
-    let nanosec = c.u32("header.stamp.nanosec")?;
-    let len = c.u32("header.frame_id length")? as usize;
-    if len == 0 {
-        return Err(CdrError::FrameId {
-            reason: "length 0 (it must count the terminating NUL)",
-        });
-    }
-    let raw = c.take(len, 1, "header.frame_id")?;
-    let (text, nul) = raw.split_at(len - 1);
-    if nul != [0] {
-        return Err(CdrError::FrameId {
-            reason: "no terminating NUL",
-        });
-    }
-    let frame_id = std::str::from_utf8(text).map_err(|_| CdrError::FrameId {
-        reason: "not UTF-8",
-    })?;
+    let mut c = Cursor::open(bytes)?;
+    let (stamp, frame_id) = c.header()?;
+    let (sec, nanosec) = (stamp.sec, stamp.nanosec);
     Ok(Imu {
         stamp: Time { sec, nanosec },
         frame_id,

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use crate::cdr::CdrError;
+use crate::wheel::WheelError;
 
 /// Where in a file a record sits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -147,7 +148,32 @@ pub enum LogError {
         /// The candidate topics, comma-separated.
         candidates: String,
     },
-    /// An IMU message is not valid CDR.
+    /// Several channels carry `sensor_msgs/msg/JointState`, none is
+    /// `/joint_states`, and none was chosen.
+    #[error(
+        "{path}: several topics carry sensor_msgs/msg/JointState ({candidates}) and none is /joint_states; choose one"
+    )]
+    AmbiguousWheelTopic {
+        /// File.
+        path: PathBuf,
+        /// The candidate topics, comma-separated.
+        candidates: String,
+    },
+    /// A JointState message is valid CDR but not a wheel reading.
+    #[error("{path}: topic {topic}, {location}, log time {log_time_ns} ns: {error}")]
+    Wheel {
+        /// File.
+        path: PathBuf,
+        /// Topic.
+        topic: String,
+        /// Where.
+        location: RecordLocation,
+        /// Message log time.
+        log_time_ns: u64,
+        /// What is wrong with it.
+        error: WheelError,
+    },
+    /// An IMU or JointState message is not valid CDR.
     #[error("{path}: topic {topic}, {location}, log time {log_time_ns} ns: {error}")]
     Cdr {
         /// File.
@@ -161,7 +187,8 @@ pub enum LogError {
         /// The decoding error.
         error: CdrError,
     },
-    /// An IMU header stamp cannot be a `u64` ns timestamp (negative, or nanosec ≥ 1e9).
+    /// A header stamp (IMU or JointState) cannot be a `u64` ns timestamp
+    /// (negative, or nanosec ≥ 1e9).
     #[error(
         "{path}: topic {topic}, {location}: header.stamp sec {sec} nanosec {nanosec} is not a valid time"
     )]

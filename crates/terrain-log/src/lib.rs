@@ -9,15 +9,17 @@
 //! | topic | schema (encoding) | messages |
 //! |---|---|---|
 //! | `/imu/data` | `sensor_msgs/msg/Imu` (`ros2msg`, the full rosbag2 text) | `cdr`, little endian |
+//! | `/joint_states` | `sensor_msgs/msg/JointState` (`ros2msg`, the full rosbag2 text) | `cdr`, little endian; wheel readings, see [`wheel`] |
 //! | `/terrain/features` | `terrain.Features.v1` (`jsonschema`) | `json`, [`FeaturesRecord`] |
 //! | `/terrain/estimate` | `terrain.Estimate.v1` (`jsonschema`) | `json`, [`EstimateRecord`] |
 //! | `/terrain/status` | `terrain.Status.v1` (`jsonschema`) | `json`, [`StatusRecord`] |
 //! | `/terrain/label` | `terrain.Label.v1` (`jsonschema`) | `json`, [`LabelRecord`] |
 //! | `/terrain/cluster` | `terrain.Cluster.v1` (`jsonschema`) | `json`, [`ClusterRecord`] |
 //!
-//! Because the IMU channel has the rosbag2 layout, Foxglove, ROS 2 tools and
-//! [`LogReader`] read our logs and rosbag2 bags alike. Units: times in ns,
-//! accelerations m/s², angular rates rad/s.
+//! Because the IMU and wheel channels have the rosbag2 layout, Foxglove, ROS 2
+//! tools and [`LogReader`] read our logs and rosbag2 bags alike. Units: times
+//! in ns, accelerations m/s², angular rates rad/s, wheel velocities m/s,
+//! wheel efforts A (motor current) or N·m.
 //!
 //! - [`LogWriter`]: writing, rotation by size and by log-time span, chunk
 //!   flushes on a timer so that a crash loses at most about a second.
@@ -28,7 +30,10 @@
 //!   value; [`log_files`] lists the files of a rosbag2 bag directory.
 //! - [`recover`]: rewrites the complete chunks of a killed recording into a
 //!   new, finished file that every MCAP reader opens.
-//! - [`cdr`]: the hand-written CDR codec of `sensor_msgs/msg/Imu`.
+//! - [`cdr`]: the hand-written CDR codecs of `sensor_msgs/msg/Imu` and
+//!   `sensor_msgs/msg/JointState`.
+//! - [`wheel`]: wheel readings as JointState: the joint names we write, and
+//!   the mapping of any robot's JointState to [`WheelRecord`] (by name).
 //!
 //! ```
 //! use terrain_log::{LogReader, LogWriter, LogWriterParams, ReadOptions};
@@ -56,12 +61,13 @@ mod recorder;
 mod records;
 mod recover;
 mod schema;
+pub mod wheel;
 mod writer;
 
 pub use error::{LogError, RecordLocation};
 pub use reader::{
     ChannelInfo, ImuMessages, ImuRecord, JsonMessages, LogReader, MessageCursor, MessageRef,
-    ReadOptions, is_mcap_file, log_files,
+    ReadOptions, SensorMessages, SensorRecord, WheelMessages, is_mcap_file, log_files,
 };
 pub use recorder::{Recorder, RecorderParams, RecorderReport, RecorderStats};
 pub use records::{
@@ -71,7 +77,8 @@ pub use records::{
 pub use recover::{RecoverOptions, RecoverReport, recover};
 pub use schema::{
     CDR_ENCODING, CLUSTER_TOPIC, ESTIMATE_TOPIC, FEATURES_TOPIC, IMU_SCHEMA_NAME, IMU_SCHEMA_TEXT,
-    IMU_TOPIC, JSON_ENCODING, JSONSCHEMA_ENCODING, LABEL_TOPIC, PROFILE, ROS2MSG_ENCODING,
-    STATUS_TOPIC,
+    IMU_TOPIC, JOINT_STATE_SCHEMA_NAME, JOINT_STATE_SCHEMA_TEXT, JSON_ENCODING,
+    JSONSCHEMA_ENCODING, LABEL_TOPIC, PROFILE, ROS2MSG_ENCODING, STATUS_TOPIC, WHEEL_TOPIC,
 };
+pub use wheel::{WheelError, WheelRecord};
 pub use writer::{Compression, LogWriter, LogWriterParams, LogWriterStats};

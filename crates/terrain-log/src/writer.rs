@@ -10,15 +10,17 @@ use std::time::{Duration, Instant, SystemTime};
 
 use mcap::records::MessageHeader;
 
-use crate::cdr::{Imu, Time, encode_imu};
+use crate::cdr::{Imu, JointStateOut, Time, encode_imu, encode_joint_state};
 use crate::error::LogError;
 use crate::records::{
     ClusterRecord, EstimateRecord, FeaturesRecord, JsonRecord, LabelRecord, StatusRecord,
 };
 use crate::schema::{
-    CDR_ENCODING, IMU_SCHEMA_NAME, IMU_SCHEMA_TEXT, IMU_TOPIC, JSON_ENCODING, JSONSCHEMA_ENCODING,
-    PROFILE, ROS2MSG_ENCODING,
+    CDR_ENCODING, IMU_SCHEMA_NAME, IMU_SCHEMA_TEXT, IMU_TOPIC, JOINT_STATE_SCHEMA_NAME,
+    JOINT_STATE_SCHEMA_TEXT, JSON_ENCODING, JSONSCHEMA_ENCODING, PROFILE, ROS2MSG_ENCODING,
+    WHEEL_TOPIC,
 };
+use crate::wheel::{MAX_WHEELS, WheelRecord, wheel_joint_names};
 
 /// Chunk compression.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -47,6 +49,11 @@ pub struct LogWriterParams {
     /// `header.frame_id` of IMU messages written by [`LogWriter::write_imu_reading`].
     /// Default `imu_link`.
     pub frame_id: String,
+    /// Topic of the wheel channel (`sensor_msgs/msg/JointState`). Default
+    /// [`WHEEL_TOPIC`] (`/joint_states`).
+    pub wheel_topic: String,
+    /// `header.frame_id` of the wheel messages. Default `base_link`.
+    pub wheel_frame_id: String,
     /// Start a new file once the current one reaches this many bytes. Default 1 GiB.
     pub rotate_bytes: Option<u64>,
     /// Start a new file once the log times in the current one span this long
@@ -70,6 +77,8 @@ impl Default for LogWriterParams {
             prefix: "terraind".to_string(),
             imu_topic: IMU_TOPIC.to_string(),
             frame_id: "imu_link".to_string(),
+            wheel_topic: WHEEL_TOPIC.to_string(),
+            wheel_frame_id: "base_link".to_string(),
             rotate_bytes: Some(1 << 30),
             rotate_after: Some(Duration::from_secs(3600)),
             flush_interval: Duration::from_secs(1),
@@ -104,6 +113,27 @@ impl LogWriterParams {
             return Err(invalid(
                 "frame_id",
                 format!("{:?} must have no NUL and at most 255 bytes", self.frame_id),
+            ));
+        }
+        if !self.wheel_topic.starts_with('/')
+            || self.wheel_topic.len() < 2
+            || self.wheel_topic == self.imu_topic
+        {
+            return Err(invalid(
+                "wheel_topic",
+                format!(
+                    "{:?} must start with '/', name a topic, and differ from imu_topic",
+                    self.wheel_topic
+                ),
+            ));
+        }
+        if self.wheel_frame_id.contains('\0') || self.wheel_frame_id.len() > 255 {
+            return Err(invalid(
+                "wheel_frame_id",
+                format!(
+                    "{:?} must have no NUL and at most 255 bytes",
+                    self.wheel_frame_id
+                ),
             ));
         }
         if !(1024..=64 << 20).contains(&self.chunk_bytes) {
@@ -188,6 +218,7 @@ struct Channels {
     status: u16,
     label: u16,
     cluster: u16,
+    wheel: u16,
 }
 
 struct OpenFile {
@@ -212,8 +243,9 @@ pub struct LogWriterStats {
     pub failures: u64,
 }
 
-/// Writes our MCAP logs: `/imu/data` as `sensor_msgs/msg/Imu` (CDR, `ros2msg`
-/// schema, profile `ros2`), the JSON channels of [`JsonRecord`]s; zstd
+/// Writes our MCAP logs: `/imu/data` as `sensor_msgs/msg/Imu` and
+/// `/joint_states` as `sensor_msgs/msg/JointState` (CDR, `ros2msg` schemas,
+/// profile `ros2`), the JSON channels of [`JsonRecord`]s; zstd
 /// chunks with message indexes, chunk indexes, statistics and summary.
 ///
 /// Rotation: a new file when the current one reaches
@@ -240,7 +272,7 @@ pub struct LogWriter {
     current: Option<OpenFile>,
     closed: Vec<PathBuf>,
     next_seq: u64,
-    sequences: [u32; 6],
+    sequences: [u32; 7],
     last_flush: Instant,
     retry_after: Option<Instant>,
     scratch: Vec<u8>,
@@ -256,7 +288,7 @@ impl LogWriter {
             current: None,
             closed: Vec::new(),
             next_seq: 0,
-            sequences: [0; 6],
+            sequences: [0; 7],
             last_flush: Instant::now(),
             retry_after: None,
             scratch: Vec::with_capacity(512),
@@ -357,8 +389,19 @@ impl LogWriter {
         let imu = mcap
             .add_channel(imu_schema, &p.imu_topic, CDR_ENCODING, &none)
             .map_err(mcap_err("add channel", &path))?;
+        let wheel_schema = mcap
+            .add_schema(
+                JOINT_STATE_SCHEMA_NAME,
+                ROS2MSG_ENCODING,
+                JOINT_STATE_SCHEMA_TEXT.as_bytes(),
+            )
+            .map_err(mcap_err("add schema", &path))?;
+        let wheel = mcap
+            .add_channel(wheel_schema, &p.wheel_topic, CDR_ENCODING, &none)
+            .map_err(mcap_err("add channel", &path))?;
         let channels = Channels {
             imu,
+            wheel,
             features: json(
                 &mut mcap,
                 FeaturesRecord::SCHEMA_NAME,
@@ -474,7 +517,9 @@ impl LogWriter {
             return Ok(());
         };
         let c = f.channels;
-        let channel_id = [c.imu, c.features, c.estimate, c.status, c.label, c.cluster][slot];
+        let channel_id = [
+            c.imu, c.features, c.estimate, c.status, c.label, c.cluster, c.wheel,
+        ][slot];
         let sequence = self.sequences[slot];
         self.sequences[slot] = sequence.wrapping_add(1);
         let header = MessageHeader {
@@ -532,6 +577,51 @@ impl LogWriter {
         );
         self.scratch = scratch;
         self.write_scratch(0, timestamp_ns)
+    }
+
+    /// Writes one JointState message on the wheel channel at `log_time_ns`.
+    pub fn write_joint_state(
+        &mut self,
+        log_time_ns: u64,
+        msg: &JointStateOut<'_>,
+    ) -> Result<(), LogError> {
+        encode_joint_state(msg, &mut self.scratch);
+        self.write_scratch(6, log_time_ns)
+    }
+
+    /// Writes a wheel reading as `sensor_msgs/msg/JointState` on the wheel
+    /// channel at `r.log_time_ns`: `header.stamp` `r.timestamp_ns`, frame id
+    /// [`LogWriterParams::wheel_frame_id`], the joint names of
+    /// [`crate::wheel::wheel_joint_names`], `velocity` and `effort` in the
+    /// reading's order (each empty when not valid), `position` empty. A
+    /// reading with `n_wheels` outside `1..=4` is written with no joint, so
+    /// that a reader sees (and refuses) it as the live checks did. Values are
+    /// written as they are, NaN included. No allocation once the scratch
+    /// buffer has grown.
+    pub fn write_wheel_reading(&mut self, r: &WheelRecord) -> Result<(), LogError> {
+        let stamp = Time::from_ns(r.timestamp_ns).ok_or(LogError::TimestampOutOfRange {
+            timestamp_ns: r.timestamp_ns,
+        })?;
+        let names = wheel_joint_names(r.n_wheels as usize);
+        let n = names.len().min(MAX_WHEELS);
+        let mut scratch = std::mem::take(&mut self.scratch);
+        encode_joint_state(
+            &JointStateOut {
+                stamp,
+                frame_id: &self.params.wheel_frame_id,
+                name: names,
+                position: &[],
+                velocity: if r.velocity_valid {
+                    &r.velocity[..n]
+                } else {
+                    &[]
+                },
+                effort: if r.effort_valid { &r.effort[..n] } else { &[] },
+            },
+            &mut scratch,
+        );
+        self.scratch = scratch;
+        self.write_scratch(6, r.log_time_ns)
     }
 
     /// Writes a JSON record on its channel at `log_time_ns`, after
@@ -691,6 +781,27 @@ mod tests {
                 "frame_id",
                 LogWriterParams {
                     frame_id: "a\0".into(),
+                    ..ok.clone()
+                },
+            ),
+            (
+                "wheel_topic",
+                LogWriterParams {
+                    wheel_topic: "joint_states".into(),
+                    ..ok.clone()
+                },
+            ),
+            (
+                "wheel_topic",
+                LogWriterParams {
+                    wheel_topic: IMU_TOPIC.into(),
+                    ..ok.clone()
+                },
+            ),
+            (
+                "wheel_frame_id",
+                LogWriterParams {
+                    wheel_frame_id: "x".repeat(256),
                     ..ok.clone()
                 },
             ),

@@ -139,7 +139,8 @@ fn recovering_a_killed_writers_file_keeps_every_flushed_message() {
     assert_eq!(report.messages, 301, "{report:?}");
     assert_eq!(report.messages_by_topic[IMU_TOPIC], 300);
     assert_eq!(report.chunks, 1);
-    assert_eq!((report.schemas, report.channels), (6, 6));
+    // Imu, JointState and the five JSON records.
+    assert_eq!((report.schemas, report.channels), (7, 7));
     let log = LogReader::open(&out, &ReadOptions::default()).unwrap();
     let stamps: Vec<u64> = log
         .imu(None)

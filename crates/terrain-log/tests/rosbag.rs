@@ -90,3 +90,109 @@ fn reads_a_rosbags_bag() {
     }
     assert_eq!(n, 3310);
 }
+
+/// `/joint_states` of a bag written by `rosbags` (write_rosbag.py
+/// `--wheels`): the wheel records in the right order by name, the bad
+/// messages as errors naming topic, place and field, and our encoder
+/// repeating rosbags' bytes exactly.
+#[test]
+fn reads_the_joint_states_of_a_rosbags_bag() {
+    use terrain_log::cdr::{JointStateOut, decode_joint_state, encode_joint_state};
+    use terrain_log::{SensorRecord, WheelError};
+    let bag = rosbags_bag_with("rosbag-wheels", &["--wheels"]);
+    let files = log_files(&bag).unwrap();
+    let log = LogReader::open(&files[0], &ReadOptions::default()).unwrap();
+    assert_eq!(
+        log.wheel_channel(None).unwrap().map(|c| c.topic.as_str()),
+        Some("/joint_states")
+    );
+    let wheels: Vec<_> = log.wheels(None).unwrap().collect();
+    assert_eq!(wheels.len(), 600);
+    for (j, r) in wheels.iter().enumerate() {
+        let j = j as u64;
+        let stamp = T0_NS + j * 50_000_000 + 2_500_000;
+        match (j, r) {
+            (100, Err(LogError::Wheel { error, topic, .. })) => {
+                assert_eq!(*error, WheelError::Empty);
+                assert_eq!(topic, "/joint_states");
+            }
+            (200, Err(e @ LogError::Wheel { .. })) => {
+                let text = e.to_string();
+                assert!(
+                    text.contains("/joint_states")
+                        && text.contains("effort has 1 entries but name has 2")
+                        && text.contains(&format!("log time {} ns", stamp + 1_000_000)),
+                    "{text}"
+                );
+            }
+            (300, Err(LogError::Wheel { error, .. })) => {
+                assert_eq!(*error, WheelError::JointCount { joints: 5 });
+            }
+            (_, Ok(w)) => {
+                assert!(![100, 200, 300].contains(&j), "message {j}: {w:?}");
+                assert_eq!((w.timestamp_ns, w.log_time_ns), (stamp, stamp + 1_000_000));
+                assert!(w.by_name && w.velocity_valid && w.effort_valid, "{w:?}");
+                assert_eq!(w.n_wheels, 2);
+                // Right first in the message, left first in the record.
+                assert_eq!(w.effort, [value(2, j, 3), value(2, j, 2), 0.0, 0.0]);
+                if j == 400 {
+                    assert!(w.velocity[0].is_nan() && w.velocity[1] == value(2, j, 0));
+                } else {
+                    assert_eq!(w.velocity, [value(2, j, 1), value(2, j, 0), 0.0, 0.0]);
+                }
+            }
+            (_, Err(e)) => panic!("message {j}: {e}"),
+        }
+    }
+
+    // Every message re-encoded by us is rosbags' message, byte for byte.
+    let mut cursor = log.messages_on(&["/joint_states"]).unwrap();
+    let mut buf = Vec::new();
+    let mut n = 0;
+    while let Some(m) = cursor.next_message() {
+        let m = m.unwrap();
+        let js = decode_joint_state(m.data).unwrap();
+        let names: Vec<&str> = js.name.iter().collect();
+        let (p, v, e): (Vec<f64>, Vec<f64>, Vec<f64>) = (
+            js.position.iter().collect(),
+            js.velocity.iter().collect(),
+            js.effort.iter().collect(),
+        );
+        encode_joint_state(
+            &JointStateOut {
+                stamp: js.stamp,
+                frame_id: js.frame_id,
+                name: &names,
+                position: &p,
+                velocity: &v,
+                effort: &e,
+            },
+            &mut buf,
+        );
+        assert_eq!(buf, m.data, "message {n}");
+        n += 1;
+    }
+    assert_eq!(n, 600);
+
+    // IMU and wheel records of one pass, in log-time order: a wheel
+    // reading 3.5 ms after IMU sample 5j is between samples 5j and 5j + 1.
+    let merged: Vec<SensorRecord> = log
+        .sensors(Some("/imu"), None)
+        .unwrap()
+        .filter_map(Result::ok)
+        .collect();
+    assert_eq!(merged.len(), 3000 + 597);
+    assert!(
+        merged
+            .windows(2)
+            .all(|p| p[0].log_time_ns() <= p[1].log_time_ns())
+    );
+    let kinds: String = merged[..13]
+        .iter()
+        .map(|r| match r {
+            SensorRecord::Imu(_) => 'i',
+            SensorRecord::Wheel(_) => 'w',
+        })
+        .collect();
+    assert_eq!(kinds, "iwiiiiiwiiiii");
+}

@@ -144,8 +144,11 @@ fn rotation_by_size_splits_into_valid_files() {
             name.starts_with("terraind_") && name.ends_with(&format!("_{k:04}.mcap")),
             "{name}"
         );
+        // Past the limit by at most one chunk (4 KiB before lz4) and the
+        // summary, which repeats every schema (the two ros2msg texts of Imu
+        // and JointState are about 5 KiB of it): 20 KiB of slack.
         let size = std::fs::metadata(f).unwrap().len();
-        assert!(size < (64 << 10) + (16 << 10), "{name} is {size} bytes");
+        assert!(size < (64 << 10) + (20 << 10), "{name} is {size} bytes");
         let log = LogReader::open(f, &ReadOptions::default()).unwrap();
         for r in log.imu(None).unwrap() {
             assert_eq!(r.unwrap().timestamp_ns, reading(next).0);
@@ -523,4 +526,122 @@ fn records_validate_against_their_json_schemas() {
         validate(&schema, &bad, "estimate").is_err(),
         "the validator checks types"
     );
+}
+
+/// Wheel readings of 1, 2 and 4 wheels on `/joint_states`: read back by our
+/// reader (the same records, merged with the IMU by log time) and by the
+/// Python `mcap` + `mcap-ros2-support` decoder (names, stamps, values, NaN).
+#[test]
+fn wheel_readings_round_trip_through_both_readers() {
+    use terrain_log::{JOINT_STATE_SCHEMA_NAME, SensorRecord, WHEEL_TOPIC, WheelRecord};
+    let dir = scratch("wheel-round-trip");
+    let mut log = LogWriter::create(params(&dir)).unwrap();
+    let wheel = |k: u64| {
+        let (t, ..) = reading(5 * k);
+        let n = [2u32, 4, 1][(k % 3) as usize];
+        let x = k as f64;
+        let mut r = WheelRecord {
+            timestamp_ns: t + 2_500_000,
+            log_time_ns: t + 3_000_000,
+            velocity: [0.0; 4],
+            effort: [0.0; 4],
+            n_wheels: n,
+            velocity_valid: k % 7 != 3,
+            // Never both invalid (such a reading is refused, tested in src).
+            effort_valid: k % 11 != 5 || k % 7 == 3,
+            by_name: n != 1,
+        };
+        for i in 0..n as usize {
+            if r.velocity_valid {
+                r.velocity[i] = 0.25 * x - i as f64;
+            }
+            if r.effort_valid {
+                r.effort[i] = 10.0 + 0.5 * x + i as f64;
+            }
+        }
+        if k == 16 {
+            r.velocity[1] = f64::NAN;
+        }
+        r
+    };
+    for i in 0..500u64 {
+        let (t, a, g) = reading(i);
+        log.write_imu_reading(t, a, g).unwrap();
+        if i.is_multiple_of(5) {
+            log.write_wheel_reading(&wheel(i / 5)).unwrap();
+        }
+    }
+    let files = log.finish().unwrap();
+    let log = LogReader::open(&files[0], &ReadOptions::default()).unwrap();
+    let c = log.wheel_channel(None).unwrap().unwrap();
+    assert_eq!(
+        (
+            c.topic.as_str(),
+            c.schema_name.as_str(),
+            c.schema_encoding.as_str()
+        ),
+        (WHEEL_TOPIC, JOINT_STATE_SCHEMA_NAME, "ros2msg")
+    );
+    assert_eq!(c.message_count, Some(100));
+    let back: Vec<WheelRecord> = log.wheels(None).unwrap().collect::<Result<_, _>>().unwrap();
+    assert_eq!(back.len(), 100);
+    for (k, r) in back.iter().enumerate() {
+        let w = wheel(k as u64);
+        if k == 16 {
+            assert!(r.velocity[1].is_nan());
+            assert_eq!((r.velocity[0], r.effort), (w.velocity[0], w.effort));
+        } else {
+            assert_eq!(*r, w, "reading {k}");
+        }
+    }
+    let merged: Vec<SensorRecord> = log
+        .sensors(None, None)
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert_eq!(merged.len(), 600);
+    assert!(matches!(merged[1], SensorRecord::Wheel(w) if w.timestamp_ns == wheel(0).timestamp_ns));
+    assert!(matches!(merged[2], SensorRecord::Imu(r) if r.timestamp_ns == reading(1).0));
+
+    let py = python_validates(&files[0]);
+    assert_eq!(py["topics"][WHEEL_TOPIC], 100);
+    let rows = py["joint_states"][WHEEL_TOPIC].as_array().unwrap();
+    let names = |n: u32| -> Vec<&str> {
+        match n {
+            1 => vec!["wheel_0"],
+            2 => vec!["left_wheel", "right_wheel"],
+            _ => vec![
+                "front_left_wheel",
+                "front_right_wheel",
+                "rear_left_wheel",
+                "rear_right_wheel",
+            ],
+        }
+    };
+    for (k, row) in rows.iter().enumerate() {
+        let w = wheel(k as u64);
+        let n = w.n_wheels as usize;
+        assert_eq!(row[0], w.timestamp_ns, "{row}");
+        assert_eq!(row[1], w.log_time_ns, "{row}");
+        assert_eq!(row[2], "base_link");
+        assert_eq!(row[3], serde_json::json!(names(w.n_wheels)));
+        assert_eq!(row[4], serde_json::json!([]));
+        let want = |valid: bool, v: &[f64]| -> Value {
+            if !valid {
+                return serde_json::json!([]);
+            }
+            v[..n]
+                .iter()
+                .map(|x| {
+                    if x.is_nan() {
+                        serde_json::json!("NaN")
+                    } else {
+                        serde_json::json!(x)
+                    }
+                })
+                .collect()
+        };
+        assert_eq!(row[5], want(w.velocity_valid, &w.velocity), "{row}");
+        assert_eq!(row[6], want(w.effort_valid, &w.effort), "{row}");
+    }
 }

@@ -16,10 +16,13 @@ use serde::de::DeserializeOwned;
 use self::chunk::{DecodedSegment, decode_segment};
 use self::context::Ctx;
 use self::scan::scan;
-use crate::cdr::decode_imu;
+use crate::cdr::{decode_imu, decode_joint_state};
 use crate::error::{LogError, RecordLocation};
 use crate::records::JsonRecord;
-use crate::schema::{CDR_ENCODING, IMU_SCHEMA_NAME, JSON_ENCODING};
+use crate::schema::{
+    CDR_ENCODING, IMU_SCHEMA_NAME, JOINT_STATE_SCHEMA_NAME, JSON_ENCODING, WHEEL_TOPIC,
+};
+use crate::wheel::{WheelRecord, wheel_record};
 
 /// Options of [`LogReader::open`].
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -96,6 +99,12 @@ struct Segment {
 /// checks need. The log time is when the recorder received the message
 /// (rosbag2) and carries transport jitter and batching; it is kept as
 /// [`ImuRecord::log_time_ns`]. Our writer sets both to the sample time.
+///
+/// **Wheel readings** (`sensor_msgs/msg/JointState`, [`Self::wheels`]) come
+/// the same way, with `header.stamp` as [`WheelRecord::timestamp_ns`];
+/// [`Self::sensors`] yields IMU and wheel records of one file merged in
+/// log-time order (one pass over the chunks), for a replay that interleaves
+/// them as they arrived.
 ///
 /// ```no_run
 /// use terrain_log::{LogReader, ReadOptions};
@@ -287,6 +296,70 @@ impl LogReader {
         };
         self.require(c, IMU_SCHEMA_NAME, CDR_ENCODING)?;
         Ok(c)
+    }
+
+    /// The wheel channel: `topic` if given (it must carry
+    /// `sensor_msgs/msg/JointState` in `cdr`); else [`WHEEL_TOPIC`]
+    /// (`/joint_states`) when it carries JointState, else the only channel
+    /// that does; `None` when no channel does (an IMU-only log).
+    pub fn wheel_channel(&self, topic: Option<&str>) -> Result<Option<&ChannelInfo>, LogError> {
+        let c = match topic {
+            Some(topic) => self.find_topic(topic)?,
+            None => {
+                let found: Vec<&ChannelInfo> = self
+                    .channels()
+                    .filter(|c| c.schema_name == JOINT_STATE_SCHEMA_NAME)
+                    .collect();
+                match found.as_slice() {
+                    [] => return Ok(None),
+                    [one] => *one,
+                    many => match many.iter().find(|c| c.topic == WHEEL_TOPIC) {
+                        Some(c) => *c,
+                        None => {
+                            let names: Vec<&str> = many.iter().map(|c| c.topic.as_str()).collect();
+                            return Err(LogError::AmbiguousWheelTopic {
+                                path: self.path.clone(),
+                                candidates: names.join(", "),
+                            });
+                        }
+                    },
+                }
+            }
+        };
+        self.require(c, JOINT_STATE_SCHEMA_NAME, CDR_ENCODING)?;
+        Ok(Some(c))
+    }
+
+    /// Wheel readings of the wheel channel (see [`Self::wheel_channel`];
+    /// an error when there is none), in log-time order.
+    pub fn wheels(&self, topic: Option<&str>) -> Result<WheelMessages<'_>, LogError> {
+        let Some(channel) = self.wheel_channel(topic)? else {
+            return Err(LogError::TopicNotFound {
+                path: self.path.clone(),
+                topic: WHEEL_TOPIC.to_string(),
+                available: self.topics_list(),
+            });
+        };
+        Ok(WheelMessages {
+            cursor: MessageCursor::new(self, Some(vec![channel.id])),
+        })
+    }
+
+    /// IMU readings ([`Self::imu_channel`] of `imu_topic`) and, when the file
+    /// has one, wheel readings ([`Self::wheel_channel`] of `wheel_topic`),
+    /// merged in log-time order in one pass.
+    pub fn sensors(
+        &self,
+        imu_topic: Option<&str>,
+        wheel_topic: Option<&str>,
+    ) -> Result<SensorMessages<'_>, LogError> {
+        let imu = self.imu_channel(imu_topic)?.id;
+        let wheel = self.wheel_channel(wheel_topic)?.map(|c| c.id);
+        let ids = std::iter::once(imu).chain(wheel).collect();
+        Ok(SensorMessages {
+            cursor: MessageCursor::new(self, Some(ids)),
+            imu,
+        })
     }
 
     /// Every message of every channel, in log-time order.
@@ -485,6 +558,122 @@ pub struct ImuRecord {
     pub accel: [f64; 3],
     /// `angular_velocity` x, y, z, rad/s.
     pub gyro: [f64; 3],
+    /// `linear_acceleration_covariance[0]` is not -1 (the ROS convention
+    /// for "this part has no measurement").
+    pub accel_valid: bool,
+    /// `angular_velocity_covariance[0]` is not -1.
+    pub gyro_valid: bool,
+}
+
+fn imu_of(path: &Path, m: &MessageRef<'_>) -> Result<ImuRecord, LogError> {
+    let imu = decode_imu(m.data).map_err(|error| LogError::Cdr {
+        path: path.to_path_buf(),
+        topic: m.channel.topic.clone(),
+        location: m.location,
+        log_time_ns: m.log_time,
+        error,
+    })?;
+    let timestamp_ns = imu.stamp.to_ns().ok_or_else(|| LogError::BadStamp {
+        path: path.to_path_buf(),
+        topic: m.channel.topic.clone(),
+        location: m.location,
+        sec: imu.stamp.sec,
+        nanosec: imu.stamp.nanosec,
+    })?;
+    Ok(ImuRecord {
+        timestamp_ns,
+        log_time_ns: m.log_time,
+        accel: imu.linear_acceleration,
+        gyro: imu.angular_velocity,
+        accel_valid: imu.linear_acceleration_covariance[0] != -1.0,
+        gyro_valid: imu.angular_velocity_covariance[0] != -1.0,
+    })
+}
+
+fn wheel_of(path: &Path, m: &MessageRef<'_>) -> Result<WheelRecord, LogError> {
+    let js = decode_joint_state(m.data).map_err(|error| LogError::Cdr {
+        path: path.to_path_buf(),
+        topic: m.channel.topic.clone(),
+        location: m.location,
+        log_time_ns: m.log_time,
+        error,
+    })?;
+    let timestamp_ns = js.stamp.to_ns().ok_or_else(|| LogError::BadStamp {
+        path: path.to_path_buf(),
+        topic: m.channel.topic.clone(),
+        location: m.location,
+        sec: js.stamp.sec,
+        nanosec: js.stamp.nanosec,
+    })?;
+    wheel_record(&js, timestamp_ns, m.log_time).map_err(|error| LogError::Wheel {
+        path: path.to_path_buf(),
+        topic: m.channel.topic.clone(),
+        location: m.location,
+        log_time_ns: m.log_time,
+        error,
+    })
+}
+
+/// Iterator over the wheel readings of one channel ([`LogReader::wheels`]).
+///
+/// A message that does not decode or is not a wheel reading
+/// ([`LogError::Cdr`], [`LogError::BadStamp`], [`LogError::Wheel`]) is one
+/// `Err` item and the stream goes on; damage to the file ends it.
+pub struct WheelMessages<'r> {
+    cursor: MessageCursor<'r>,
+}
+
+impl Iterator for WheelMessages<'_> {
+    type Item = Result<WheelRecord, LogError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let path = &self.cursor.reader.path;
+        Some(match self.cursor.next_message()? {
+            Ok(m) => wheel_of(path, &m),
+            Err(e) => Err(e),
+        })
+    }
+}
+
+/// One record of [`SensorMessages`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SensorRecord {
+    /// An IMU reading.
+    Imu(ImuRecord),
+    /// A wheel reading.
+    Wheel(WheelRecord),
+}
+
+impl SensorRecord {
+    /// Its MCAP log time, ns.
+    pub fn log_time_ns(&self) -> u64 {
+        match self {
+            SensorRecord::Imu(r) => r.log_time_ns,
+            SensorRecord::Wheel(r) => r.log_time_ns,
+        }
+    }
+}
+
+/// IMU and wheel readings merged in log-time order ([`LogReader::sensors`]);
+/// bad messages are `Err` items as in [`ImuMessages`] and [`WheelMessages`]
+/// (the error names the topic), damage to the file ends the stream.
+pub struct SensorMessages<'r> {
+    cursor: MessageCursor<'r>,
+    imu: u16,
+}
+
+impl Iterator for SensorMessages<'_> {
+    type Item = Result<SensorRecord, LogError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let path = &self.cursor.reader.path;
+        let imu = self.imu;
+        Some(match self.cursor.next_message()? {
+            Ok(m) if m.channel.id == imu => imu_of(path, &m).map(SensorRecord::Imu),
+            Ok(m) => wheel_of(path, &m).map(SensorRecord::Wheel),
+            Err(e) => Err(e),
+        })
+    }
 }
 
 /// Iterator over the IMU readings of one channel ([`LogReader::imu`]).
@@ -502,38 +691,10 @@ impl Iterator for ImuMessages<'_> {
 
     fn next(&mut self) -> Option<Self::Item> {
         let path = &self.cursor.reader.path;
-        let m = match self.cursor.next_message()? {
-            Ok(m) => m,
-            Err(e) => return Some(Err(e)),
-        };
-        let fail = |e: LogError| Some(Err(e));
-        let imu = match decode_imu(m.data) {
-            Ok(imu) => imu,
-            Err(error) => {
-                return fail(LogError::Cdr {
-                    path: path.clone(),
-                    topic: m.channel.topic.clone(),
-                    location: m.location,
-                    log_time_ns: m.log_time,
-                    error,
-                });
-            }
-        };
-        let Some(timestamp_ns) = imu.stamp.to_ns() else {
-            return fail(LogError::BadStamp {
-                path: path.clone(),
-                topic: m.channel.topic.clone(),
-                location: m.location,
-                sec: imu.stamp.sec,
-                nanosec: imu.stamp.nanosec,
-            });
-        };
-        Some(Ok(ImuRecord {
-            timestamp_ns,
-            log_time_ns: m.log_time,
-            accel: imu.linear_acceleration,
-            gyro: imu.angular_velocity,
-        }))
+        Some(match self.cursor.next_message()? {
+            Ok(m) => imu_of(path, &m),
+            Err(e) => Err(e),
+        })
     }
 }
 

@@ -165,12 +165,19 @@ pub fn write_drive(params: LogWriterParams, n: u64) -> Vec<PathBuf> {
 /// A rosbag2 bag (`<scratch name>/bag`, MCAP storage) written by the Python
 /// `rosbags` library (`tests/python/write_rosbag.py`: /imu and /imu_alt).
 pub fn rosbags_bag(name: &str) -> PathBuf {
+    rosbags_bag_with(name, &[])
+}
+
+/// [`rosbags_bag`] with the script's options (`--wheels`: also
+/// `/joint_states`, see write_rosbag.py).
+pub fn rosbags_bag_with(name: &str, args: &[&str]) -> PathBuf {
     require_python_packages();
     let bag = scratch(name).join("bag");
     let out = Command::new("python3")
         .arg("-B")
         .arg(python_dir().join("write_rosbag.py"))
         .arg(&bag)
+        .args(args)
         .output()
         .unwrap();
     assert!(

@@ -11,7 +11,10 @@ partial: the file may be cut or its writer killed. StreamReader with CRC
   validation reads records until the first error, which is reported.
 
 Output: {"messages": n, "topics": {topic: count}, "imu": {topic: [[stamp_ns,
-log_time, ax, ay, az, gx, gy, gz, frame_id], ...]}, "json": {topic: [obj, ...]},
+log_time, ax, ay, az, gx, gy, gz, frame_id], ...]}, "joint_states": {topic:
+[[stamp_ns, log_time, frame_id, [name...], [position...], [velocity...],
+[effort...]], ...]} (sensor_msgs/msg/JointState through mcap-ros2-support; a
+NaN is the string "NaN", JSON has none), "json": {topic: [obj, ...]},
 "error": null or "Type: text"}
 """
 
@@ -37,6 +40,7 @@ class Collector:
         self.messages = 0
         self.topics = {}
         self.imu = {}
+        self.joint_states = {}
         self.json = {}
 
     def add(self, topic, schema_name, log_time, decoded):
@@ -47,6 +51,13 @@ class Collector:
             a, g = decoded.linear_acceleration, decoded.angular_velocity
             self.imu.setdefault(topic, []).append(
                 [s.sec * 10**9 + s.nanosec, log_time, a.x, a.y, a.z, g.x, g.y, g.z, decoded.header.frame_id]
+            )
+        elif schema_name == "sensor_msgs/msg/JointState":
+            s = decoded.header.stamp
+            num = lambda xs: [x if x == x else "NaN" for x in xs]
+            self.joint_states.setdefault(topic, []).append(
+                [s.sec * 10**9 + s.nanosec, log_time, decoded.header.frame_id, list(decoded.name),
+                 num(decoded.position), num(decoded.velocity), num(decoded.effort)]
             )
         elif isinstance(decoded, (dict, list)):
             self.json.setdefault(topic, []).append(decoded)
@@ -96,7 +107,7 @@ def main():
         complete(path, out) if mode == "complete" else partial(path, out)
     except Exception as e:  # reported, the Rust test decides
         error = f"{type(e).__name__}: {e}"
-    print(json.dumps({"messages": out.messages, "topics": out.topics, "imu": out.imu, "json": out.json, "error": error}))
+    print(json.dumps({"messages": out.messages, "topics": out.topics, "imu": out.imu, "joint_states": out.joint_states, "json": out.json, "error": error}))
 
 
 if __name__ == "__main__":
