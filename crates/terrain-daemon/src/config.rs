@@ -35,6 +35,8 @@ pub struct Config {
     pub wait: WaitConfig,
     /// Sample checks.
     pub ingest: IngestConfig,
+    /// The wheel service.
+    pub wheel: WheelConfig,
     /// MCAP recording.
     pub record: RecordConfig,
     /// Period of the `Status` message, ms (default 1000).
@@ -52,6 +54,7 @@ impl Default for Config {
             limits: ServiceLimits::default(),
             wait: WaitConfig::default(),
             ingest: IngestConfig::default(),
+            wheel: WheelConfig::default(),
             record: RecordConfig::default(),
             status_period_ms: 1000,
             log: "info".to_string(),
@@ -75,6 +78,10 @@ pub struct ServiceNames {
     pub status: String,
     /// Event service notified after each status (default `terrain/status/event`).
     pub status_event: String,
+    /// Wheel readings in (default `terrain/wheel`; see [`WheelConfig`]).
+    pub wheel: String,
+    /// Event service of wheel publishers (default `terrain/wheel/event`).
+    pub wheel_event: String,
     /// Start even when another daemon already publishes on the estimate
     /// service (default false: the second one exits with an error naming the
     /// first, since clients would otherwise receive every estimate twice).
@@ -90,13 +97,15 @@ impl Default for ServiceNames {
             estimate_event: terrain_msgs::ESTIMATE_EVENT_SERVICE.to_string(),
             status: terrain_msgs::STATUS_SERVICE.to_string(),
             status_event: terrain_msgs::STATUS_EVENT_SERVICE.to_string(),
+            wheel: terrain_msgs::WHEEL_SERVICE.to_string(),
+            wheel_event: terrain_msgs::WHEEL_EVENT_SERVICE.to_string(),
             allow_second_instance: false,
         }
     }
 }
 
 impl ServiceNames {
-    /// Derives all six names from one base (`<base>/imu`, `<base>/imu/event`, …),
+    /// Derives all eight names from one base (`<base>/imu`, `<base>/imu/event`, …),
     /// as tests and benchmarks do to stay apart.
     pub fn with_base(base: &str) -> Self {
         ServiceNames {
@@ -106,6 +115,8 @@ impl ServiceNames {
             estimate_event: format!("{base}/estimate/event"),
             status: format!("{base}/status"),
             status_event: format!("{base}/status/event"),
+            wheel: format!("{base}/wheel"),
+            wheel_event: format!("{base}/wheel/event"),
             allow_second_instance: false,
         }
     }
@@ -244,6 +255,79 @@ impl Default for IngestConfig {
     }
 }
 
+/// When the daemon subscribes to the wheel service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+#[non_exhaustive]
+pub enum WheelMode {
+    /// When the model uses wheel data (default); see [`subscribe_wheel`].
+    Auto,
+    /// Always (to record the wheel stream with an IMU-only model).
+    On,
+    /// Never.
+    Off,
+}
+
+impl std::str::FromStr for WheelMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(WheelMode::Auto),
+            "on" => Ok(WheelMode::On),
+            "off" => Ok(WheelMode::Off),
+            other => Err(format!("{other:?} is not a wheel mode (auto, on, off)")),
+        }
+    }
+}
+
+impl std::fmt::Display for WheelMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            WheelMode::Auto => "auto",
+            WheelMode::On => "on",
+            WheelMode::Off => "off",
+        })
+    }
+}
+
+/// The rule of [`WheelConfig::enabled`]: whether the daemon subscribes to the
+/// wheel service, given whether the model needs wheel data.
+pub fn subscribe_wheel(mode: WheelMode, model_needs_wheel: bool) -> bool {
+    match mode {
+        WheelMode::Auto => model_needs_wheel,
+        WheelMode::On => true,
+        WheelMode::Off => false,
+    }
+}
+
+/// The wheel service (`terrain_msgs::WheelState`; names in [`ServiceNames`]).
+/// A wheel stream that is absent, stops or fails never holds up the IMU
+/// path: the daemon drains it without blocking on every wake-up.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WheelConfig {
+    /// `auto` (default): subscribe when the model uses wheel data; `on`:
+    /// always (the readings are recorded and given to the engine); `off`.
+    pub enabled: WheelMode,
+    /// Buffer of the daemon's wheel subscriber, readings (default 256: 2.5 s
+    /// at 100 Hz, the fastest wheel service expected). Overflow drops the
+    /// oldest (counted by `seq`), never blocks the wheel process.
+    pub buffer: usize,
+    /// Publishers on the wheel service (default 2: the wheel process and a
+    /// restarted one whose dead predecessor is not yet cleaned).
+    pub max_publishers: usize,
+}
+
+impl Default for WheelConfig {
+    fn default() -> Self {
+        WheelConfig {
+            enabled: WheelMode::Auto,
+            buffer: 256,
+            max_publishers: 2,
+        }
+    }
+}
+
 /// Chunk compression of recordings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -306,6 +390,8 @@ pub struct RecordConfig {
     pub queue_capacity: usize,
     /// Record IMU samples (default true).
     pub imu: bool,
+    /// Record wheel readings on `/joint_states`, when subscribed (default true).
+    pub wheel: bool,
     /// Record window features (default true).
     pub features: bool,
     /// Record estimates (default true).
@@ -326,6 +412,7 @@ impl Default for RecordConfig {
             compression: Compression::Zstd,
             queue_capacity: 8192,
             imu: true,
+            wheel: true,
             features: true,
             estimates: true,
             status: true,
@@ -397,13 +484,15 @@ impl Config {
     /// Checks every value; the error names the field as in the file.
     pub fn validate(&self) -> Result<(), Error> {
         let s = &self.services;
-        let names: [(&'static str, &str); 6] = [
+        let names: [(&'static str, &str); 8] = [
             ("services.imu", &s.imu),
             ("services.imu_event", &s.imu_event),
             ("services.estimate", &s.estimate),
             ("services.estimate_event", &s.estimate_event),
             ("services.status", &s.status),
             ("services.status_event", &s.status_event),
+            ("services.wheel", &s.wheel),
+            ("services.wheel_event", &s.wheel_event),
         ];
         for (i, (field, name)) in names.iter().enumerate() {
             if iceoryx2::prelude::ServiceName::new(name).is_err() {
@@ -439,6 +528,8 @@ impl Config {
                 ),
             ));
         }
+        check_range("wheel.buffer", self.wheel.buffer, 2, 1 << 16, " readings")?;
+        check_range("wheel.max_publishers", self.wheel.max_publishers, 1, 64, "")?;
         let w = &self.wait;
         check_range("wait.sleep_us", w.sleep_us, 1, 100_000, " µs")?;
         check_range("wait.fallback_ms", w.fallback_ms, 1, 1000, " ms")?;
@@ -583,10 +674,36 @@ mod tests {
             ("[record]\nflush_ms = 0", "record.flush_ms"),
             ("[record]\nrotate_mb = 2000000", "record.rotate_mb"),
             ("[record]\nrotate_mb = 0\nprefix = \"a/b\"", "record.prefix"),
+            ("[services]\nwheel = \"terrain/imu\"", "services.wheel"),
+            ("[services]\nwheel_event = \"\"", "services.wheel_event"),
+            ("[wheel]\nbuffer = 1", "wheel.buffer"),
+            ("[wheel]\nmax_publishers = 0", "wheel.max_publishers"),
         ];
         for (text, field) in cases {
             assert_eq!(field_of(text), field, "{text}");
         }
+    }
+
+    #[test]
+    fn the_wheel_rule_and_its_mode_names() {
+        for needs in [false, true] {
+            assert_eq!(subscribe_wheel(WheelMode::Auto, needs), needs);
+            assert!(subscribe_wheel(WheelMode::On, needs));
+            assert!(!subscribe_wheel(WheelMode::Off, needs));
+        }
+        let cfg = Config::from_toml_str("[wheel]\nenabled = \"on\"\n").unwrap();
+        assert_eq!(cfg.wheel.enabled, WheelMode::On);
+        assert_eq!(Config::default().wheel.enabled, WheelMode::Auto);
+        let e = Config::from_toml_str("[wheel]\nenabled = \"yes\"\n").unwrap_err();
+        assert!(e.to_string().contains("yes"), "{e}");
+        for m in [WheelMode::Auto, WheelMode::On, WheelMode::Off] {
+            assert_eq!(m.to_string().parse::<WheelMode>(), Ok(m));
+        }
+        let names = ServiceNames::with_base("t/1");
+        assert_eq!(
+            (names.wheel.as_str(), names.wheel_event.as_str()),
+            ("t/1/wheel", "t/1/wheel/event")
+        );
     }
 
     #[test]

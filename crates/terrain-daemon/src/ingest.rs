@@ -9,7 +9,7 @@
 //! [`ImuSample`] into the [`RawSample`] the checks read, the
 //! [`IngestConfig`] into [`CheckOptions`].
 
-use terrain_msgs::ImuSample;
+use terrain_msgs::{ImuSample, WheelState};
 
 use crate::config::IngestConfig;
 
@@ -30,6 +30,19 @@ pub fn raw_sample(s: &ImuSample) -> RawSample {
         seq: Some(s.seq),
         accel_valid: s.accel_valid(),
         gyro_valid: s.gyro_valid(),
+    }
+}
+
+/// The engine's form of a wheel-service reading (the same fields; `seq` is
+/// the daemon's to check, the flags keep their bits).
+#[inline]
+pub fn wheel_reading(w: &WheelState) -> terrain_dsp::WheelReading {
+    terrain_dsp::WheelReading {
+        timestamp_ns: w.timestamp_ns,
+        velocity: w.velocity,
+        effort: w.effort,
+        n_wheels: w.n_wheels,
+        flags: w.flags,
     }
 }
 
@@ -54,6 +67,24 @@ mod tests {
             check_options(&IngestConfig::default()),
             CheckOptions::default()
         );
+    }
+
+    #[test]
+    fn wheel_flags_mean_the_same_on_both_sides() {
+        assert_eq!(
+            WheelState::VELOCITY_VALID,
+            terrain_dsp::WHEEL_VELOCITY_VALID
+        );
+        assert_eq!(WheelState::EFFORT_VALID, terrain_dsp::WHEEL_EFFORT_VALID);
+        assert_eq!(terrain_msgs::MAX_WHEELS, terrain_dsp::MAX_WHEELS);
+        let mut w = WheelState::two_sided(7, 3, [0.5, 0.25], [1.5, 2.5]);
+        w.flags = WheelState::EFFORT_VALID;
+        let r = wheel_reading(&w);
+        assert_eq!(r.timestamp_ns, 7);
+        assert_eq!(r.velocities(), &[0.5, 0.25]);
+        assert_eq!(r.efforts(), &[1.5, 2.5]);
+        assert_eq!(r.flags, terrain_dsp::WHEEL_EFFORT_VALID);
+        assert!(!r.complete());
     }
 
     #[test]

@@ -5,8 +5,8 @@
 //!
 //! ```text
 //! IMU process ──iceoryx2 "terrain/imu" (ImuSample)──▶ ingest ──▶ engine ──▶ "terrain/estimate" (TerrainEstimate)
-//!                                                       │            │
-//!                                                       └──SPSC──▶ recorder ──▶ MCAP (imu, features, estimate, status)
+//! wheel process ─"terrain/wheel" (WheelState)──────────┤  (merge)   │
+//!                                                       └──SPSC──▶ recorder ──▶ MCAP (imu, joint_states, features, estimate, status)
 //! ```
 //!
 //! - [`config`]: `terraind.toml` ([`Config`]), validated with errors that name the field.
@@ -18,6 +18,8 @@
 //!   so a replay of a live recording reproduces the live estimates exactly.
 //! - [`services`]: the iceoryx2 services with deliberate limits, and small
 //!   publisher/subscriber helpers for clients, tests and benchmarks.
+//! - [`wheel_merge`]: [`wheel_merge::WheelMerge`], when a wheel-service
+//!   reading reaches the engine relative to the IMU samples (live and replay).
 //! - [`recording`]: what the daemon queues for `terrain_log::Recorder` and how
 //!   it becomes MCAP messages.
 //! - [`daemon`]: [`Daemon`], ingest → engine → publish → record, with the
@@ -45,8 +47,9 @@ pub mod pipeline;
 pub mod recording;
 pub mod replay;
 pub mod services;
+pub mod wheel_merge;
 
-pub use config::{Config, WaitStrategy};
+pub use config::{Config, WaitStrategy, WheelMode};
 pub use daemon::{Daemon, DaemonReport};
 pub use error::Error;
 pub use ingest::{CheckParams, Fault, IngestCounters, SampleChecker};

@@ -3,17 +3,21 @@
 //! daemon and `--replay` both run it, which is what makes a replay of a live
 //! recording reproduce the live estimates exactly; the batch tools run the
 //! same checks and framer ([`terrain_dsp::CheckedFeatureStream`]), so they
-//! cut the same windows. [`Pipeline::push`] does not allocate.
+//! cut the same windows. Wheel-service readings ([`Pipeline::push_wheel`])
+//! reach the engine by the rule of [`crate::wheel_merge`]. [`Pipeline::push`]
+//! and [`Pipeline::push_wheel`] do not allocate.
 
 use std::path::Path;
 
+use terrain_dsp::{WheelCounters, WheelFault, WheelReading};
 use terrain_filter::model::Model;
 use terrain_filter::{Engine, EngineError, EngineParams, EngineStep, Estimate};
-use terrain_msgs::{ImuSample, MAX_CLASSES, TerrainEstimate};
+use terrain_msgs::{ImuSample, MAX_CLASSES, TerrainEstimate, WheelState};
 
 use crate::config::IngestConfig;
 use crate::error::Error;
-use crate::ingest::{Fault, IngestCounters, check_options, raw_sample};
+use crate::ingest::{Fault, IngestCounters, check_options, raw_sample, wheel_reading};
+use crate::wheel_merge::WheelMerge;
 
 /// What one sample did.
 #[derive(Debug)]
@@ -35,9 +39,19 @@ pub enum Step {
 /// The engine with the daemon's message types; see the module docs.
 pub struct Pipeline {
     engine: Engine,
+    wheel: WheelMerge,
+    /// The first wheel reading the engine refused: its time and why.
+    first_wheel_fault: Option<(u64, WheelFault)>,
     model_id: u64,
     seq: u64,
     engine_errors: u64,
+}
+
+/// Gives `w` to the engine, keeping the first refusal.
+fn give_wheel(engine: &mut Engine, first: &mut Option<(u64, WheelFault)>, w: &WheelReading) {
+    if let Err(fault) = engine.push_wheel(w) {
+        first.get_or_insert((w.timestamp_ns, fault));
+    }
 }
 
 impl std::fmt::Debug for Pipeline {
@@ -71,15 +85,61 @@ impl Pipeline {
         })?;
         Ok(Pipeline {
             engine,
+            wheel: WheelMerge::new(),
+            first_wheel_fault: None,
             model_id: model.id(),
             seq: 0,
             engine_errors: 0,
         })
     }
 
-    /// Checks one sample and feeds it to the engine.
+    /// Takes one wheel-service reading as it arrives; it reaches the engine
+    /// before the first IMU sample later than it ([`crate::wheel_merge`]).
+    #[inline]
+    pub fn push_wheel(&mut self, w: &WheelState) {
+        let Pipeline {
+            engine,
+            wheel,
+            first_wheel_fault,
+            ..
+        } = self;
+        wheel.offer(&wheel_reading(w), |r| {
+            give_wheel(engine, first_wheel_fault, r)
+        });
+    }
+
+    /// Gives the engine every wheel reading still waiting (end of input).
+    pub fn flush_wheels(&mut self) {
+        let Pipeline {
+            engine,
+            wheel,
+            first_wheel_fault,
+            ..
+        } = self;
+        wheel.flush(|r| give_wheel(engine, first_wheel_fault, r));
+    }
+
+    /// The engine's wheel counters (readings given to it, kept, refused).
+    pub fn wheel_counters(&self) -> WheelCounters {
+        self.engine.wheel_counters()
+    }
+
+    /// The first wheel reading the engine refused: its timestamp and why.
+    pub fn first_wheel_fault(&self) -> Option<(u64, WheelFault)> {
+        self.first_wheel_fault
+    }
+
+    /// Checks one sample and feeds it to the engine (after the wheel
+    /// readings due before it).
     #[inline]
     pub fn push(&mut self, s: &ImuSample) -> Step {
+        let Pipeline {
+            engine,
+            wheel,
+            first_wheel_fault,
+            ..
+        } = self;
+        wheel.before_imu(s.timestamp_ns, |r| give_wheel(engine, first_wheel_fault, r));
         match self.engine.push(&raw_sample(s)) {
             Ok(EngineStep::Rejected(fault)) => Step::Rejected(fault),
             Ok(EngineStep::Accepted) => Step::Accepted,

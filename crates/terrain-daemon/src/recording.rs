@@ -12,12 +12,19 @@
 //! (the ROS convention for "no estimate"), which [`imu_sample_of`] reads back.
 //! Values are written as received, NaN included, so that a replay sees
 //! exactly what the live checks saw.
+//!
+//! Wheel readings are `sensor_msgs/msg/JointState` on `/joint_states`
+//! (`terrain_log::wheel`: joint names `left_wheel`, `right_wheel`, or
+//! `front_left_wheel` … `rear_right_wheel`; `velocity` or `effort` empty when
+//! not valid), at their receive time, with `header.stamp` = the reading's
+//! timestamp. [`wheel_state_of`] reads them back.
 
 use terrain_log::cdr::{Imu, Time};
 use terrain_log::{
     EstimateRecord, FeaturesRecord, LogError, LogWriter, NamedValues, Recorder, StatusRecord,
+    WheelRecord, WheelStatus,
 };
-use terrain_msgs::{ImuSample, Status, TerrainEstimate};
+use terrain_msgs::{ImuSample, Status, TerrainEstimate, WheelState};
 
 /// Feature values per [`RecordItem::Features`] chunk; longer vectors take
 /// several items, reassembled by [`RecordContext`].
@@ -32,6 +39,13 @@ pub enum RecordItem {
         log_time_ns: u64,
         /// The sample.
         sample: ImuSample,
+    },
+    /// A wheel-service reading as received.
+    Wheel {
+        /// Log time (receive time).
+        log_time_ns: u64,
+        /// The reading.
+        state: WheelState,
     },
     /// Part of a window's feature vector.
     Features {
@@ -63,6 +77,9 @@ pub enum RecordItem {
         log_time_ns: u64,
         /// The status as published.
         status: Status,
+        /// The wheel counters (when subscribed), which `Status.v1` has no
+        /// field for: they go to the JSON record only.
+        wheel: Option<WheelStatus>,
     },
 }
 
@@ -103,6 +120,9 @@ impl RecordContext {
                 log_time_ns,
                 sample,
             } => self.write_imu(w, log_time_ns, &sample),
+            RecordItem::Wheel { log_time_ns, state } => {
+                w.write_wheel_reading(&wheel_record_of(&state, log_time_ns))
+            }
             RecordItem::Features {
                 log_time_ns,
                 window_start_ns,
@@ -148,7 +168,8 @@ impl RecordContext {
             RecordItem::Status {
                 log_time_ns,
                 status,
-            } => w.write_record(log_time_ns, &status_record(&status)),
+                wheel,
+            } => w.write_record(log_time_ns, &status_record(&status, wheel)),
         }
     }
 
@@ -259,8 +280,8 @@ pub fn push_features(
     dropped
 }
 
-/// The JSON record of a status (same fields).
-pub fn status_record(s: &Status) -> StatusRecord {
+/// The JSON record of a status (same fields), with the wheel counters.
+pub fn status_record(s: &Status, wheel: Option<WheelStatus>) -> StatusRecord {
     StatusRecord {
         timestamp_ns: s.timestamp_ns,
         seq: s.seq,
@@ -293,6 +314,40 @@ pub fn status_record(s: &Status) -> StatusRecord {
         latency_max_ns: s.latency_max_ns,
         interval_windows: s.interval_windows,
         flags: s.flags,
+        wheel,
+    }
+}
+
+/// The log record of a wheel reading received at `log_time_ns`.
+pub fn wheel_record_of(w: &WheelState, log_time_ns: u64) -> WheelRecord {
+    WheelRecord {
+        timestamp_ns: w.timestamp_ns,
+        log_time_ns,
+        velocity: w.velocity,
+        effort: w.effort,
+        n_wheels: w.n_wheels,
+        velocity_valid: w.velocity_valid(),
+        effort_valid: w.effort_valid(),
+        by_name: true,
+    }
+}
+
+/// The wheel reading of a decoded `/joint_states` record, `seq` given.
+pub fn wheel_state_of(r: &WheelRecord, seq: u64) -> WheelState {
+    let mut flags = 0;
+    if r.velocity_valid {
+        flags |= WheelState::VELOCITY_VALID;
+    }
+    if r.effort_valid {
+        flags |= WheelState::EFFORT_VALID;
+    }
+    WheelState {
+        timestamp_ns: r.timestamp_ns,
+        seq,
+        velocity: r.velocity,
+        effort: r.effort,
+        n_wheels: r.n_wheels,
+        flags,
     }
 }
 
@@ -329,6 +384,23 @@ mod tests {
             "{}",
             size_of::<RecordItem>()
         );
+    }
+
+    #[test]
+    fn wheel_readings_survive_the_log_record() {
+        for flags in [1, 2, 3] {
+            let w = WheelState {
+                timestamp_ns: 9,
+                seq: 4,
+                velocity: [0.5, -0.5, 0.25, 0.0],
+                effort: [1.0, 2.0, 3.0, 0.0],
+                n_wheels: 3,
+                flags,
+            };
+            let r = wheel_record_of(&w, 11);
+            assert_eq!((r.timestamp_ns, r.log_time_ns), (9, 11));
+            assert_eq!(wheel_state_of(&r, 4), w);
+        }
     }
 
     #[test]

@@ -7,6 +7,17 @@
 //! Samples reach the pipeline in log-time order, which for our logs is the
 //! daemon's arrival order (see the crate docs), so replaying a live
 //! recording with the same model reproduces the live estimates exactly.
+//!
+//! Wheel readings: `sensor_msgs/msg/JointState` on `/joint_states` (or the
+//! one JointState topic, or `--wheel-topic`) of our logs and of rosbag2 bags
+//! are read in the same pass, merged with the IMU by log time, and given to
+//! the pipeline, which hands each to the engine before the first IMU sample
+//! later than it (`crate::wheel_merge`, the daemon's rule). A JointState
+//! that is not a wheel reading (no joint or more than 4, arrays of other
+//! lengths, neither velocity nor effort) is skipped and counted
+//! ([`ReplayReport::bad_wheel_messages`], the first named in a warning); a
+//! non-finite value is the engine's to refuse and count, and the first is
+//! named (topic, message, field) in a warning.
 //! A recording cut by a crash is read up to its last complete chunk, with a
 //! warning in [`ReplayReport::warnings`].
 //!
@@ -43,16 +54,17 @@ use terrain_eval::metrics::{Coherence, CoherenceParams, DelayQuantiles, average_
 use terrain_eval::output_file::{OutputFile, Overwrite, check_output, rename_onto};
 use terrain_filter::model::{MAX_CLASS_NAME_BYTES, Model};
 use terrain_log::{
-    LABEL_TOPIC, LabelRecord, LogReader, LogWriter, ReadOptions, cdr::decode_imu, log_files,
+    LABEL_TOPIC, LabelRecord, LogError, LogReader, LogWriter, ReadOptions, SensorRecord,
+    WheelRecord, log_files,
 };
-use terrain_msgs::{ImuSample, Status, TerrainEstimate};
+use terrain_msgs::{ImuSample, Status, TerrainEstimate, WheelState};
 
 use crate::config::{Compression, IngestConfig, ServiceLimits, ServiceNames};
 use crate::daemon::{DaemonCounters, IntervalHistograms};
 use crate::error::Error;
 use crate::ingest::IngestCounters;
 use crate::pipeline::{Pipeline, Step};
-use crate::recording::{RecordContext, imu_sample_of};
+use crate::recording::{RecordContext, wheel_record_of, wheel_state_of};
 use crate::services::{self, ModelAttributes, NotifyingPublisher};
 
 /// Where estimates go besides the timeline.
@@ -103,6 +115,9 @@ pub struct ReplayJob {
     pub output: ReplayOutput,
     /// IMU topic (MCAP inputs); `None`: the one with the Imu schema.
     pub topic: Option<String>,
+    /// Wheel topic (MCAP inputs); `None`: `/joint_states`, or the one with
+    /// the JointState schema, or none.
+    pub wheel_topic: Option<String>,
     /// Pace: `None` as fast as possible, `Some(r)` r × the recorded pace.
     pub rate: Option<f64>,
     /// Publish on iceoryx2 too.
@@ -130,6 +145,7 @@ impl ReplayJob {
             model: model.into(),
             output: ReplayOutput::None,
             topic: None,
+            wheel_topic: None,
             rate: None,
             publish: None,
             ingest: IngestConfig::default(),
@@ -292,6 +308,14 @@ pub struct ReplayReport {
     pub engine_errors: u64,
     /// IMU messages that did not decode (skipped).
     pub bad_messages: u64,
+    /// The wheel topic read (MCAP inputs with one).
+    pub wheel_topic: Option<String>,
+    /// Wheel readings read (decodable JointState messages).
+    pub wheel_readings: u64,
+    /// JointState messages that did not decode or are not wheel readings (skipped).
+    pub bad_wheel_messages: u64,
+    /// The engine's wheel counters (readings given to it, kept, refused).
+    pub wheel: terrain_dsp::WheelCounters,
     /// Warnings: truncated files, the first undecodable message, inputs
     /// that gave no window.
     pub warnings: Vec<String>,
@@ -527,6 +551,9 @@ struct Run<'a> {
     last_t: u64,
     stop: Option<&'a AtomicBool>,
     seq: u64,
+    wheel_seq: u64,
+    /// A non-finite wheel value was named in a warning already.
+    wheel_non_finite_named: bool,
     /// The first undecodable message, for the error when none decodes.
     first_bad: Option<String>,
     /// The labels, when the input has them.
@@ -585,6 +612,10 @@ pub fn run(job: &ReplayJob, stop: Option<&AtomicBool>) -> Result<ReplayReport, E
             ingest: IngestCounters::default(),
             engine_errors: 0,
             bad_messages: 0,
+            wheel_topic: None,
+            wheel_readings: 0,
+            bad_wheel_messages: 0,
+            wheel: terrain_dsp::WheelCounters::default(),
             warnings: Vec::new(),
             outputs: Vec::new(),
             elapsed: Duration::ZERO,
@@ -602,6 +633,8 @@ pub fn run(job: &ReplayJob, stop: Option<&AtomicBool>) -> Result<ReplayReport, E
         last_t: 0,
         stop,
         seq: 0,
+        wheel_seq: 0,
+        wheel_non_finite_named: false,
         first_bad: None,
         truth: None,
     };
@@ -730,46 +763,110 @@ impl Run<'_> {
             }
             self.report.inputs.push(file.clone());
             self.report.topic.get_or_insert_with(|| topic.clone());
-            let mut cursor = reader.messages_on(&[topic.as_str()])?;
-            let mut n = 0u64;
-            while let Some(m) = cursor.next_message() {
-                let m = m?;
-                n += 1;
-                if n.is_multiple_of(4096) && self.stopped() {
+            let wheel_topic = reader
+                .wheel_channel(self.job.wheel_topic.as_deref())?
+                .map(|c| c.topic.clone());
+            if let Some(w) = &wheel_topic {
+                self.report.wheel_topic.get_or_insert_with(|| w.clone());
+            }
+            let stream = reader.sensors(Some(&topic), wheel_topic.as_deref())?;
+            for (n, record) in stream.enumerate() {
+                if (n + 1).is_multiple_of(4096) && self.stopped() {
                     break;
                 }
-                let imu = match decode_imu(m.data) {
-                    Ok(imu) => imu,
-                    Err(e) => {
-                        self.bad_message(format!(
-                            "{}: topic {}, {}: {e}",
-                            file.display(),
-                            topic,
-                            m.location
-                        ));
-                        continue;
+                match record {
+                    Ok(SensorRecord::Imu(r)) => {
+                        let mut flags = 0;
+                        if r.accel_valid {
+                            flags |= ImuSample::ACCEL_VALID;
+                        }
+                        if r.gyro_valid {
+                            flags |= ImuSample::GYRO_VALID;
+                        }
+                        let s = ImuSample {
+                            timestamp_ns: r.timestamp_ns,
+                            seq: self.seq,
+                            accel: r.accel,
+                            gyro: r.gyro,
+                            flags,
+                            reserved: 0,
+                        };
+                        if let Some(truth) = self.truth.as_mut() {
+                            truth.samples.push((r.timestamp_ns, None));
+                        }
+                        self.sample(&s, r.log_time_ns)?;
                     }
-                };
-                let Some(t) = imu.stamp.to_ns() else {
-                    self.bad_message(format!(
-                        "{}: topic {}, {}: header.stamp sec {} nanosec {} is not a valid time",
-                        file.display(),
-                        topic,
-                        m.location,
-                        imu.stamp.sec,
-                        imu.stamp.nanosec
-                    ));
-                    continue;
-                };
-                let s = imu_sample_of(&imu, t, self.seq);
-                if let Some(truth) = self.truth.as_mut() {
-                    truth.samples.push((t, None));
+                    Ok(SensorRecord::Wheel(w)) => self.wheel(&w, wheel_topic.as_deref())?,
+                    // One message that does not decode: skipped and counted.
+                    Err(
+                        e @ (LogError::Cdr { .. }
+                        | LogError::BadStamp { .. }
+                        | LogError::Wheel { .. }),
+                    ) => {
+                        let on_imu = match &e {
+                            LogError::Cdr { topic: t, .. }
+                            | LogError::BadStamp { topic: t, .. } => *t == topic,
+                            _ => false,
+                        };
+                        if on_imu {
+                            self.bad_message(e.to_string());
+                        } else {
+                            self.bad_wheel_message(e.to_string());
+                        }
+                    }
+                    // Damage to the file ends it.
+                    Err(e) => return Err(e.into()),
                 }
-                let log_time = m.log_time;
-                self.sample(&s, log_time)?;
             }
         }
+        self.pipeline.flush_wheels();
         Ok(())
+    }
+
+    /// One wheel reading: to the MCAP output and the pipeline.
+    fn wheel(&mut self, r: &WheelRecord, topic: Option<&str>) -> Result<(), Error> {
+        self.report.wheel_readings += 1;
+        if !self.wheel_non_finite_named {
+            let n = (r.n_wheels as usize).min(r.velocity.len());
+            let bad = [
+                ("velocity", r.velocity_valid, &r.velocity),
+                ("effort", r.effort_valid, &r.effort),
+            ]
+            .into_iter()
+            .filter(|(_, valid, _)| *valid)
+            .find_map(|(field, _, v)| {
+                v[..n]
+                    .iter()
+                    .position(|x| !x.is_finite())
+                    .map(|i| (field, i, v[i]))
+            });
+            if let Some((field, i, v)) = bad {
+                self.wheel_non_finite_named = true;
+                self.report.warnings.push(format!(
+                    "wheel reading {} on topic {}, log time {} ns: {field}[{i}] is {v}; the engine refuses such readings (counted)",
+                    self.report.wheel_readings,
+                    topic.unwrap_or("?"),
+                    r.log_time_ns
+                ));
+            }
+        }
+        let s: WheelState = wheel_state_of(r, self.wheel_seq);
+        self.wheel_seq += 1;
+        if let Sink::Mcap(m) = &mut self.sink {
+            m.writer
+                .write_wheel_reading(&wheel_record_of(&s, r.log_time_ns))?;
+        }
+        self.pipeline.push_wheel(&s);
+        Ok(())
+    }
+
+    fn bad_wheel_message(&mut self, text: String) {
+        if self.report.bad_wheel_messages == 0 {
+            self.report.warnings.push(format!(
+                "skipped a JointState message that is not a wheel reading: {text}"
+            ));
+        }
+        self.report.bad_wheel_messages += 1;
     }
 
     fn bad_message(&mut self, text: String) {
@@ -920,6 +1017,15 @@ impl Run<'_> {
         }
         self.report.ingest = self.pipeline.counters();
         self.report.engine_errors = self.pipeline.engine_errors();
+        self.report.wheel = self.pipeline.wheel_counters();
+        let w = self.report.wheel;
+        if let Some((t, fault)) = self.pipeline.first_wheel_fault() {
+            self.report.warnings.push(format!(
+                "the engine refused {} of {} wheel readings; the first, at {t} ns: {fault}",
+                w.invalid + w.time_faults,
+                w.readings_in
+            ));
+        }
         if self.report.windows == 0 && self.report.samples > 0 {
             let c = self.report.ingest;
             self.report.warnings.push(format!(

@@ -32,10 +32,10 @@ use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use terrain_msgs::{
     ATTRIBUTE_CLASS_NAMES, ATTRIBUTE_MODEL_ID, ImuSample, NEW_DATA_EVENT_ID, Status,
-    TerrainEstimate,
+    TerrainEstimate, WheelState,
 };
 
-use crate::config::{ServiceLimits, ServiceNames};
+use crate::config::{ServiceLimits, ServiceNames, WheelConfig};
 use crate::error::Error;
 
 /// The iceoryx2 service type of every terrain service (inter-process).
@@ -81,6 +81,28 @@ pub fn imu_service(
         .max_publishers(limits.imu_max_publishers)
         .max_subscribers(limits.imu_max_subscribers)
         .subscriber_max_buffer_size(limits.imu_buffer)
+        .subscriber_max_borrowed_samples(2)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .max_nodes(limits.max_nodes)
+        .open_or_create()
+        .map_err(|e| Error::ipc("open or create service", name, e))
+}
+
+/// The wheel service, opened or created with the limits of `wheel` (buffer,
+/// publishers) and `limits` (subscribers, nodes). Like the IMU service: safe
+/// overflow, no history.
+pub fn wheel_service(
+    node: &Node<Ipc>,
+    name: &str,
+    wheel: &WheelConfig,
+    limits: &ServiceLimits,
+) -> Result<PubSubFactory<Ipc, WheelState, ()>, Error> {
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<WheelState>()
+        .max_publishers(wheel.max_publishers)
+        .max_subscribers(limits.imu_max_subscribers)
+        .subscriber_max_buffer_size(wheel.buffer)
         .subscriber_max_borrowed_samples(2)
         .history_size(0)
         .enable_safe_overflow(true)
@@ -433,6 +455,18 @@ pub fn imu_publisher(
     let service = imu_service(node, &names.imu, limits)?;
     let event = event_service(node, &names.imu_event, limits)?;
     NotifyingPublisher::new(&service, &event, &names.imu)
+}
+
+/// Opens the wheel services for publishing, as a robot's wheel process does.
+pub fn wheel_publisher(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+    wheel: &WheelConfig,
+    limits: &ServiceLimits,
+) -> Result<NotifyingPublisher<WheelState>, Error> {
+    let service = wheel_service(node, &names.wheel, wheel, limits)?;
+    let event = event_service(node, &names.wheel_event, limits)?;
+    NotifyingPublisher::new(&service, &event, &names.wheel)
 }
 
 /// Opens an existing estimate service for subscribing, as a client does;

@@ -72,7 +72,7 @@ pub use reader::{
 pub use recorder::{Recorder, RecorderParams, RecorderReport, RecorderStats};
 pub use records::{
     ClusterRecord, EstimateRecord, FeaturesRecord, JsonRecord, LabelRecord, NamedValues,
-    StatusRecord,
+    StatusRecord, WheelStatus,
 };
 pub use recover::{RecoverOptions, RecoverReport, recover};
 pub use schema::{

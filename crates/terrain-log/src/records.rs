@@ -292,6 +292,11 @@ macro_rules! status_record {
             $( $(#[$doc])* pub $field: u64, )*
             /// Bit 0 recording, bit 1 input degraded now.
             pub flags: u32,
+            /// The wheel service's counters, when the daemon subscribes to it
+            /// (not in the shared-memory `Status.v1`, whose layout is frozen;
+            /// absent in older logs).
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            pub wheel: Option<WheelStatus>,
         }
 
         impl StatusRecord {
@@ -364,6 +369,23 @@ status_record! {
     interval_windows,
 }
 
+/// The wheel part of a [`StatusRecord`]: counters since daemon start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct WheelStatus {
+    /// Readings received on the wheel service.
+    pub readings_in: u64,
+    /// Readings the engine kept.
+    pub accepted: u64,
+    /// Readings refused for their wheel count, flags or a non-finite value.
+    pub invalid: u64,
+    /// Readings refused because their time did not increase.
+    pub time_faults: u64,
+    /// Readings missing according to `WheelState::seq` jumps.
+    pub seq_lost: u64,
+    /// Receive failures on the wheel subscriber.
+    pub receive_faults: u64,
+}
+
 impl JsonRecord for StatusRecord {
     const TOPIC: &'static str = STATUS_TOPIC;
     const SCHEMA_NAME: &'static str = "terrain.Status.v1";
@@ -411,7 +433,20 @@ const STATUS_SCHEMA: &str = r#"{
     "latency_p99_ns": {"type": "integer", "minimum": 0},
     "latency_max_ns": {"type": "integer", "minimum": 0},
     "interval_windows": {"type": "integer", "minimum": 0},
-    "flags": {"type": "integer", "minimum": 0, "description": "bit 0 recording, bit 1 input degraded now"}
+    "flags": {"type": "integer", "minimum": 0, "description": "bit 0 recording, bit 1 input degraded now"},
+    "wheel": {
+      "type": "object",
+      "description": "wheel-service counters since start, present when the daemon subscribes to the wheel service",
+      "properties": {
+        "readings_in": {"type": "integer", "minimum": 0},
+        "accepted": {"type": "integer", "minimum": 0},
+        "invalid": {"type": "integer", "minimum": 0, "description": "refused: wheel count, flags or a non-finite value"},
+        "time_faults": {"type": "integer", "minimum": 0, "description": "refused: time did not increase"},
+        "seq_lost": {"type": "integer", "minimum": 0, "description": "missing by seq jumps"},
+        "receive_faults": {"type": "integer", "minimum": 0}
+      },
+      "required": ["readings_in", "accepted", "invalid", "time_faults", "seq_lost", "receive_faults"]
+    }
   },
   "required": ["timestamp_ns", "seq", "uptime_ns", "model_id", "samples_in", "samples_accepted", "windows", "estimates_out", "estimates_degraded", "fault_non_finite", "fault_time_backwards", "fault_duplicate", "fault_gap", "fault_rate_drift", "fault_invalid_flags", "fault_seq_lost", "fault_publish", "fault_recorder_queue_full", "fault_recorder_write", "framer_resets", "ingest_batch_hwm", "recorder_queue_hwm", "recorder_queue_capacity", "window_time_p50_ns", "window_time_p99_ns", "window_time_max_ns", "latency_p50_ns", "latency_p99_ns", "latency_max_ns", "interval_windows", "flags"]
 }"#;

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 pub use terrain_cli::FeatureOpts;
 use terrain_cli::choices::{ClassifierArg, GridArg};
-use terrain_daemon::config::{Compression, WaitStrategy};
+use terrain_daemon::config::{Compression, WaitStrategy, WheelMode};
 
 /// Tells a ground vehicle which terrain it drives on from the vibration its IMU
 /// feels.
@@ -66,6 +66,15 @@ pub struct RunArgs {
         help_heading = "Replay"
     )]
     pub topic: Option<String>,
+    /// Wheel topic of an MCAP input (default: /joint_states, or the one
+    /// sensor_msgs/msg/JointState topic; none: IMU only).
+    #[arg(
+        long,
+        value_name = "TOPIC",
+        requires = "replay",
+        help_heading = "Replay"
+    )]
+    pub wheel_topic: Option<String>,
     /// Pace: 1.0 replays at the recorded speed (default: as fast as possible).
     #[arg(
         long,
@@ -96,8 +105,14 @@ pub struct RunArgs {
     /// Status event service name [services.status_event].
     #[arg(long, value_name = "NAME", help_heading = "Services")]
     pub status_event_service: Option<String>,
-    /// Derive all six service names from BASE (BASE/imu, BASE/imu/event, …);
-    /// the single-name flags win.
+    /// Wheel service name [services.wheel].
+    #[arg(long, value_name = "NAME", help_heading = "Services")]
+    pub wheel_service: Option<String>,
+    /// Wheel event service name [services.wheel_event].
+    #[arg(long, value_name = "NAME", help_heading = "Services")]
+    pub wheel_event_service: Option<String>,
+    /// Derive all eight service names from BASE (BASE/imu, BASE/imu/event, …,
+    /// BASE/wheel); the single-name flags win.
     #[arg(long, value_name = "BASE", help_heading = "Services")]
     pub service_base: Option<String>,
 
@@ -122,6 +137,14 @@ pub struct RunArgs {
     /// Nodes per service [limits.max_nodes].
     #[arg(long, value_name = "N", help_heading = "Service limits")]
     pub max_nodes: Option<usize>,
+
+    /// Subscribe to the wheel service: auto (when the model uses wheel
+    /// data), on, off [wheel.enabled].
+    #[arg(long, value_enum, value_name = "MODE", help_heading = "Wheel service")]
+    pub wheel: Option<WheelArg>,
+    /// Buffer of the wheel subscriber, readings [wheel.buffer].
+    #[arg(long, value_name = "N", help_heading = "Wheel service")]
+    pub wheel_buffer: Option<usize>,
 
     /// Wait strategy [wait.strategy].
     #[arg(long, value_enum, value_name = "STRATEGY", help_heading = "Waiting")]
@@ -173,9 +196,9 @@ pub struct RunArgs {
     /// Recorder queue capacity, items [record.queue_capacity].
     #[arg(long, value_name = "N", help_heading = "Recording")]
     pub queue_capacity: Option<usize>,
-    /// Channels to record, comma-separated: any of imu, features, estimates,
-    /// status, or none [record.imu, record.features, record.estimates,
-    /// record.status].
+    /// Channels to record, comma-separated: any of imu, wheel, features,
+    /// estimates, status, or none [record.imu, record.wheel, record.features,
+    /// record.estimates, record.status].
     #[arg(
         long,
         value_enum,
@@ -212,6 +235,27 @@ impl From<WaitArg> for WaitStrategy {
     }
 }
 
+/// `--wheel`: when the daemon subscribes to the wheel service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum WheelArg {
+    /// When the model uses wheel data.
+    Auto,
+    /// Always.
+    On,
+    /// Never.
+    Off,
+}
+
+impl From<WheelArg> for WheelMode {
+    fn from(w: WheelArg) -> Self {
+        match w {
+            WheelArg::Auto => WheelMode::Auto,
+            WheelArg::On => WheelMode::On,
+            WheelArg::Off => WheelMode::Off,
+        }
+    }
+}
+
 /// `--compression`: chunk compression of recordings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum CompressionArg {
@@ -238,6 +282,8 @@ impl From<CompressionArg> for Compression {
 pub enum RecordChannel {
     /// The IMU samples.
     Imu,
+    /// The wheel readings (/joint_states).
+    Wheel,
     /// The window features.
     Features,
     /// The terrain estimates.

@@ -37,6 +37,9 @@ pub fn config_from_args(a: &RunArgs) -> Result<Config> {
         estimate_event_service => services.estimate_event,
         status_service => services.status,
         status_event_service => services.status_event,
+        wheel_service => services.wheel,
+        wheel_event_service => services.wheel_event,
+        wheel_buffer => wheel.buffer,
         imu_buffer => limits.imu_buffer,
         imu_max_publishers => limits.imu_max_publishers,
         imu_max_subscribers => limits.imu_max_subscribers,
@@ -61,6 +64,9 @@ pub fn config_from_args(a: &RunArgs) -> Result<Config> {
     if let Some(w) = a.wait {
         c.wait.strategy = w.into();
     }
+    if let Some(w) = a.wheel {
+        c.wheel.enabled = w.into();
+    }
     if let Some(z) = a.compression {
         c.record.compression = z.into();
     }
@@ -72,10 +78,11 @@ pub fn config_from_args(a: &RunArgs) -> Result<Config> {
     }
     if let Some(list) = &a.record_channels {
         let r = &mut c.record;
-        (r.imu, r.features, r.estimates, r.status) = (false, false, false, false);
+        (r.imu, r.wheel, r.features, r.estimates, r.status) = (false, false, false, false, false);
         for item in list {
             match item {
                 RecordChannel::Imu => r.imu = true,
+                RecordChannel::Wheel => r.wheel = true,
                 RecordChannel::Features => r.features = true,
                 RecordChannel::Estimates => r.estimates = true,
                 RecordChannel::Status => r.status = true,
@@ -139,6 +146,7 @@ fn replay(
         None => ReplayOutput::None,
     };
     job.topic = a.topic.clone();
+    job.wheel_topic = a.wheel_topic.clone();
     job.rate = a.rate;
     job.ingest = cfg.ingest.clone();
     job.compression = cfg.record.compression;
@@ -169,6 +177,11 @@ fn print_report(r: &ReplayReport, timeline: bool) -> Result<()> {
         ("rate drift", c.rate_drift),
         ("invalid flags", c.invalid_flags),
         ("undecodable", r.bad_messages),
+        ("wheel messages skipped", r.bad_wheel_messages),
+        (
+            "wheel readings refused",
+            r.wheel.invalid + r.wheel.time_faults,
+        ),
         ("engine failures", r.engine_errors),
     ];
     let faults: Vec<String> = faults
@@ -191,6 +204,13 @@ fn print_report(r: &ReplayReport, timeline: bool) -> Result<()> {
             faults.join(", ")
         }
     )?;
+    if let Some(t) = &r.wheel_topic {
+        writeln!(
+            err,
+            "terraind: wheel readings on {t}: {} read, {} kept by the engine",
+            r.wheel_readings, r.wheel.accepted
+        )?;
+    }
     if let Some(c) = &r.coherence {
         for line in c.to_string().lines() {
             writeln!(err, "terraind: {line}")?;

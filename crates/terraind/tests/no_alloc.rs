@@ -6,8 +6,9 @@
 //! ([`every_classifier_kind_and_scheme_allocates_nothing_per_sample`]).
 //!
 //! The daemon's
-//! ingest → checks → engine → publish → recorder-queue path runs a thousand
-//! windows under a counting global allocator that counts only this thread's
+//! ingest → checks → engine → publish → recorder-queue path (with a wheel
+//! service reading every 10 samples: receive, merge, engine, recorder queue)
+//! runs a thousand windows under a counting global allocator that counts only this thread's
 //! allocations (the recorder's writer thread builds JSON and may allocate;
 //! it is off the estimate path by design).
 //!
@@ -29,9 +30,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use common::*;
-use terrain_daemon::config::{Config, ServiceNames};
+use terrain_daemon::config::{Config, ServiceNames, WheelMode};
 use terrain_daemon::services;
-use terrain_msgs::ImuSample;
+use terrain_msgs::{ImuSample, WheelState};
 
 struct Counting;
 
@@ -116,10 +117,13 @@ fn steady_state_allocates_nothing_per_sample_or_window() {
     cfg.record.dir = Some(dir.join("rec"));
     cfg.record.queue_capacity = 1 << 16;
     cfg.status_period_ms = 60_000;
+    cfg.wheel.enabled = WheelMode::On;
     let mut daemon = terrain_daemon::Daemon::new(&cfg).unwrap();
 
     let node = services::node("no-alloc-client").unwrap();
     let publisher = services::imu_publisher(&node, &cfg.services, &cfg.limits).unwrap();
+    let wheels = services::wheel_publisher(&node, &cfg.services, &cfg.wheel, &cfg.limits).unwrap();
+    wheels.update_connections().unwrap();
     let (estimates, attrs) =
         services::estimate_subscriber(&node, &cfg.services, &cfg.limits, 16).unwrap();
     assert_eq!(attrs.unwrap().class_names.len(), 5);
@@ -134,6 +138,16 @@ fn steady_state_allocates_nothing_per_sample_or_window() {
     let mut run = |from: u64, to: u64, count: bool| {
         let mut received = 0u64;
         for i in from..to {
+            if i.is_multiple_of(10) {
+                // Between IMU samples i and i + 1, on the IMU's clock.
+                let w = WheelState::two_sided(
+                    i * 10_000_000 + 5_000_000,
+                    i / 10,
+                    [0.5, 0.4],
+                    [3.0, 2.5],
+                );
+                wheels.publish(w, true).unwrap();
+            }
             publisher.publish(sample(i), true).unwrap();
             let processed = if count {
                 counted(|| daemon.process_available())
@@ -187,6 +201,17 @@ fn steady_state_allocates_nothing_per_sample_or_window() {
     let rec = report.recording.unwrap();
     assert_eq!(rec.write_errors, 0, "{:?}", rec.first_error);
     assert_eq!(report.status.fault_recorder_queue_full, 0);
+    // Every wheel reading received and in the engine (the last one, 5 ms
+    // after sample 104 990, went in before sample 104 991).
+    let wheel = report.wheel.unwrap();
+    assert_eq!(
+        (wheel.readings_in, wheel.seq_lost, wheel.receive_faults),
+        (10_500, 0, 0)
+    );
+    assert_eq!(
+        (wheel.accepted, wheel.invalid, wheel.time_faults),
+        (10_500, 0, 0)
+    );
 }
 
 /// Every classifier kind (its documented defaults, fitted on the bundled

@@ -17,6 +17,17 @@
 //! the flag and interrupt a WaitSet wait, which the loop treats as "check the
 //! flag". On stop the daemon drains what the subscriber still holds,
 //! publishes a last status, and finishes the recording (summary and index).
+//!
+//! **Wheel service.** When [`crate::config::subscribe_wheel`] says so, the
+//! daemon also subscribes to `terrain/wheel` (`WheelState`). On every
+//! wake-up, before the IMU samples, it takes what the wheel subscriber holds
+//! (at most [`MAX_WHEEL_BATCH`]) without blocking: each reading is counted
+//! (and its `seq` checked), recorded on `/joint_states`, and given to the
+//! pipeline, which hands it to the engine before the first IMU sample later
+//! than it. A wheel process that is absent, stops or fails changes nothing
+//! for the IMU path: there is nothing to take, or a counted receive failure.
+//! The wheel counters go to the JSON `/terrain/status` record and to
+//! [`DaemonReport::wheel`] (the shared-memory `Status.v1` is frozen).
 
 mod stats;
 
@@ -30,13 +41,13 @@ use iceoryx2::prelude::{CallbackProgression, SignalHandlingMode, WaitSetBuilder}
 use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use terrain_filter::model::Model;
-use terrain_log::{LogWriter, Recorder, RecorderReport};
-use terrain_msgs::{ImuSample, Status, TerrainEstimate};
+use terrain_log::{LogWriter, Recorder, RecorderReport, WheelStatus};
+use terrain_msgs::{ImuSample, Status, TerrainEstimate, WheelState};
 use tracing::{info, warn};
 
 pub use self::stats::{DaemonCounters, IntervalHistograms};
-use self::stats::{StatusInputs, build_status};
-use crate::config::{Config, WaitStrategy};
+use self::stats::{StatusInputs, build_status, wheel_status};
+use crate::config::{Config, WaitStrategy, subscribe_wheel};
 use crate::error::Error;
 use crate::ingest::IngestCounters;
 use crate::pipeline::{Pipeline, Step};
@@ -45,6 +56,10 @@ use crate::services::{self, Ipc, ListeningSubscriber, ModelAttributes, Notifying
 
 /// Most samples taken per wake-up before the status tick gets a turn.
 const MAX_BATCH: usize = 4096;
+
+/// Most wheel readings taken per wake-up (the subscriber's buffer is smaller
+/// by default; this bounds the time a flood can take from the IMU path).
+pub const MAX_WHEEL_BATCH: usize = 1024;
 
 /// Installs SIGINT and SIGTERM handlers (signal-hook) that set the returned
 /// flag; a second signal while the flag is set exits at once with status 1.
@@ -71,6 +86,8 @@ pub struct DaemonReport {
     pub engine_errors: u64,
     /// The recorder's report, when recording.
     pub recording: Option<RecorderReport>,
+    /// The wheel counters, when subscribed to the wheel service.
+    pub wheel: Option<WheelStatus>,
 }
 
 struct Core {
@@ -79,6 +96,7 @@ struct Core {
     status: NotifyingPublisher<Status>,
     recorder: Option<Recorder<RecordItem>>,
     record_imu: bool,
+    record_wheel: bool,
     record_features: bool,
     record_estimates: bool,
     record_status: bool,
@@ -88,8 +106,11 @@ struct Core {
     status_period: Duration,
     next_status: Instant,
     last_log_time: u64,
-    logged: (IngestCounters, DaemonCounters, u64, u64),
+    logged: (IngestCounters, DaemonCounters, u64, u64, u64),
     imu_publishers: usize,
+    /// Subscribed to the wheel service.
+    wheel_on: bool,
+    wheel_last_seq: Option<u64>,
 }
 
 /// The daemon; see the module docs. [`Daemon::run`] is the loop; tests drive
@@ -98,6 +119,7 @@ pub struct Daemon {
     core: Core,
     imu: ListeningSubscriber<ImuSample>,
     imu_service: PubSubFactory<Ipc, ImuSample, ()>,
+    wheel: Option<ListeningSubscriber<WheelState>>,
     node: Node<Ipc>,
     wait: crate::config::WaitConfig,
     model_path: PathBuf,
@@ -164,6 +186,22 @@ impl Daemon {
         let status_service = services::status_service(&node, &names.status, limits)?;
         let status_event = services::event_service(&node, &names.status_event, limits)?;
         let status = NotifyingPublisher::new(&status_service, &status_event, &names.status)?;
+        // No feature family reads wheel data yet, so no model needs it; the
+        // engine's own answer (`needs_wheel`, with the wheel features)
+        // replaces this `false`.
+        let model_needs_wheel = false;
+        let wheel = if subscribe_wheel(cfg.wheel.enabled, model_needs_wheel) {
+            let service = services::wheel_service(&node, &names.wheel, &cfg.wheel, limits)?;
+            let event = services::event_service(&node, &names.wheel_event, limits)?;
+            Some(ListeningSubscriber::new(
+                &service,
+                &event,
+                &names.wheel,
+                cfg.wheel.buffer,
+            )?)
+        } else {
+            None
+        };
 
         let recorder = match &cfg.record.dir {
             None => None,
@@ -189,6 +227,7 @@ impl Daemon {
             imu = %names.imu,
             estimate = %names.estimate,
             status = %names.status,
+            wheel = %if wheel.is_some() { names.wheel.as_str() } else { "off" },
             wait = %cfg.wait.strategy,
             record = %cfg.record.dir.as_ref().map_or("off".to_string(), |d| d.display().to_string()),
             "terraind started"
@@ -202,6 +241,7 @@ impl Daemon {
                 status,
                 recorder,
                 record_imu: cfg.record.imu,
+                record_wheel: cfg.record.wheel,
                 record_features: cfg.record.features,
                 record_estimates: cfg.record.estimates,
                 record_status: cfg.record.status,
@@ -213,24 +253,42 @@ impl Daemon {
                 last_log_time: 0,
                 logged: Default::default(),
                 imu_publishers: 0,
+                wheel_on: wheel.is_some(),
+                wheel_last_seq: None,
             },
             imu,
             imu_service,
+            wheel,
             node,
             wait: cfg.wait.clone(),
             model_path,
         })
     }
 
-    /// Takes every sample the IMU subscriber holds (at most a few thousand)
-    /// and processes it; returns how many.
+    /// Takes every wheel reading and then every sample the IMU subscriber
+    /// holds (at most a few thousand) and processes them; returns how many
+    /// IMU samples.
     pub fn process_available(&mut self) -> usize {
+        self.core.process_wheel(self.wheel.as_ref());
         self.core.process_available(&self.imu)
+    }
+
+    /// The wheel counters, when subscribed to the wheel service.
+    pub fn wheel_status(&self) -> Option<WheelStatus> {
+        self.core.wheel_status()
     }
 
     /// Publishes the status if due and does the periodic maintenance.
     pub fn tick(&mut self, now: Instant) {
         tick(&mut self.core, &self.node, &self.imu_service, now);
+        // Wheel notifications are only waited on by the event strategy; the
+        // others drain them here so the datagrams never pile up.
+        if self.wait.strategy != WaitStrategy::Event
+            && let Some(w) = &self.wheel
+            && w.drain_notifications().is_err()
+        {
+            self.core.counters.wheel_receive_faults += 1;
+        }
     }
 
     /// The status as it would be published now.
@@ -278,12 +336,23 @@ impl Daemon {
             imu,
             node,
             imu_service,
+            wheel,
             wait,
             ..
         } = self;
         let _imu_guard = waitset
             .attach_notification(imu.listener())
             .map_err(|e| Error::ipc("attach listener", "imu", e))?;
+        // Wheel readings also wake the loop, so they are recorded promptly
+        // even while the IMU is quiet.
+        let _wheel_guard = match wheel.as_ref() {
+            Some(w) => Some(
+                waitset
+                    .attach_notification(w.listener())
+                    .map_err(|e| Error::ipc("attach listener", "wheel", e))?,
+            ),
+            None => None,
+        };
         // Also polls for publishers that do not notify, and keeps the status tick.
         let _tick = waitset
             .attach_interval(Duration::from_millis(wait.fallback_ms))
@@ -301,6 +370,12 @@ impl Daemon {
             if let Err(e) = imu.drain_notifications() {
                 warn!("{e}");
             }
+            if let Some(w) = wheel.as_ref()
+                && w.drain_notifications().is_err()
+            {
+                core.counters.wheel_receive_faults += 1;
+            }
+            core.process_wheel(wheel.as_ref());
             core.process_available(imu);
             tick(core, node, imu_service, Instant::now());
         }
@@ -329,16 +404,29 @@ impl Daemon {
                 warn!("first recording error: {e}");
             }
         }
-        info!(
-            samples = status.samples_in,
-            estimates = status.estimates_out,
-            "terraind stopped"
-        );
+        let wheel = self.core.wheel_status();
+        match &wheel {
+            Some(w) => info!(
+                samples = status.samples_in,
+                estimates = status.estimates_out,
+                wheel_readings = w.readings_in,
+                wheel_accepted = w.accepted,
+                wheel_refused = w.invalid + w.time_faults,
+                wheel_seq_lost = w.seq_lost,
+                "terraind stopped"
+            ),
+            None => info!(
+                samples = status.samples_in,
+                estimates = status.estimates_out,
+                "terraind stopped"
+            ),
+        }
         Ok(DaemonReport {
             status,
             ingest: self.core.pipeline.counters(),
             engine_errors: self.core.pipeline.engine_errors(),
             recording,
+            wheel,
         })
     }
 }
@@ -386,6 +474,53 @@ fn tick(
 }
 
 impl Core {
+    /// Takes the wheel readings the subscriber holds (never waits).
+    fn process_wheel(&mut self, wheel: Option<&ListeningSubscriber<WheelState>>) {
+        let Some(wheel) = wheel else {
+            return;
+        };
+        for _ in 0..MAX_WHEEL_BATCH {
+            let w = match wheel.try_receive() {
+                Ok(Some(w)) => w,
+                Ok(None) => break,
+                Err(_) => {
+                    self.counters.wheel_receive_faults += 1;
+                    break;
+                }
+            };
+            self.handle_wheel(&w);
+        }
+    }
+
+    /// One wheel reading: counted, recorded, to the pipeline.
+    #[inline]
+    fn handle_wheel(&mut self, w: &WheelState) {
+        self.counters.wheel_in += 1;
+        // A jump forward is readings lost; a smaller seq is a restarted publisher.
+        if let Some(last) = self.wheel_last_seq
+            && w.seq > last
+        {
+            self.counters.wheel_seq_lost += w.seq - last - 1;
+        }
+        self.wheel_last_seq = Some(w.seq);
+        let log_time_ns = wall_ns().max(self.last_log_time);
+        self.last_log_time = log_time_ns;
+        if self.record_wheel
+            && let Some(rec) = self.recorder.as_mut()
+        {
+            let _ = rec.push(RecordItem::Wheel {
+                log_time_ns,
+                state: *w,
+            });
+        }
+        self.pipeline.push_wheel(w);
+    }
+
+    fn wheel_status(&self) -> Option<WheelStatus> {
+        self.wheel_on
+            .then(|| wheel_status(&self.pipeline, &self.counters))
+    }
+
     fn process_available(&mut self, imu: &ListeningSubscriber<ImuSample>) -> usize {
         let mut n = 0;
         while n < MAX_BATCH {
@@ -475,6 +610,7 @@ impl Core {
         if self.status.publish(status, true).is_err() {
             self.counters.fault_publish += 1;
         }
+        let wheel = self.wheel_status();
         if self.record_status
             && let Some(rec) = self.recorder.as_mut()
         {
@@ -483,6 +619,7 @@ impl Core {
             let _ = rec.push(RecordItem::Status {
                 log_time_ns,
                 status,
+                wheel,
             });
         }
         status
@@ -494,7 +631,9 @@ impl Core {
         let c = self.counters;
         let queue_full = self.recorder.as_ref().map_or(0, |r| r.stats().queue_full);
         let engine_errors = self.pipeline.engine_errors();
-        let (lp, lc, lq, le) = self.logged;
+        let w = self.pipeline.wheel_counters();
+        let wheel_refused = w.invalid + w.time_faults;
+        let (lp, lc, lq, le, lw) = self.logged;
         let d = |now: u64, before: u64| now.saturating_sub(before);
         let faults = [
             ("non-finite", d(p.non_finite, lp.non_finite)),
@@ -510,6 +649,15 @@ impl Core {
             ("receive failures", d(c.fault_receive, lc.fault_receive)),
             ("recorder queue full", d(queue_full, lq)),
             ("engine failures", d(engine_errors, le)),
+            ("wheel readings refused", d(wheel_refused, lw)),
+            (
+                "wheel readings lost before ingest",
+                d(c.wheel_seq_lost, lc.wheel_seq_lost),
+            ),
+            (
+                "wheel receive failures",
+                d(c.wheel_receive_faults, lc.wheel_receive_faults),
+            ),
         ];
         if faults.iter().any(|(_, n)| *n > 0) {
             let text: Vec<String> = faults
@@ -519,7 +667,7 @@ impl Core {
                 .collect();
             warn!("input faults since the last status: {}", text.join(", "));
         }
-        self.logged = (p, c, queue_full, engine_errors);
+        self.logged = (p, c, queue_full, engine_errors, wheel_refused);
     }
 }
 

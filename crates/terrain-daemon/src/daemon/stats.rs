@@ -2,7 +2,7 @@
 //! message built from them.
 
 use hdrhistogram::Histogram;
-use terrain_log::RecorderStats;
+use terrain_log::{RecorderStats, WheelStatus};
 use terrain_msgs::Status;
 
 use crate::error::Error;
@@ -26,6 +26,12 @@ pub struct DaemonCounters {
     pub ingest_batch_hwm: u64,
     /// Status messages published.
     pub status_seq: u64,
+    /// Readings received on the wheel service.
+    pub wheel_in: u64,
+    /// Wheel readings missing according to `WheelState::seq` jumps.
+    pub wheel_seq_lost: u64,
+    /// Receive failures on the wheel subscriber.
+    pub wheel_receive_faults: u64,
 }
 
 /// Per-interval histograms of the window processing time and the latency.
@@ -110,6 +116,20 @@ pub struct StatusInputs<'a> {
     pub wall_ns: u64,
     /// Since daemon start, ns.
     pub uptime_ns: u64,
+}
+
+/// The wheel counters of the JSON status record and the daemon's report:
+/// received and lost by the daemon, kept and refused by the engine.
+pub fn wheel_status(pipeline: &Pipeline, counters: &DaemonCounters) -> WheelStatus {
+    let w = pipeline.wheel_counters();
+    WheelStatus {
+        readings_in: counters.wheel_in,
+        accepted: w.accepted,
+        invalid: w.invalid,
+        time_faults: w.time_faults,
+        seq_lost: counters.wheel_seq_lost,
+        receive_faults: counters.wheel_receive_faults,
+    }
 }
 
 /// Builds the `Status` message.

@@ -126,6 +126,12 @@ pub fn status(s: u64) -> StatusRecord {
         window_time_p99_ns: 12_345 + s,
         recorder_queue_capacity: 16_384,
         flags: 1,
+        wheel: s.is_multiple_of(2).then_some(terrain_log::WheelStatus {
+            readings_in: 7 * s,
+            accepted: 7 * s - s / 4,
+            invalid: s / 4,
+            ..Default::default()
+        }),
         ..StatusRecord::default()
     }
 }
