@@ -290,6 +290,18 @@ pub fn mcap_files(dir: &Path) -> Vec<PathBuf> {
     files
 }
 
+/// Wheel reading `k` of `imu-publisher --wheel-every` at `timestamp_ns`:
+/// two sides, both parts valid, values exact in binary.
+pub fn wheel_reading(k: u64, timestamp_ns: u64) -> terrain_msgs::WheelState {
+    let x = (k % 1024) as f64;
+    terrain_msgs::WheelState::two_sided(
+        timestamp_ns,
+        k,
+        [0.5 + x / 1024.0, 0.25 - x / 2048.0],
+        [2.0 + x / 256.0, 3.0 - x / 512.0],
+    )
+}
+
 /// How long the shared service helpers below wait for a daemon.
 pub const SERVICE_WAIT: Duration = Duration::from_secs(25);
 

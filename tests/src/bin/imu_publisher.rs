@@ -5,7 +5,16 @@
 //! ```text
 //! imu-publisher --base BASE --csv FILE [--rate HZ] [--from I] [--to I]
 //!               [--seq-start N] [--time-offset-ns N] [--faults SPEC] [--no-notify]
+//!               [--wheel-every N [--wheel-until I] [--wheel-nan K]]
 //! ```
+//!
+//! `--wheel-every N` also publishes a `WheelState` on the wheel service
+//! after every N-th sample (a wheel process in the same test process):
+//! reading k (k = 0, 1, …) has `seq` k, the timestamp of the sample it
+//! follows + 1 ms, and the values of [`wheel_reading`]; `--wheel-until I`
+//! stops the wheel stream at sample I while the IMU goes on (a wheel process
+//! that died); `--wheel-nan K` makes reading K's left velocity NaN. Prints
+//! `wheel N` (readings sent) on a second line then.
 //!
 //! `--rate 0` publishes as fast as possible (default 2000 Hz). The publisher
 //! waits (up to 20 s) for a subscriber before the first sample, since the IMU
@@ -19,8 +28,9 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use iceoryx2::service::port_factory::PortFactory as _;
-use terrain_daemon::config::{ServiceLimits, ServiceNames};
-use terrain_msgs::ImuSample;
+use terrain_daemon::config::{ServiceLimits, ServiceNames, WheelConfig};
+use terrain_msgs::{ImuSample, WheelState};
+use terrain_tests::wheel_reading;
 
 #[derive(Default)]
 struct Faults {
@@ -57,10 +67,11 @@ fn parse_faults(spec: &str) -> Result<Faults, String> {
     Ok(f)
 }
 
-fn run() -> Result<u64, String> {
+fn run() -> Result<(u64, Option<u64>), String> {
     let mut args = std::env::args().skip(1);
     let (mut base, mut csv, mut rate, mut from, mut to) = (None, None, 2000.0, 0usize, usize::MAX);
     let (mut seq_start, mut offset, mut faults, mut notify) = (0u64, 0u64, Faults::default(), true);
+    let (mut wheel_every, mut wheel_until, mut wheel_nan) = (0usize, usize::MAX, u64::MAX);
     while let Some(a) = args.next() {
         let mut val = || args.next().ok_or_else(|| format!("{a} needs a value"));
         match a.as_str() {
@@ -77,6 +88,13 @@ fn run() -> Result<u64, String> {
             }
             "--faults" => faults = parse_faults(&val()?)?,
             "--no-notify" => notify = false,
+            "--wheel-every" => {
+                wheel_every = val()?.parse().map_err(|e| format!("--wheel-every: {e}"))?
+            }
+            "--wheel-until" => {
+                wheel_until = val()?.parse().map_err(|e| format!("--wheel-until: {e}"))?
+            }
+            "--wheel-nan" => wheel_nan = val()?.parse().map_err(|e| format!("--wheel-nan: {e}"))?,
             other => return Err(format!("unknown argument {other}")),
         }
     }
@@ -94,6 +112,20 @@ fn run() -> Result<u64, String> {
         .map_err(|e| e.to_string())?;
     let publisher = terrain_daemon::services::NotifyingPublisher::new(&service, &event, &names.imu)
         .map_err(|e| e.to_string())?;
+    let wheels = if wheel_every > 0 {
+        let p = terrain_daemon::services::wheel_publisher(
+            &node,
+            &names,
+            &WheelConfig::default(),
+            &limits,
+        )
+        .map_err(|e| e.to_string())?;
+        p.update_connections().map_err(|e| e.to_string())?;
+        Some(p)
+    } else {
+        None
+    };
+    let mut wheel_sent = 0u64;
     let start = Instant::now();
     while service.dynamic_config().number_of_subscribers() == 0 {
         if start.elapsed() > Duration::from_secs(20) {
@@ -149,17 +181,31 @@ fn run() -> Result<u64, String> {
         publisher.publish(s, notify).map_err(|e| e.to_string())?;
         last_t = s.timestamp_ns;
         sent += 1;
+        if let Some(w) = &wheels
+            && i < wheel_until
+            && k % wheel_every == 0
+        {
+            let mut reading: WheelState = wheel_reading(wheel_sent, s.timestamp_ns + 1_000_000);
+            if wheel_sent == wheel_nan {
+                reading.velocity[0] = f64::NAN;
+            }
+            w.publish(reading, notify).map_err(|e| e.to_string())?;
+            wheel_sent += 1;
+        }
     }
     // Give the subscriber time to take the last samples before the port goes.
     std::thread::sleep(Duration::from_millis(200));
-    Ok(sent)
+    Ok((sent, wheels.is_some().then_some(wheel_sent)))
 }
 
 fn main() -> ExitCode {
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     match run() {
-        Ok(n) => {
+        Ok((n, w)) => {
             println!("published {n}");
+            if let Some(w) = w {
+                println!("wheel {w}");
+            }
             ExitCode::SUCCESS
         }
         Err(e) => {
