@@ -1,5 +1,5 @@
 //! Hand-written CDR (XCDR1) codecs for `sensor_msgs/msg/Imu` and
-//! `sensor_msgs/msg/JointState` ([`joint_state`]), the layout the ROS 2
+//! `sensor_msgs/msg/JointState` ([`decode_joint_state`], [`encode_joint_state`]), the layout the ROS 2
 //! default middleware and rosbag2 use.
 //!
 //! Bytes 0–3 are the encapsulation header: representation id `0x0001` is

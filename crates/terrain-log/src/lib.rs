@@ -27,7 +27,9 @@
 //!   lock-free SPSC queue; a full queue is counted, never waited on.
 //! - [`LogReader`]: streaming, log-time ordered reading of our logs and of
 //!   rosbag2 MCAP files, with errors that name file, topic, record offset and
-//!   value; [`log_files`] lists the files of a rosbag2 bag directory.
+//!   value: IMU readings ([`ImuMessages`]), wheel readings ([`WheelMessages`]),
+//!   both merged in one pass ([`SensorMessages`]), JSON records;
+//!   [`log_files`] lists the files of a rosbag2 bag directory.
 //! - [`recover`]: rewrites the complete chunks of a killed recording into a
 //!   new, finished file that every MCAP reader opens.
 //! - [`cdr`]: the hand-written CDR codecs of `sensor_msgs/msg/Imu` and
