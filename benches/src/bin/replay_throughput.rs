@@ -7,9 +7,13 @@
 //! ```text
 //! cargo build --release -p terraind -p terrain-benches
 //! taskset -c 0 target/release/replay_throughput [--samples 2000000] [--repeat 3] [--python 1]
+//!                                               [--wheel-every 0]
 //! ```
 //! The input is the bundled BorealTC runs, concatenated and repeated into
 //! one continuous 100 Hz log of `--samples` messages (zstd, 1 MiB chunks).
+//! `--wheel-every N` (N > 0) also writes a two-sided wheel reading on
+//! `/joint_states` after every N-th sample (15: BorealTC's ≈ 6.5 Hz), which
+//! the replay reads with the IMU and gives to the engine.
 
 use std::process::{Command, ExitCode};
 use std::time::Instant;
@@ -22,6 +26,7 @@ fn main() -> ExitCode {
     let n: usize = arg("--samples", 2_000_000);
     let repeat: usize = arg("--repeat", 3);
     let python: u32 = arg("--python", 1);
+    let wheel_every: usize = arg("--wheel-every", 0);
     let result = (|| {
         let dir = scratch("replay")?;
         let model = train_model(&dir, 100)?;
@@ -35,14 +40,31 @@ fn main() -> ExitCode {
             ..Default::default()
         })
         .map_err(|e| e.to_string())?;
-        for s in stream(n)? {
+        let mut wheels = 0u64;
+        for (i, s) in stream(n)?.into_iter().enumerate() {
             w.write_imu_reading(s.timestamp_ns, s.accel, s.gyro)
                 .map_err(|e| e.to_string())?;
+            if wheel_every > 0 && i % wheel_every == 0 {
+                let v = 0.5 + (i % 100) as f64 * 1e-3;
+                let t = s.timestamp_ns + 1_000_000;
+                w.write_wheel_reading(&terrain_log::WheelRecord {
+                    timestamp_ns: t,
+                    log_time_ns: t,
+                    velocity: [v, v - 0.01, 0.0, 0.0],
+                    effort: [3.0, 2.5, 0.0, 0.0],
+                    n_wheels: 2,
+                    velocity_valid: true,
+                    effort_valid: true,
+                    by_name: true,
+                })
+                .map_err(|e| e.to_string())?;
+                wheels += 1;
+            }
         }
         let input = w.finish().map_err(|e| e.to_string())?.remove(0);
         let bytes = std::fs::metadata(&input).map(|m| m.len()).unwrap_or(0);
         println!(
-            "input: {} samples in {} ({:.1} MB), written in {:.2} s",
+            "input: {} samples and {wheels} wheel readings in {} ({:.1} MB), written in {:.2} s",
             n,
             input.display(),
             bytes as f64 / 1e6,
@@ -76,10 +98,10 @@ fn main() -> ExitCode {
                 // Each repeat writes the same output again (as `--force`).
                 job.overwrite = terrain_eval::output_file::Overwrite::Replace;
                 let r = run(&job, None).map_err(|e| e.to_string())?;
-                if r.samples != n as u64 {
+                if r.samples != n as u64 || r.wheel.accepted != wheels {
                     return Err(format!(
-                        "{what}: {} samples replayed, expected {n}",
-                        r.samples
+                        "{what}: {} samples and {} wheel readings replayed, expected {n} and {wheels}",
+                        r.samples, r.wheel.accepted
                     ));
                 }
                 rates.push(r.samples_per_second());

@@ -61,6 +61,10 @@ const MAX_BATCH: usize = 4096;
 /// by default; this bounds the time a flood can take from the IMU path).
 pub const MAX_WHEEL_BATCH: usize = 1024;
 
+/// How often the polling strategies consume the wheel service's wake-up
+/// notifications.
+const WHEEL_DRAIN_PERIOD: Duration = Duration::from_millis(100);
+
 /// Installs SIGINT and SIGTERM handlers (signal-hook) that set the returned
 /// flag; a second signal while the flag is set exits at once with status 1.
 pub fn stop_flag_on_signals() -> Result<Arc<AtomicBool>, Error> {
@@ -120,6 +124,7 @@ pub struct Daemon {
     imu: ListeningSubscriber<ImuSample>,
     imu_service: PubSubFactory<Ipc, ImuSample, ()>,
     wheel: Option<ListeningSubscriber<WheelState>>,
+    next_wheel_drain: Instant,
     node: Node<Ipc>,
     wait: crate::config::WaitConfig,
     model_path: PathBuf,
@@ -259,6 +264,7 @@ impl Daemon {
             imu,
             imu_service,
             wheel,
+            next_wheel_drain: now,
             node,
             wait: cfg.wait.clone(),
             model_path,
@@ -282,12 +288,16 @@ impl Daemon {
     pub fn tick(&mut self, now: Instant) {
         tick(&mut self.core, &self.node, &self.imu_service, now);
         // Wheel notifications are only waited on by the event strategy; the
-        // others drain them here so the datagrams never pile up.
+        // others drain them every 100 ms (not on every spin: it is a
+        // syscall), so that the datagrams never fill the listener's queue.
         if self.wait.strategy != WaitStrategy::Event
+            && now >= self.next_wheel_drain
             && let Some(w) = &self.wheel
-            && w.drain_notifications().is_err()
         {
-            self.core.counters.wheel_receive_faults += 1;
+            self.next_wheel_drain = now + WHEEL_DRAIN_PERIOD;
+            if w.drain_notifications().is_err() {
+                self.core.counters.wheel_receive_faults += 1;
+            }
         }
     }
 
