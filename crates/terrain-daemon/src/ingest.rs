@@ -46,6 +46,20 @@ pub fn wheel_reading(w: &WheelState) -> terrain_dsp::WheelReading {
     }
 }
 
+/// The wheel-service message of an engine reading (a batch input's, such as
+/// a wheel CSV), with sequence number `seq`.
+#[inline]
+pub fn wheel_state(r: &terrain_dsp::WheelReading, seq: u64) -> WheelState {
+    WheelState {
+        timestamp_ns: r.timestamp_ns,
+        seq,
+        velocity: r.velocity,
+        effort: r.effort,
+        n_wheels: r.n_wheels,
+        flags: r.flags,
+    }
+}
+
 /// The check options of an ingest configuration.
 pub fn check_options(ingest: &IngestConfig) -> CheckOptions {
     CheckOptions {
@@ -85,6 +99,9 @@ mod tests {
         assert_eq!(r.efforts(), &[1.5, 2.5]);
         assert_eq!(r.flags, terrain_dsp::WHEEL_EFFORT_VALID);
         assert!(!r.complete());
+        assert_eq!(wheel_state(&r, 3), w);
+        let borealtc = terrain_dsp::WheelReading::two_sided(5, [0.2, 0.3], [10.0, 9.0]);
+        assert_eq!(wheel_reading(&wheel_state(&borealtc, 0)), borealtc);
     }
 
     #[test]
