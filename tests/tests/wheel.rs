@@ -287,3 +287,51 @@ fn a_rosbag2_bag_with_joint_states_replays_with_its_wheel_readings() {
     );
     assert!(err.contains("velocity[0] is NaN"), "{err}");
 }
+
+/// `publish_wheels.py` reading `k` (the same arithmetic, exact in binary).
+fn python_reading(k: u64) -> ([f64; 4], [f64; 4], u64) {
+    let x = k as f64;
+    (
+        [0.5 + x / 64.0, 0.25 - x / 128.0, 1.0 + x / 32.0, -x / 16.0],
+        [2.0 + x / 8.0, 3.0 + x / 8.0, 4.0 + x / 8.0, 5.0 + x / 8.0],
+        1_000_000_000 + k * 50_000_000,
+    )
+}
+
+#[test]
+fn a_python_wheel_process_publishes_through_the_ctypes_mirror() {
+    require_python("iceoryx2");
+    let wd = Watchdog::new(Duration::from_secs(120));
+    let dir = scratch("wheel-python");
+    let model = train_model(&dir, "az,ax");
+    let base = unique_base("wheel-py");
+    let rec = dir.join("rec");
+    let d = daemon(&base, &model, Some(&rec), &wd);
+    let mut cmd = Command::new("python3");
+    cmd.arg("-B")
+        .arg(workspace_root().join("tests/python/publish_wheels.py"))
+        .args([&base, "40", "40"]);
+    let out = Proc::spawn(cmd, "python wheel publisher", &wd).wait();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), "sent 40");
+    let err = stop(d);
+    assert!(err.contains("wheel_readings=40"), "{err}");
+    let files = mcap_files(&rec);
+    let log = LogReader::open(&files[0], &ReadOptions::default()).unwrap();
+    let wheels: Vec<_> = log
+        .wheels(None)
+        .unwrap()
+        .collect::<Result<Vec<_>, _>>()
+        .unwrap();
+    assert_eq!(wheels.len(), 40);
+    for (k, w) in wheels.iter().enumerate() {
+        let (velocity, effort, t) = python_reading(k as u64);
+        assert_eq!((w.timestamp_ns, w.n_wheels, w.by_name), (t, 4, true), "{k}");
+        assert_eq!((w.velocity, w.effort), (velocity, effort), "reading {k}");
+    }
+    wd.disarm();
+}
