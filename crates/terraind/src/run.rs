@@ -204,7 +204,12 @@ fn print_report(r: &ReplayReport, timeline: bool) -> Result<()> {
             faults.join(", ")
         }
     )?;
-    if let Some(t) = &r.wheel_topic {
+    // Our logs always have the channel; say something when it had messages.
+    if let Some(t) = r
+        .wheel_topic
+        .as_ref()
+        .filter(|_| r.wheel_readings + r.bad_wheel_messages > 0)
+    {
         writeln!(
             err,
             "terraind: wheel readings on {t}: {} read, {} kept by the engine",
