@@ -35,7 +35,10 @@
 //! (wall clock, never decreasing), as rosbag2 does. Log time therefore keeps
 //! the arrival order, faulty samples included, and replay feeds the engine in
 //! exactly that order. Features and estimates are logged at the log time of
-//! the sample that completed their window.
+//! the sample that completed their window. Wheel readings (`/joint_states`)
+//! get their receive time on the same never-decreasing clock, so the log
+//! also keeps how they interleaved with the IMU samples, and replay (through
+//! the same [`wheel_merge`] rule) gives the engine what it got live.
 
 #![deny(missing_docs)]
 
