@@ -126,6 +126,12 @@ pub fn status(s: u64) -> StatusRecord {
         window_time_p99_ns: 12_345 + s,
         recorder_queue_capacity: 16_384,
         flags: 1,
+        wheel: s.is_multiple_of(2).then_some(terrain_log::WheelStatus {
+            readings_in: 7 * s,
+            accepted: 7 * s - s / 4,
+            invalid: s / 4,
+            ..Default::default()
+        }),
         ..StatusRecord::default()
     }
 }
@@ -165,12 +171,19 @@ pub fn write_drive(params: LogWriterParams, n: u64) -> Vec<PathBuf> {
 /// A rosbag2 bag (`<scratch name>/bag`, MCAP storage) written by the Python
 /// `rosbags` library (`tests/python/write_rosbag.py`: /imu and /imu_alt).
 pub fn rosbags_bag(name: &str) -> PathBuf {
+    rosbags_bag_with(name, &[])
+}
+
+/// [`rosbags_bag`] with the script's options (`--wheels`: also
+/// `/joint_states`, see write_rosbag.py).
+pub fn rosbags_bag_with(name: &str, args: &[&str]) -> PathBuf {
     require_python_packages();
     let bag = scratch(name).join("bag");
     let out = Command::new("python3")
         .arg("-B")
         .arg(python_dir().join("write_rosbag.py"))
         .arg(&bag)
+        .args(args)
         .output()
         .unwrap();
     assert!(

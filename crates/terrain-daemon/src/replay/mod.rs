@@ -7,6 +7,17 @@
 //! Samples reach the pipeline in log-time order, which for our logs is the
 //! daemon's arrival order (see the crate docs), so replaying a live
 //! recording with the same model reproduces the live estimates exactly.
+//!
+//! Wheel readings: `sensor_msgs/msg/JointState` on `/joint_states` (or the
+//! one JointState topic, or `--wheel-topic`) of our logs and of rosbag2 bags
+//! are read in the same pass, merged with the IMU by log time, and given to
+//! the pipeline, which hands each to the engine before the first IMU sample
+//! later than it (`crate::wheel_merge`, the daemon's rule). A JointState
+//! that is not a wheel reading (no joint or more than 4, arrays of other
+//! lengths, neither velocity nor effort) is skipped and counted
+//! ([`ReplayReport::bad_wheel_messages`], the first named in a warning); a
+//! non-finite value is the engine's to refuse and count, and the first is
+//! named (topic, message, field) in a warning.
 //! A recording cut by a crash is read up to its last complete chunk, with a
 //! warning in [`ReplayReport::warnings`].
 //!
@@ -39,20 +50,26 @@ use std::time::{Duration, Instant, SystemTime};
 
 use terrain_dsp::Channel;
 use terrain_eval::dataset::{FaultyRows, is_borealtc_dir, read_imu_csv_with, read_run_index};
-use terrain_eval::metrics::{Coherence, CoherenceParams, DelayQuantiles, average_tpr};
 use terrain_eval::output_file::{OutputFile, Overwrite, check_output, rename_onto};
-use terrain_filter::model::{MAX_CLASS_NAME_BYTES, Model};
+use terrain_filter::model::Model;
 use terrain_log::{
-    LABEL_TOPIC, LabelRecord, LogReader, LogWriter, ReadOptions, cdr::decode_imu, log_files,
+    LABEL_TOPIC, LabelRecord, LogError, LogReader, LogWriter, ReadOptions, SensorRecord,
+    WheelRecord, log_files,
 };
-use terrain_msgs::{ImuSample, Status, TerrainEstimate};
+use terrain_msgs::{ImuSample, Status, TerrainEstimate, WheelState};
 
+mod coherence;
+mod timeline;
+
+pub use self::coherence::ReplayCoherence;
+use self::coherence::Truth;
+pub use self::timeline::{Segment, Timeline};
 use crate::config::{Compression, IngestConfig, ServiceLimits, ServiceNames};
 use crate::daemon::{DaemonCounters, IntervalHistograms};
 use crate::error::Error;
 use crate::ingest::IngestCounters;
 use crate::pipeline::{Pipeline, Step};
-use crate::recording::{RecordContext, imu_sample_of};
+use crate::recording::{RecordContext, wheel_record_of, wheel_state_of};
 use crate::services::{self, ModelAttributes, NotifyingPublisher};
 
 /// Where estimates go besides the timeline.
@@ -103,6 +120,9 @@ pub struct ReplayJob {
     pub output: ReplayOutput,
     /// IMU topic (MCAP inputs); `None`: the one with the Imu schema.
     pub topic: Option<String>,
+    /// Wheel topic (MCAP inputs); `None`: `/joint_states`, or the one with
+    /// the JointState schema, or none.
+    pub wheel_topic: Option<String>,
     /// Pace: `None` as fast as possible, `Some(r)` r × the recorded pace.
     pub rate: Option<f64>,
     /// Publish on iceoryx2 too.
@@ -130,6 +150,7 @@ impl ReplayJob {
             model: model.into(),
             output: ReplayOutput::None,
             topic: None,
+            wheel_topic: None,
             rate: None,
             publish: None,
             ingest: IngestConfig::default(),
@@ -156,121 +177,6 @@ impl ReplayJob {
     }
 }
 
-/// A run of consecutive windows with the same filtered class.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Segment {
-    /// First window's start, ns.
-    pub start_ns: u64,
-    /// Last window's end, ns.
-    pub end_ns: u64,
-    /// Filtered class.
-    pub class: u32,
-    /// Windows in it.
-    pub windows: u64,
-    /// Sum of their confidences.
-    pub confidence_sum: f64,
-    /// How many were degraded.
-    pub degraded: u64,
-}
-
-/// The terrain timeline: filtered-class segments. `Display` prints it as a table.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Timeline {
-    /// Class names.
-    pub class_names: Vec<String>,
-    /// Time origin (the first sample), ns.
-    pub origin_ns: u64,
-    /// Segments in time order.
-    pub segments: Vec<Segment>,
-}
-
-impl Timeline {
-    fn add(&mut self, e: &TerrainEstimate) {
-        if let Some(last) = self.segments.last_mut()
-            && last.class == e.filtered_class
-            && e.window_start_ns >= last.start_ns
-        {
-            last.end_ns = e.window_end_ns;
-            last.windows += 1;
-            last.confidence_sum += e.confidence;
-            last.degraded += u64::from(e.degraded());
-            return;
-        }
-        self.segments.push(Segment {
-            start_ns: e.window_start_ns,
-            end_ns: e.window_end_ns,
-            class: e.filtered_class,
-            windows: 1,
-            confidence_sum: e.confidence,
-            degraded: u64::from(e.degraded()),
-        });
-    }
-
-    fn name(&self, class: u32) -> String {
-        self.class_names
-            .get(class as usize)
-            .cloned()
-            .unwrap_or_else(|| format!("class{class}"))
-    }
-}
-
-impl std::fmt::Display for Timeline {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let secs = |ns: u64| ns.saturating_sub(self.origin_ns) as f64 / 1e9;
-        // The column fits the longest valid name; a longer one (the fields
-        // are public) overruns it. A format width beyond u16 panics (#15).
-        let width = self
-            .class_names
-            .iter()
-            .map(String::len)
-            .max()
-            .unwrap_or(7)
-            .clamp(7, MAX_CLASS_NAME_BYTES);
-        writeln!(
-            f,
-            "{:>9}  {:>9}  {:<width$}  {:>7}  {:>10}  {:>8}",
-            "from [s]", "to [s]", "terrain", "windows", "confidence", "degraded"
-        )?;
-        for s in &self.segments {
-            writeln!(
-                f,
-                "{:>9.2}  {:>9.2}  {:<width$}  {:>7}  {:>10.3}  {:>8}",
-                secs(s.start_ns),
-                secs(s.end_ns),
-                self.name(s.class),
-                s.windows,
-                s.confidence_sum / s.windows as f64,
-                s.degraded
-            )?;
-        }
-        let total: u64 = self.segments.iter().map(|s| s.windows).sum();
-        if total > 0 {
-            let mut share = vec![0u64; self.class_names.len()];
-            for s in &self.segments {
-                if let Some(n) = share.get_mut(s.class as usize) {
-                    *n += s.windows;
-                }
-            }
-            let parts: Vec<String> = share
-                .iter()
-                .enumerate()
-                .filter(|(_, n)| **n > 0)
-                .map(|(c, n)| {
-                    format!(
-                        "{} {:.0} %",
-                        self.name(c as u32),
-                        100.0 * *n as f64 / total as f64
-                    )
-                })
-                .collect();
-            writeln!(f, "{total} windows: {}", parts.join(", "))?;
-        } else {
-            writeln!(f, "no complete window")?;
-        }
-        Ok(())
-    }
-}
-
 /// What a replay did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplayReport {
@@ -292,6 +198,14 @@ pub struct ReplayReport {
     pub engine_errors: u64,
     /// IMU messages that did not decode (skipped).
     pub bad_messages: u64,
+    /// The wheel topic read (MCAP inputs with one).
+    pub wheel_topic: Option<String>,
+    /// Wheel readings read (decodable JointState messages).
+    pub wheel_readings: u64,
+    /// JointState messages that did not decode or are not wheel readings (skipped).
+    pub bad_wheel_messages: u64,
+    /// The engine's wheel counters (readings given to it, kept, refused).
+    pub wheel: terrain_dsp::WheelCounters,
     /// Warnings: truncated files, the first undecodable message, inputs
     /// that gave no window.
     pub warnings: Vec<String>,
@@ -303,187 +217,6 @@ pub struct ReplayReport {
     pub timeline: Timeline,
     /// TPR and coherence against the input's labels, when it has labels.
     pub coherence: Option<ReplayCoherence>,
-}
-
-/// The estimates of a replay against the input's labels (see the module
-/// docs for the true class of a window). `Display` prints two lines, the
-/// filtered class's and the single observation's.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ReplayCoherence {
-    /// Windows with a true class (the measures are over these, in order).
-    pub labelled_windows: usize,
-    /// All windows.
-    pub windows: usize,
-    /// The parameters (defaults of `CoherenceParams`).
-    pub params: CoherenceParams,
-    /// Average per-class TPR of the filtered class.
-    pub filtered_tpr: f64,
-    /// Average per-class TPR of the single observation.
-    pub single_tpr: f64,
-    /// Coherence of the filtered class.
-    pub filtered: Coherence,
-    /// Coherence of the single observation (the classifier's argmax).
-    pub single: Coherence,
-}
-
-fn delay_text(q: &DelayQuantiles) -> String {
-    if q.changes == 0 {
-        return "none (no true change)".to_string();
-    }
-    let one = |w: Option<usize>, s: Option<f64>| match (w, s) {
-        (Some(w), Some(s)) => format!("{w} windows ({s:.2} s)"),
-        _ => "censored".to_string(),
-    };
-    format!(
-        "median {}, p90 {}, {}/{} censored",
-        one(q.median_windows, q.median_seconds),
-        one(q.p90_windows, q.p90_seconds),
-        q.censored,
-        q.changes
-    )
-}
-
-impl std::fmt::Display for ReplayCoherence {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(
-            f,
-            "against the labels: {} of {} windows labelled, {} true segments ({} changes); short = wrong in a segment < {} windows, delay = until the new class holds {} windows",
-            self.labelled_windows,
-            self.windows,
-            self.filtered.true_segments(),
-            self.filtered.true_changes,
-            self.params.short_segment,
-            self.params.hold
-        )?;
-        for (name, tpr, c) in [
-            ("filtered", self.filtered_tpr, &self.filtered),
-            ("single observation", self.single_tpr, &self.single),
-        ] {
-            writeln!(
-                f,
-                "{name}: TPR {tpr:.3}, {} segments ({} changes), short wrong {}/{} windows ({:.1} %), delay {}",
-                c.pred_segments(),
-                c.pred_changes,
-                c.short_wrong_windows,
-                c.windows,
-                100.0 * c.short_wrong_fraction(),
-                delay_text(&c.delay_quantiles())
-            )?;
-        }
-        Ok(())
-    }
-}
-
-/// The labels of a labelled input while it replays.
-#[derive(Default)]
-struct Truth {
-    /// Timestamp and class of every sample, in arrival order.
-    samples: Vec<(u64, Option<u32>)>,
-    /// `/terrain/label` spans `(start, end, class)` of MCAP inputs, which
-    /// give the samples' classes at the end.
-    spans: Vec<(u64, Option<u64>, Option<u32>)>,
-    /// Every window: start, end, single-observation class, filtered class.
-    windows: Vec<(u64, u64, u32, u32)>,
-    /// Label names the model does not know, for the warning.
-    unknown: Vec<String>,
-}
-
-impl Truth {
-    /// The model's class for a label name: exact, else ignoring case.
-    fn class_of(&mut self, names: &[String], label: &str) -> Option<u32> {
-        let found = names
-            .iter()
-            .position(|n| n == label)
-            .or_else(|| names.iter().position(|n| n.eq_ignore_ascii_case(label)));
-        if found.is_none() && !self.unknown.iter().any(|u| u == label) && self.unknown.len() < 16 {
-            self.unknown.push(label.to_string());
-        }
-        found.map(|c| c as u32)
-    }
-
-    /// Gives the samples the classes of the label spans (a span without an
-    /// end holds until the next one starts).
-    fn apply_spans(&mut self) {
-        if self.spans.is_empty() {
-            return;
-        }
-        self.spans.sort_by_key(|s| s.0);
-        let ends: Vec<u64> = (0..self.spans.len())
-            .map(|i| {
-                self.spans[i]
-                    .1
-                    .unwrap_or_else(|| self.spans.get(i + 1).map_or(u64::MAX, |next| next.0))
-            })
-            .collect();
-        for (t, class) in &mut self.samples {
-            // The last span starting at or before t.
-            let i = self.spans.partition_point(|s| s.0 <= *t);
-            *class = (i > 0 && *t < ends[i - 1])
-                .then(|| self.spans[i - 1].2)
-                .flatten();
-        }
-    }
-
-    /// The measures, or why there are none.
-    fn measure(mut self, k: usize, origin_ns: u64) -> Result<ReplayCoherence, String> {
-        self.apply_spans();
-        self.samples.sort_by_key(|s| s.0);
-        let mut truth = vec![];
-        let mut single = vec![];
-        let mut filtered = vec![];
-        let mut times = vec![];
-        let mut votes = vec![0usize; k];
-        for &(start, end, class, filtered_class) in &self.windows {
-            let lo = self.samples.partition_point(|s| s.0 < start);
-            let hi = self.samples.partition_point(|s| s.0 <= end);
-            if let Some(c) = majority(&self.samples[lo..hi], &mut votes) {
-                truth.push(c);
-                single.push(class);
-                filtered.push(filtered_class);
-                times.push(end.saturating_sub(origin_ns) as f64 / 1e9);
-            }
-        }
-        if truth.is_empty() {
-            return Err(format!(
-                "the input has labels but none of its {} windows has a true class (more than half of its samples labelled with a class of the model)",
-                self.windows.len()
-            ));
-        }
-        let params = CoherenceParams::default();
-        let err = |e: terrain_eval::metrics::MetricsError| format!("coherence measures: {e}");
-        Ok(ReplayCoherence {
-            labelled_windows: truth.len(),
-            windows: self.windows.len(),
-            params,
-            filtered_tpr: average_tpr(&truth, &filtered).map_err(err)?,
-            single_tpr: average_tpr(&truth, &single).map_err(err)?,
-            filtered: Coherence::new(&truth, &filtered, &times, &params).map_err(err)?,
-            single: Coherence::new(&truth, &single, &times, &params).map_err(err)?,
-        })
-    }
-}
-
-/// A4: the label of most samples, ties to the lowest class; unlabelled
-/// samples do not vote, and more than half must be labelled.
-fn majority(samples: &[(u64, Option<u32>)], votes: &mut [usize]) -> Option<u32> {
-    votes.iter_mut().for_each(|v| *v = 0);
-    let mut labelled = 0;
-    for &(_, c) in samples {
-        if let Some(v) = c.and_then(|c| votes.get_mut(c as usize)) {
-            *v += 1;
-            labelled += 1;
-        }
-    }
-    if 2 * labelled <= samples.len() {
-        return None;
-    }
-    let mut best = 0;
-    for (c, &v) in votes.iter().enumerate() {
-        if v > votes[best] {
-            best = c;
-        }
-    }
-    Some(best as u32)
 }
 
 impl ReplayReport {
@@ -527,6 +260,9 @@ struct Run<'a> {
     last_t: u64,
     stop: Option<&'a AtomicBool>,
     seq: u64,
+    wheel_seq: u64,
+    /// A non-finite wheel value was named in a warning already.
+    wheel_non_finite_named: bool,
     /// The first undecodable message, for the error when none decodes.
     first_bad: Option<String>,
     /// The labels, when the input has them.
@@ -585,6 +321,10 @@ pub fn run(job: &ReplayJob, stop: Option<&AtomicBool>) -> Result<ReplayReport, E
             ingest: IngestCounters::default(),
             engine_errors: 0,
             bad_messages: 0,
+            wheel_topic: None,
+            wheel_readings: 0,
+            bad_wheel_messages: 0,
+            wheel: terrain_dsp::WheelCounters::default(),
             warnings: Vec::new(),
             outputs: Vec::new(),
             elapsed: Duration::ZERO,
@@ -602,6 +342,8 @@ pub fn run(job: &ReplayJob, stop: Option<&AtomicBool>) -> Result<ReplayReport, E
         last_t: 0,
         stop,
         seq: 0,
+        wheel_seq: 0,
+        wheel_non_finite_named: false,
         first_bad: None,
         truth: None,
     };
@@ -730,46 +472,110 @@ impl Run<'_> {
             }
             self.report.inputs.push(file.clone());
             self.report.topic.get_or_insert_with(|| topic.clone());
-            let mut cursor = reader.messages_on(&[topic.as_str()])?;
-            let mut n = 0u64;
-            while let Some(m) = cursor.next_message() {
-                let m = m?;
-                n += 1;
-                if n.is_multiple_of(4096) && self.stopped() {
+            let wheel_topic = reader
+                .wheel_channel(self.job.wheel_topic.as_deref())?
+                .map(|c| c.topic.clone());
+            if let Some(w) = &wheel_topic {
+                self.report.wheel_topic.get_or_insert_with(|| w.clone());
+            }
+            let stream = reader.sensors(Some(&topic), wheel_topic.as_deref())?;
+            for (n, record) in stream.enumerate() {
+                if (n + 1).is_multiple_of(4096) && self.stopped() {
                     break;
                 }
-                let imu = match decode_imu(m.data) {
-                    Ok(imu) => imu,
-                    Err(e) => {
-                        self.bad_message(format!(
-                            "{}: topic {}, {}: {e}",
-                            file.display(),
-                            topic,
-                            m.location
-                        ));
-                        continue;
+                match record {
+                    Ok(SensorRecord::Imu(r)) => {
+                        let mut flags = 0;
+                        if r.accel_valid {
+                            flags |= ImuSample::ACCEL_VALID;
+                        }
+                        if r.gyro_valid {
+                            flags |= ImuSample::GYRO_VALID;
+                        }
+                        let s = ImuSample {
+                            timestamp_ns: r.timestamp_ns,
+                            seq: self.seq,
+                            accel: r.accel,
+                            gyro: r.gyro,
+                            flags,
+                            reserved: 0,
+                        };
+                        if let Some(truth) = self.truth.as_mut() {
+                            truth.samples.push((r.timestamp_ns, None));
+                        }
+                        self.sample(&s, r.log_time_ns)?;
                     }
-                };
-                let Some(t) = imu.stamp.to_ns() else {
-                    self.bad_message(format!(
-                        "{}: topic {}, {}: header.stamp sec {} nanosec {} is not a valid time",
-                        file.display(),
-                        topic,
-                        m.location,
-                        imu.stamp.sec,
-                        imu.stamp.nanosec
-                    ));
-                    continue;
-                };
-                let s = imu_sample_of(&imu, t, self.seq);
-                if let Some(truth) = self.truth.as_mut() {
-                    truth.samples.push((t, None));
+                    Ok(SensorRecord::Wheel(w)) => self.wheel(&w, wheel_topic.as_deref())?,
+                    // One message that does not decode: skipped and counted.
+                    Err(
+                        e @ (LogError::Cdr { .. }
+                        | LogError::BadStamp { .. }
+                        | LogError::Wheel { .. }),
+                    ) => {
+                        let on_imu = match &e {
+                            LogError::Cdr { topic: t, .. }
+                            | LogError::BadStamp { topic: t, .. } => *t == topic,
+                            _ => false,
+                        };
+                        if on_imu {
+                            self.bad_message(e.to_string());
+                        } else {
+                            self.bad_wheel_message(e.to_string());
+                        }
+                    }
+                    // Damage to the file ends it.
+                    Err(e) => return Err(e.into()),
                 }
-                let log_time = m.log_time;
-                self.sample(&s, log_time)?;
             }
         }
+        self.pipeline.flush_wheels();
         Ok(())
+    }
+
+    /// One wheel reading: to the MCAP output and the pipeline.
+    fn wheel(&mut self, r: &WheelRecord, topic: Option<&str>) -> Result<(), Error> {
+        self.report.wheel_readings += 1;
+        if !self.wheel_non_finite_named {
+            let n = (r.n_wheels as usize).min(r.velocity.len());
+            let bad = [
+                ("velocity", r.velocity_valid, &r.velocity),
+                ("effort", r.effort_valid, &r.effort),
+            ]
+            .into_iter()
+            .filter(|(_, valid, _)| *valid)
+            .find_map(|(field, _, v)| {
+                v[..n]
+                    .iter()
+                    .position(|x| !x.is_finite())
+                    .map(|i| (field, i, v[i]))
+            });
+            if let Some((field, i, v)) = bad {
+                self.wheel_non_finite_named = true;
+                self.report.warnings.push(format!(
+                    "wheel reading {} on topic {}, log time {} ns: {field}[{i}] is {v}; the engine refuses such readings (counted)",
+                    self.report.wheel_readings,
+                    topic.unwrap_or("?"),
+                    r.log_time_ns
+                ));
+            }
+        }
+        let s: WheelState = wheel_state_of(r, self.wheel_seq);
+        self.wheel_seq += 1;
+        if let Sink::Mcap(m) = &mut self.sink {
+            m.writer
+                .write_wheel_reading(&wheel_record_of(&s, r.log_time_ns))?;
+        }
+        self.pipeline.push_wheel(&s);
+        Ok(())
+    }
+
+    fn bad_wheel_message(&mut self, text: String) {
+        if self.report.bad_wheel_messages == 0 {
+            self.report.warnings.push(format!(
+                "skipped a JointState message that is not a wheel reading: {text}"
+            ));
+        }
+        self.report.bad_wheel_messages += 1;
     }
 
     fn bad_message(&mut self, text: String) {
@@ -920,6 +726,15 @@ impl Run<'_> {
         }
         self.report.ingest = self.pipeline.counters();
         self.report.engine_errors = self.pipeline.engine_errors();
+        self.report.wheel = self.pipeline.wheel_counters();
+        let w = self.report.wheel;
+        if let Some((t, fault)) = self.pipeline.first_wheel_fault() {
+            self.report.warnings.push(format!(
+                "the engine refused {} of {} wheel readings; the first, at {t} ns: {fault}",
+                w.invalid + w.time_faults,
+                w.readings_in
+            ));
+        }
         if self.report.windows == 0 && self.report.samples > 0 {
             let c = self.report.ingest;
             self.report.warnings.push(format!(
@@ -1147,86 +962,5 @@ mod tests {
                 other => panic!("{dt} ns at {rate} gave {other:?}"),
             }
         }
-    }
-
-    #[test]
-    fn label_spans_and_majorities() {
-        let names: Vec<String> = ["ASPHALT", "SNOW"].map(String::from).to_vec();
-        let mut t = Truth::default();
-        // ASPHALT 10..20 (end given), a gap, snow (any case) from 30 on;
-        // "grass" is not a class of the model.
-        let a = t.class_of(&names, "ASPHALT");
-        let s = t.class_of(&names, "snow");
-        let g = t.class_of(&names, "grass");
-        assert_eq!((a, s, g), (Some(0), Some(1), None));
-        assert_eq!(t.unknown, vec!["grass".to_string()]);
-        t.spans = vec![(30, None, s), (10, Some(20), a), (40, None, g)];
-        t.samples = [5, 10, 19, 20, 25, 30, 39, 40, 99]
-            .map(|ts| (ts, Some(7)))
-            .to_vec();
-        t.apply_spans();
-        let classes: Vec<Option<u32>> = t.samples.iter().map(|s| s.1).collect();
-        assert_eq!(
-            classes,
-            vec![
-                None,
-                Some(0),
-                Some(0),
-                None,
-                None,
-                Some(1),
-                Some(1),
-                None,
-                None
-            ]
-        );
-        let mut votes = vec![0; 2];
-        // 2 of 3 labelled: the majority; ties to the lowest class.
-        assert_eq!(
-            majority(&[(0, Some(1)), (1, None), (2, Some(1))], &mut votes),
-            Some(1)
-        );
-        assert_eq!(majority(&[(0, Some(1)), (1, Some(0))], &mut votes), Some(0));
-        // Half labelled is not enough; no sample is no class.
-        assert_eq!(majority(&[(0, Some(1)), (1, None)], &mut votes), None);
-        assert_eq!(majority(&[], &mut votes), None);
-    }
-
-    fn segment(class: u32) -> Segment {
-        Segment {
-            start_ns: 0,
-            end_ns: 1_000_000_000,
-            class,
-            windows: 1,
-            confidence_sum: 0.9,
-            degraded: 0,
-        }
-    }
-
-    #[test]
-    fn a_timeline_prints_any_class_names() {
-        // Issue #15 row 1: a 70 000-byte name was a format width (a panic).
-        let long = "x".repeat(70_000);
-        let t = Timeline {
-            class_names: vec![long.clone(), "snow".into()],
-            origin_ns: 0,
-            segments: vec![segment(0), segment(1), segment(7)],
-        };
-        let text = t.to_string();
-        assert!(
-            text.contains(&long) && text.contains("class7"),
-            "{}",
-            &text[..200]
-        );
-        // Valid names line up in a column as wide as the longest.
-        let t = Timeline {
-            class_names: vec!["ASPHALT".into(), "SANDY_LOAM".into()],
-            origin_ns: 0,
-            segments: vec![segment(0), segment(1)],
-        };
-        let text = t.to_string();
-        let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(lines[1].len(), lines[2].len(), "{text}");
-        assert!(lines[1].contains("ASPHALT     "), "{text}");
     }
 }
