@@ -94,7 +94,7 @@ impl Pipeline {
     }
 
     /// Takes one wheel-service reading as it arrives; it reaches the engine
-    /// before the first IMU sample later than it ([`crate::wheel_merge`]).
+    /// before the first IMU sample not earlier than it ([`crate::wheel_merge`]).
     #[inline]
     pub fn push_wheel(&mut self, w: &WheelState) {
         let Pipeline {

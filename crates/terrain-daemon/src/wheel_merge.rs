@@ -3,8 +3,11 @@
 //!
 //! The wheel service is not synchronised with the IMU (DESIGN.md "Wheel
 //! service"). A reading goes to the engine just before the first IMU sample
-//! that is later than it, so that a window ending at IMU time `t` sees
-//! exactly the readings taken before `t` that have arrived. A reading that
+//! that is not earlier than it, so that a window ending at IMU time `t` sees
+//! exactly the readings taken at or before `t` that have arrived — the
+//! inclusive window end of the wheel features, and the order in which the
+//! batch windowing (`terrain_eval::dataset::extract_windows`) pushes a
+//! recording's readings, so that training and replay cut the same rows. A reading that
 //! arrives late (after a later IMU sample was processed) goes in before the
 //! next IMU sample. A reading more than [`MAX_LEAD_NS`] ahead of the IMU is
 //! not on its clock (or is a glitch): it goes in at the next IMU sample too,
@@ -85,13 +88,13 @@ impl WheelMerge {
     }
 
     /// Releases, in arrival order, the readings due before an IMU sample at
-    /// `imu_ns`: earlier than it, or more than [`MAX_LEAD_NS`] ahead.
+    /// `imu_ns`: not later than it, or more than [`MAX_LEAD_NS`] ahead.
     #[inline]
     pub fn before_imu(&mut self, imu_ns: u64, mut release: impl FnMut(&WheelReading)) {
         let lead_limit = imu_ns.saturating_add(MAX_LEAD_NS);
         while self.len > 0 {
             let t = self.ring[self.head].timestamp_ns;
-            if t >= imu_ns && t <= lead_limit {
+            if t > imu_ns && t <= lead_limit {
                 break;
             }
             if let Some(w) = self.pop() {
@@ -141,13 +144,14 @@ mod tests {
         out
     }
 
-    /// The oracle: every reading before the first IMU sample later than it
-    /// (a stable merge by time, wheel after an IMU sample of equal time).
+    /// The oracle: every reading before the first IMU sample not earlier
+    /// than it (a stable merge by time, wheel before an IMU sample of equal
+    /// time).
     fn merged_by_time(imu: &[u64], wheels: &[u64]) -> Vec<Ev> {
         let mut out = Vec::new();
         let mut k = 0;
         for &t in imu {
-            while k < wheels.len() && wheels[k] < t {
+            while k < wheels.len() && wheels[k] <= t {
                 out.push(Ev::Wheel(wheels[k]));
                 k += 1;
             }

@@ -205,14 +205,14 @@ fn print_report(r: &ReplayReport, timeline: bool) -> Result<()> {
         }
     )?;
     // Our logs always have the channel; say something when it had messages.
-    if let Some(t) = r
-        .wheel_topic
-        .as_ref()
-        .filter(|_| r.wheel_readings + r.bad_wheel_messages > 0)
-    {
+    if r.wheel_readings + r.bad_wheel_messages > 0 {
+        let from = match &r.wheel_topic {
+            Some(t) => format!("on {t}"),
+            None => "from the wheel CSV".to_string(),
+        };
         writeln!(
             err,
-            "terraind: wheel readings on {t}: {} read, {} kept by the engine",
+            "terraind: wheel readings {from}: {} read, {} kept by the engine",
             r.wheel_readings, r.wheel.accepted
         )?;
     }

@@ -210,4 +210,31 @@ fn train_and_features_take_the_wheel_option() {
         .unwrap();
     let err = fails(&o);
     assert!(err.contains("no wheel-service data"), "{err}");
+
+    // Replay: the demo drive with its drive.wheel.csv beside it, and the
+    // same IMU file without one (refused, saying why), as CSV and as MCAP.
+    let o = replay(&root().join("data/demo/drive.csv"), &out, &[]);
+    ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("wheel readings from the wheel CSV: 786 read, 786 kept"),
+        "{err}"
+    );
+    let o = replay(&imu_only, &out, &[]);
+    let err = fails(&o);
+    assert!(
+        err.contains("drive.csv") && err.contains("no wheel-service data"),
+        "{err}"
+    );
+    let log = dir.join("imu_only.mcap");
+    let imu_model = common::model(&dir, "all");
+    let o = replay(&imu_only, &imu_model, &["--out", log.to_str().unwrap()]);
+    ok(&o);
+    let o = replay(&log, &out, &[]);
+    ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("JointState topic has no message: every estimate is degraded"),
+        "{err}"
+    );
 }

@@ -191,10 +191,16 @@ impl Daemon {
         let status_service = services::status_service(&node, &names.status, limits)?;
         let status_event = services::event_service(&node, &names.status_event, limits)?;
         let status = NotifyingPublisher::new(&status_service, &status_event, &names.status)?;
-        // No feature family reads wheel data yet, so no model needs it; the
-        // engine's own answer (`needs_wheel`, with the wheel features)
-        // replaces this `false`.
-        let model_needs_wheel = false;
+        // A model with wheel features needs the wheel service; without it
+        // every estimate is degraded (stale wheel data), so say so at start.
+        let model_needs_wheel = model.features.needs_wheel();
+        if model_needs_wheel && !subscribe_wheel(cfg.wheel.enabled, true) {
+            warn!(
+                model = %model_path.display(),
+                "the model uses wheel features but [wheel] enabled = off: every estimate \
+                 will be marked degraded (stale wheel data)"
+            );
+        }
         let wheel = if subscribe_wheel(cfg.wheel.enabled, model_needs_wheel) {
             let service = services::wheel_service(&node, &names.wheel, &cfg.wheel, limits)?;
             let event = services::event_service(&node, &names.wheel_event, limits)?;

@@ -12,7 +12,7 @@
 //! one JointState topic, or `--wheel-topic`) of our logs and of rosbag2 bags
 //! are read in the same pass, merged with the IMU by log time, and given to
 //! the pipeline, which hands each to the engine before the first IMU sample
-//! later than it (`crate::wheel_merge`, the daemon's rule). A JointState
+//! not earlier than it (`crate::wheel_merge`, the daemon's rule). A JointState
 //! that is not a wheel reading (no joint or more than 4, arrays of other
 //! lengths, neither velocity nor effort) is skipped and counted
 //! ([`ReplayReport::bad_wheel_messages`], the first named in a warning); a
@@ -49,7 +49,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime};
 
 use terrain_dsp::Channel;
-use terrain_eval::dataset::{FaultyRows, is_borealtc_dir, read_imu_csv_with, read_run_index};
+use terrain_eval::dataset::{
+    FaultyRows, RunEntry, check_same_clock, is_borealtc_dir, read_imu_csv_with, read_run_index,
+    read_wheel_csv_with, wheel_sibling,
+};
 use terrain_eval::output_file::{OutputFile, Overwrite, check_output, rename_onto};
 use terrain_filter::model::Model;
 use terrain_log::{
@@ -67,7 +70,7 @@ pub use self::timeline::{Segment, Timeline};
 use crate::config::{Compression, IngestConfig, ServiceLimits, ServiceNames};
 use crate::daemon::{DaemonCounters, IntervalHistograms};
 use crate::error::Error;
-use crate::ingest::IngestCounters;
+use crate::ingest::{IngestCounters, wheel_state};
 use crate::pipeline::{Pipeline, Step};
 use crate::recording::{RecordContext, wheel_record_of, wheel_state_of};
 use crate::services::{self, ModelAttributes, NotifyingPublisher};
@@ -348,7 +351,16 @@ pub fn run(job: &ReplayJob, stop: Option<&AtomicBool>) -> Result<ReplayReport, E
         truth: None,
     };
     if is_mcap(&job.input) {
-        run.read_mcap()?;
+        run.read_mcap(model.features.needs_wheel())?;
+        if model.features.needs_wheel() && run.report.wheel_readings == 0 {
+            // Our logs always carry the channel, so an empty one passes the
+            // refusal above; the estimates are then all stale.
+            run.report.warnings.push(
+                "the model uses wheel features but the log's JointState topic has no \
+                 message: every estimate is degraded (stale wheel data)"
+                    .to_string(),
+            );
+        }
         run.some_message_decoded()?;
     } else {
         run.read_csv(&model)?;
@@ -385,6 +397,13 @@ impl Run<'_> {
             });
         }
         self.report.inputs.push(path.clone());
+        let mut wheel_readings = Vec::new();
+        let mut wheel = self.csv_wheel(
+            path,
+            &csv,
+            model.features.needs_wheel(),
+            &mut wheel_readings,
+        )?;
         let sample_labels = self.csv_labels(path, &csv)?;
         let flags = ImuSample::ACCEL_VALID
             | if csv.has_gyro {
@@ -408,9 +427,68 @@ impl Run<'_> {
                 t.samples
                     .push((r.timestamp_ns, labels.get(i).copied().flatten()));
             }
+            // The wheel readings up to this sample's time go first, in the
+            // order a recording of the live daemon would hold them.
+            while let Some(w) = wheel.next_if(|w| w.timestamp_ns <= r.timestamp_ns) {
+                let record = wheel_record_of(&wheel_state(w, self.wheel_seq), w.timestamp_ns);
+                self.wheel(&record, None)?;
+            }
             self.sample(&s, r.timestamp_ns)?;
         }
+        for w in wheel {
+            let record = wheel_record_of(&wheel_state(w, self.wheel_seq), w.timestamp_ns);
+            self.wheel(&record, None)?;
+        }
+        self.pipeline.flush_wheels();
         Ok(())
+    }
+
+    /// The wheel-service readings of a CSV input: `drive.wheel.csv` beside
+    /// `drive.csv`, or a BorealTC run's `pro_file`. A model that needs them
+    /// is refused without them, and a wheel file that does not read (or is
+    /// on another clock) is an error for it; for an IMU-only model the wheel
+    /// file only goes to an MCAP output, so a bad one is a warning.
+    fn csv_wheel<'w>(
+        &mut self,
+        path: &Path,
+        csv: &terrain_eval::dataset::ImuCsv,
+        needs_wheel: bool,
+        wheel: &'w mut Vec<terrain_dsp::WheelReading>,
+    ) -> Result<std::iter::Peekable<std::slice::Iter<'w, terrain_dsp::WheelReading>>, Error> {
+        let file = match borealtc_run(path)? {
+            Some((root, run)) => run.pro_file.map(|p| root.join(p)),
+            None => Some(wheel_sibling(path)),
+        }
+        .filter(|p| p.is_file());
+        let read = file.as_ref().map(|p| {
+            read_wheel_csv_with(p, FaultyRows::Keep)
+                .and_then(|w| check_same_clock(path, &csv.samples, p, &w).map(|()| w))
+        });
+        match (read, needs_wheel) {
+            (None, true) => {
+                return Err(Error::Incompatible {
+                    path: path.to_path_buf(),
+                    detail: format!(
+                        "the model uses wheel features (wheel.*) but this input has no \
+                         wheel-service data: expected {} beside it (or a BorealTC run with a \
+                         pro_file); replay it with an IMU-only model",
+                        wheel_sibling(path).display()
+                    ),
+                });
+            }
+            (None, false) => {}
+            (Some(Err(e)), true) => return Err(e.into()),
+            (Some(Err(e)), false) => self.report.warnings.push(format!(
+                "wheel-service data not replayed (the model does not use it): {e}"
+            )),
+            (Some(Ok(w)), _) => {
+                if let Some(p) = file {
+                    self.report.inputs.push(p);
+                }
+                *wheel = w;
+            }
+        }
+        Ok(wheel.iter().peekable())
     }
 
     /// The class of every sample of a CSV input: its label column, or a
@@ -438,7 +516,7 @@ impl Run<'_> {
         Ok(Some(labels))
     }
 
-    fn read_mcap(&mut self) -> Result<(), Error> {
+    fn read_mcap(&mut self, needs_wheel: bool) -> Result<(), Error> {
         let files = log_files(&self.job.input)?;
         if files.is_empty() {
             return Err(Error::Incompatible {
@@ -477,6 +555,14 @@ impl Run<'_> {
                 .map(|c| c.topic.clone());
             if let Some(w) = &wheel_topic {
                 self.report.wheel_topic.get_or_insert_with(|| w.clone());
+            } else if needs_wheel {
+                return Err(Error::Incompatible {
+                    path: file.clone(),
+                    detail: "the model uses wheel features (wheel.*) but this log has no \
+                             sensor_msgs/msg/JointState topic (/joint_states); replay it with \
+                             an IMU-only model"
+                        .to_string(),
+                });
             }
             let stream = reader.sensors(Some(&topic), wheel_topic.as_deref())?;
             for (n, record) in stream.enumerate() {
@@ -772,6 +858,12 @@ impl Run<'_> {
 /// The terrain of a BorealTC run file (`<dir>/<CLASS>/imu_XX.csv` listed in
 /// `<dir>/runs.csv`), or `None` for any other file.
 fn borealtc_terrain(path: &Path) -> Result<Option<String>, Error> {
+    Ok(borealtc_run(path)?.map(|(_, run)| run.terrain))
+}
+
+/// The BorealTC folder and `runs.csv` row of a run file
+/// (`<dir>/<CLASS>/imu_XX.csv`), or `None` for any other file.
+fn borealtc_run(path: &Path) -> Result<Option<(PathBuf, RunEntry)>, Error> {
     let (Some(class_dir), Some(file)) = (path.parent(), path.file_name()) else {
         return Ok(None);
     };
@@ -785,7 +877,7 @@ fn borealtc_terrain(path: &Path) -> Result<Option<String>, Error> {
     Ok(read_run_index(root)?
         .into_iter()
         .find(|r| Path::new(&r.imu_file) == rel)
-        .map(|r| r.terrain))
+        .map(|r| (root.to_path_buf(), r)))
 }
 
 /// When a sample `dt_ns` after the first (sent at `t0_wall`) is due at
