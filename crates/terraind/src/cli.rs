@@ -402,4 +402,9 @@ pub struct TrainArgs {
     /// always).
     #[arg(long)]
     pub force: bool,
+    /// Leave these runs out of training, comma-separated run ids (BorealTC
+    /// `TERRAIN/XX`, or a CSV file's stem), e.g. the runs a demo drive or a
+    /// held-out test is made of. Each must name a run of the input.
+    #[arg(long, value_delimiter = ',', value_name = "RUN_ID")]
+    pub exclude_runs: Vec<String>,
 }

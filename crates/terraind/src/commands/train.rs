@@ -54,6 +54,8 @@ pub struct TrainJob {
     pub config_file: Option<PathBuf>,
     /// Whether an existing output is replaced (`--force`).
     pub overwrite: Overwrite,
+    /// Run ids left out of training (`--exclude-runs`).
+    pub exclude_runs: Vec<String>,
 }
 
 impl TrainJob {
@@ -76,6 +78,7 @@ impl TrainJob {
             out: a.out,
             config_file: a.feature.feature_config,
             overwrite: Overwrite::from_force(a.force),
+            exclude_runs: a.exclude_runs,
         })
     }
 }
@@ -112,12 +115,45 @@ fn input_files(inputs: &[PathBuf], data: &Dataset, wheel: bool) -> Result<Vec<In
         .collect()
 }
 
+/// Drops the recordings of the `--exclude-runs` ids; an id that names no run
+/// is an error (a typo would otherwise train on the run it meant to hold out).
+fn exclude_runs(data: &mut Dataset, ids: &[String]) -> Result<()> {
+    for id in ids {
+        if !data.recordings.iter().any(|r| &r.run_id == id) {
+            let mut known: Vec<&str> = data.recordings.iter().map(|r| r.run_id.as_str()).collect();
+            known.truncate(8);
+            bail!(
+                "--exclude-runs {id}: no run of the input has this id (runs: {}{})",
+                known.join(", "),
+                if data.recordings.len() > known.len() {
+                    ", …"
+                } else {
+                    ""
+                }
+            );
+        }
+    }
+    data.recordings.retain(|r| !ids.contains(&r.run_id));
+    if data.recordings.is_empty() {
+        bail!("--exclude-runs leaves no run to train on");
+    }
+    if !ids.is_empty() {
+        eprintln!(
+            "terraind train: left out {} runs: {}",
+            ids.len(),
+            ids.join(", ")
+        );
+    }
+    Ok(())
+}
+
 /// Trains and writes the model; returns it with the training outcome.
 pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
     // Refused before the training, which takes minutes, rather than after.
     let mut inputs = input_paths(&job.inputs, job.config_file.as_deref());
     check_output(&job.out, job.overwrite, &inputs)?;
-    let data = open_with(&job.inputs, FaultyRows::Keep)?;
+    let mut data = open_with(&job.inputs, FaultyRows::Keep)?;
+    exclude_runs(&mut data, &job.exclude_runs)?;
     inputs.extend(data.recordings.iter().map(|r| r.path.clone()));
     let set = extract_windows(&data, &job.config)?;
     let labelled = set.label.iter().filter(|l| l.is_some()).count();
