@@ -240,6 +240,21 @@ impl Engine {
         })
     }
 
+    /// The engine with the posterior calibration `calibration` in its
+    /// filter stage ([`FilterStage::with_calibration`]; [`Engine::new`] uses
+    /// the identity). The model file's map goes in here.
+    ///
+    /// # Errors
+    ///
+    /// [`EngineError::Filter`] for a temperature that is not finite and > 0.
+    pub fn with_calibration(
+        mut self,
+        calibration: crate::calibration::TemperatureScaling,
+    ) -> Result<Self, EngineError> {
+        self.filter = FilterStage::with_calibration(*self.filter.params(), calibration)?;
+        Ok(self)
+    }
+
     /// Checks one sample and, if it is accepted, frames it; returns the
     /// estimate of the window it completes.
     ///

@@ -1,5 +1,6 @@
 //! [`FilterStage`]: the one place where a classifier posterior becomes a
-//! filtered estimate, posterior → Bayes filter + MSPRT → [`FilterStep`].
+//! filtered estimate, posterior → calibration ([`TemperatureScaling`]) →
+//! Bayes filter + MSPRT → [`FilterStep`].
 //!
 //! The [`Engine`](crate::Engine) owns one and steps it once per window; the
 //! batch users (the §3.4 selection scoring its candidates on estimation
@@ -8,20 +9,27 @@
 //! [`FilterStage::run_path`], so live, replayed and evaluated estimates are
 //! made by the same code.
 //!
-//! **Calibration seam.** A posterior-calibration stage (a later issue) goes
-//! in [`FilterStage::step`], between the checked posterior and the filter:
-//! every user then calibrates the same way, and the selection chooses its
-//! threshold on calibrated posteriors, as the deployed filter will see them.
+//! **Calibration** (issue #13 item 3) sits in [`FilterStage::step`], between
+//! the checked posterior and the filter: every user calibrates the same way,
+//! and the selection chooses its threshold on calibrated posteriors, as the
+//! deployed filter will see them. [`FilterStage::new`] uses the identity
+//! (T = 1, an exact copy); [`FilterStage::with_calibration`] sets the
+//! model's map. The calibrated posterior goes into a buffer of the stage
+//! ([`MAX_CLASSES`] entries), so the step still does not allocate.
 
 use crate::bayes_filter::{
-    BayesFilterParams, FilterError, FilterStep, Posterior, PosteriorBayesFilter, Posteriors,
+    BayesFilterParams, FilterError, FilterStep, MAX_CLASSES, Posterior, PosteriorBayesFilter,
+    Posteriors,
 };
+use crate::calibration::TemperatureScaling;
 
 /// Posterior in, filter step out; see the module docs. After construction
 /// nothing allocates.
 #[derive(Debug, Clone)]
 pub struct FilterStage {
     filter: PosteriorBayesFilter,
+    calibration: TemperatureScaling,
+    calibrated: [f64; MAX_CLASSES],
 }
 
 impl FilterStage {
@@ -33,7 +41,37 @@ impl FilterStage {
     pub fn new(params: BayesFilterParams) -> Result<Self, FilterError> {
         Ok(FilterStage {
             filter: PosteriorBayesFilter::new(params)?,
+            calibration: TemperatureScaling::IDENTITY,
+            calibrated: [0.0; MAX_CLASSES],
         })
+    }
+
+    /// [`FilterStage::new`] with the calibration map `calibration`.
+    ///
+    /// # Errors
+    ///
+    /// As [`BayesFilterParams::validate`], and
+    /// [`FilterError::InvalidParameter`] naming `calibration` for a
+    /// temperature that is not finite and > 0.
+    pub fn with_calibration(
+        params: BayesFilterParams,
+        calibration: TemperatureScaling,
+    ) -> Result<Self, FilterError> {
+        calibration.validate().map_err(|_| {
+            FilterError::invalid(
+                "calibration",
+                calibration.temperature,
+                "the temperature must be finite and > 0",
+            )
+        })?;
+        let mut stage = FilterStage::new(params)?;
+        stage.calibration = calibration;
+        Ok(stage)
+    }
+
+    /// The calibration map.
+    pub fn calibration(&self) -> TemperatureScaling {
+        self.calibration
     }
 
     /// The filter's parameters.
@@ -46,15 +84,31 @@ impl FilterStage {
         self.filter.n_classes()
     }
 
-    /// The classifier posterior of the next window through the filter.
+    /// The classifier posterior of the next window, calibrated, through the
+    /// filter.
     ///
     /// # Errors
     ///
     /// As [`PosteriorBayesFilter::step`].
     #[inline]
     pub fn step(&mut self, posterior: Posterior<'_>) -> Result<FilterStep, FilterError> {
-        // The calibration stage goes here (module docs).
-        self.filter.step(posterior)
+        if self.calibration.is_identity() {
+            return self.filter.step(posterior);
+        }
+        let k = posterior.n_classes();
+        let out = self
+            .calibrated
+            .get_mut(..k)
+            .ok_or(FilterError::LengthMismatch {
+                what: "posterior",
+                got: k,
+                expected: MAX_CLASSES,
+            })?;
+        self.calibration.apply(posterior.values(), out);
+        // The map keeps a distribution a distribution (log-space
+        // normalisation); the check is O(k) and keeps the filter's contract.
+        let calibrated = Posterior::new(out, k, posterior.tolerance())?;
+        self.filter.step(calibrated)
     }
 
     /// Forgets the past (a gap in the data, a new path).
@@ -125,5 +179,45 @@ mod tests {
             matches!(err, FilterError::AtWindow { window: 5, .. }),
             "{err}"
         );
+    }
+
+    #[test]
+    fn a_calibrated_stage_filters_the_calibrated_posteriors() {
+        let rows = vec![0.99, 0.01, 0.95, 0.05, 0.02, 0.98, 0.9, 0.1, 0.97, 0.03];
+        let m = Posteriors::new(&rows[..], 2, DEFAULT_SUM_TOLERANCE).unwrap();
+        let params = BayesFilterParams::new(2)
+            .with_scheme(TransitionScheme::ExpectedDwell(10))
+            .with_threshold(0.8);
+        let t = TemperatureScaling::new(3.0).unwrap();
+        let mut stage = FilterStage::with_calibration(params, t).unwrap();
+        assert_eq!(stage.calibration(), t);
+        let path = [0, 1, 2, 3, 4];
+        let mut got = vec![];
+        stage.run_path(&m, &path, |s| got.push(*s)).unwrap();
+        // The oracle: calibrate every row first, then the plain filter.
+        let calibrated = t.apply_rows(&rows, 2).unwrap();
+        let mut filter = PosteriorBayesFilter::new(params).unwrap();
+        let expected: Vec<FilterStep> = path
+            .iter()
+            .map(|&w| {
+                let p = Posterior::new(&calibrated[2 * w..2 * w + 2], 2, 1e-6).unwrap();
+                filter.step(p).unwrap()
+            })
+            .collect();
+        assert_eq!(got, expected);
+        // The calibration is really applied: the filtered posteriors differ
+        // from the uncalibrated stage's.
+        let mut plain = FilterStage::new(params).unwrap();
+        let mut raw = vec![];
+        plain.run_path(&m, &path, |s| raw.push(*s)).unwrap();
+        assert_ne!(raw, got);
+        let bad = TemperatureScaling { temperature: 0.0 };
+        assert!(matches!(
+            FilterStage::with_calibration(params, bad),
+            Err(FilterError::InvalidParameter {
+                field: "calibration",
+                ..
+            })
+        ));
     }
 }

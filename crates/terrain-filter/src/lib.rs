@@ -12,6 +12,7 @@
 #![deny(missing_docs)]
 
 pub mod bayes_filter;
+pub mod calibration;
 pub mod classifier;
 pub mod classifiers;
 pub mod engine;

@@ -25,16 +25,17 @@ use std::time::Instant;
 
 use terrain_dsp::{ZScore, ZScoreParams};
 use terrain_eval::dataset::WindowSet;
-use terrain_eval::metrics::per_class_tpr;
+use terrain_eval::metrics::{DEFAULT_RELIABILITY_BINS, ReliabilityDiagram, per_class_tpr};
 use thiserror::Error;
 
 use crate::bayes_filter::{
     BayesFilterParams, FilterChoice, FilterError, SelectionParams, ThresholdSplitParams,
     select_filter, threshold_split,
 };
+use crate::calibration::{CalibrationError, TemperatureFitParams, TemperatureScaling};
 use crate::classifier::{PosteriorClassifier, TrainingSet};
 use crate::error::ClassifierError;
-use crate::model::{ClassifierKind, ClassifierModel, ClassifierParams, Grid};
+use crate::model::{CalibrationSummary, ClassifierKind, ClassifierModel, ClassifierParams, Grid};
 use crate::model_selection::{
     DriveShiftCheck, DriveShiftWarning, GridEdge, MIN_RUNS_PER_CLASS, contiguous_block_groups,
     grid_edges, grid_search, grouped_k_fold, runs_per_class,
@@ -65,6 +66,9 @@ pub enum TrainError {
     /// Filter selection failed.
     #[error(transparent)]
     Filter(#[from] FilterError),
+    /// Calibration failed.
+    #[error("calibration: {0}")]
+    Calibration(#[from] CalibrationError),
 }
 
 /// Options of [`train`]; see [`TrainOptions::new`] for the defaults.
@@ -97,6 +101,13 @@ pub struct TrainOptions {
     /// [`BlindCvRule::RobustDefault`]). Explicit [`TrainOptions::points`]
     /// are searched as given either way.
     pub blind_rule: BlindCvRule,
+    /// Fit a [`TemperatureScaling`] of the posteriors on the grouped
+    /// out-of-fold posteriors of the chosen point (default true); otherwise
+    /// the identity.
+    pub calibrate: bool,
+    /// The calibration fit's bracket and tolerance (defaults of
+    /// [`TemperatureFitParams`]).
+    pub calibration: TemperatureFitParams,
 }
 
 impl TrainOptions {
@@ -113,6 +124,8 @@ impl TrainOptions {
             normaliser: ZScoreParams::CLASSIFICATION,
             min_runs_per_class: MIN_RUNS_PER_CLASS,
             blind_rule: BlindCvRule::RobustDefault,
+            calibrate: true,
+            calibration: TemperatureFitParams::default(),
         }
     }
 }
@@ -130,6 +143,11 @@ pub struct TrainOutcome {
     pub filter: BayesFilterParams,
     /// The filter selection, if run.
     pub filter_choice: Option<FilterChoice>,
+    /// The posterior calibration (the identity unless
+    /// [`TrainOptions::calibrate`]).
+    pub calibration: TemperatureScaling,
+    /// How it was fitted, if it was.
+    pub calibration_summary: Option<CalibrationSummary>,
     /// Every grid point with its cross-validated TPR.
     pub scores: Vec<(ClassifierParams, f64)>,
     /// Cross-validated TPR of the chosen point.
@@ -151,7 +169,8 @@ pub struct TrainOutcome {
     pub grid_best: (ClassifierParams, f64),
     /// Coordinates of the grid's best point on an edge of the grid.
     pub grid_edges: Vec<GridEdge>,
-    /// Seconds spent in the grid search, the filter selection and the final fit.
+    /// Seconds spent in the grid search, the calibration and filter
+    /// selection, and the final fit.
     pub seconds: [f64; 3],
 }
 
@@ -296,6 +315,35 @@ pub fn choose_filter_with(
     )?)
 }
 
+/// Fits [`TemperatureScaling`] on out-of-fold `posteriors` (`labels.len() ×
+/// n_classes`) and measures the expected calibration error of those
+/// posteriors before and after ([`DEFAULT_RELIABILITY_BINS`] = 15 bins).
+///
+/// # Errors
+///
+/// [`TrainError::Calibration`] for a fit that fails (bad shape or rows),
+/// [`TrainError::Data`] for an ECE that cannot be computed.
+pub fn calibrate(
+    posteriors: &[f64],
+    n_classes: usize,
+    labels: &[u32],
+    params: &TemperatureFitParams,
+) -> Result<CalibrationSummary, TrainError> {
+    let fit = TemperatureScaling::fit(posteriors, n_classes, labels, params)?;
+    let ece = |p: &[f64]| {
+        ReliabilityDiagram::new(p, n_classes, labels, DEFAULT_RELIABILITY_BINS)
+            .map(|r| r.ece())
+            .map_err(|e| TrainError::Data(format!("expected calibration error: {e}")))
+    };
+    let calibrated = fit.scaling.apply_rows(posteriors, n_classes)?;
+    Ok(CalibrationSummary {
+        fit,
+        ece_bins: DEFAULT_RELIABILITY_BINS,
+        ece_before: ece(posteriors)?,
+        ece_after: ece(&calibrated)?,
+    })
+}
+
 /// The shortest CV block [`train`] shortens `TrainOptions::block` to on a
 /// short drive: 10 windows (10 s), well beyond the one-window overlap that
 /// the purge of neighbouring rows removes.
@@ -424,6 +472,13 @@ pub fn train(
         cv_per_class[r.class as usize] = r.recall;
     }
 
+    let (calibration, calibration_summary) = if opts.calibrate {
+        let s = calibrate(&best_cv.posteriors, k, &labels, &opts.calibration)?;
+        (s.fit.scaling, Some(s))
+    } else {
+        (TemperatureScaling::IDENTITY, None)
+    };
+
     // §3.4: fit on 2/3 of each class's runs, choose the filter on the rest.
     let (filter, filter_choice) = if opts.select_filter {
         let all: Vec<usize> = (0..labels.len()).collect();
@@ -442,6 +497,8 @@ pub fn train(
         classifier,
         filter,
         filter_choice,
+        calibration,
+        calibration_summary,
         scores,
         cv_tpr: best_cv.tpr,
         cv_per_class,

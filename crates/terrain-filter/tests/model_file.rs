@@ -195,3 +195,53 @@ fn models_beyond_the_limits_are_refused_on_load() {
     // The model's own names pass.
     assert!(Model::from_json(&with(&|_| {}), Path::new("m.json")).is_ok());
 }
+
+/// Issue #13 item 3: the calibration is stored, applied by the engine, and a
+/// file written before it existed loads with the identity.
+#[test]
+fn the_calibration_is_stored_applied_and_defaults_to_the_identity() {
+    use terrain_filter::calibration::TemperatureScaling;
+    let model = trained(ClassifierKind::Gmm);
+    // Training fits it by default on the out-of-fold posteriors.
+    let summary = model.provenance.calibration.expect("fitted by default");
+    assert_eq!(model.calibration, summary.fit.scaling);
+    assert!(summary.ece_bins == 15 && summary.fit.windows == model.provenance.windows);
+    assert!(summary.fit.nll_after <= summary.fit.nll_before);
+
+    let mut json: serde_json::Value = serde_json::from_str(&model.to_json().unwrap()).unwrap();
+    let obj = json.as_object_mut().unwrap();
+    obj.remove("calibration");
+    obj["provenance"]
+        .as_object_mut()
+        .unwrap()
+        .remove("calibration");
+    let old =
+        Model::from_json(&serde_json::to_string(&json).unwrap(), Path::new("m.json")).unwrap();
+    assert_eq!(old.calibration, TemperatureScaling::IDENTITY);
+    assert!(old.provenance.calibration.is_none());
+
+    // The engine applies it: the same model at T = 1 and at T = 4 filters
+    // differently, and its single-window posteriors are the classifier's.
+    let data = open(&[mini()]).unwrap();
+    let samples = &data.recordings[4].samples;
+    let mut hot = old.clone();
+    hot.calibration = TemperatureScaling::new(4.0).unwrap();
+    let (a, b) = (estimates(&old, samples), estimates(&hot, samples));
+    assert_eq!(a.len(), b.len());
+    assert!(a.iter().zip(&b).all(|(x, y)| x.0 == y.0));
+    assert!(a.iter().zip(&b).any(|(x, y)| x.1 != y.1));
+
+    let mut bad: serde_json::Value = serde_json::from_str(&model.to_json().unwrap()).unwrap();
+    bad["calibration"]["temperature"] = (-1.0).into();
+    let e = load_text(&serde_json::to_string(&bad).unwrap());
+    assert!(
+        matches!(
+            e,
+            ModelError::Invalid {
+                field: "calibration",
+                ..
+            }
+        ) && e.to_string().contains("-1"),
+        "{e}"
+    );
+}

@@ -340,6 +340,10 @@ pub struct TrainArgs {
     /// Skip the filter selection and use the static scheme.
     #[arg(long)]
     pub no_filter_selection: bool,
+    /// Skip the posterior calibration (temperature scaling fitted on the
+    /// grouped out-of-fold posteriors) and use the posteriors as they are.
+    #[arg(long)]
+    pub no_calibration: bool,
     /// Hyper-parameters when the CV cannot see drive-to-drive shift (one
     /// recording, or a class with fewer than 3 runs): `default`, the
     /// classifier's documented defaults (for the SVM C = 10, gamma = 1/d);

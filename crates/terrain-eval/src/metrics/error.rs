@@ -59,6 +59,20 @@ pub enum MetricsError {
         /// The previous window's time, s (its own for the first).
         previous: f64,
     },
+    /// An input of the calibration measures is out of range: a bin count of
+    /// 0, a posterior row with a non-finite or negative entry, or a label not
+    /// below the number of classes.
+    #[error("calibration input {what} at index {index} is {value}: {reason}")]
+    InvalidCalibrationInput {
+        /// Which input (`bins`, `posterior`, `label`, `n_classes`).
+        what: &'static str,
+        /// The row (0 for `bins` and `n_classes`).
+        index: usize,
+        /// The rejected value.
+        value: f64,
+        /// What it must be.
+        reason: &'static str,
+    },
 }
 
 #[cfg(test)]

@@ -18,6 +18,9 @@
 //!   estimated class sequence against the true ones, its short wrong segments
 //!   and the detection delay at each true change ([`DelayQuantiles`]); it takes
 //!   window times too.
+//! - calibration (issue #13): [`ReliabilityDiagram`] bins posteriors by their
+//!   largest entry and gives the expected calibration error
+//!   ([`ReliabilityDiagram::ece`]).
 //! - §9.3.2: [`cluster_purities`], [`purity_aggregation`] (A55) and [`split`] (E50).
 //!
 //! The clustering metrics depend only on the two partitions: labels are arbitrary
@@ -52,6 +55,7 @@ mod contingency;
 mod error;
 mod mutual_information;
 mod rand_index;
+mod reliability;
 mod tpr;
 
 #[cfg(test)]
@@ -71,6 +75,7 @@ pub use mutual_information::{
     normalized_mutual_information,
 };
 pub use rand_index::{PairCounts, adjusted_rand_index, rand_index};
+pub use reliability::{DEFAULT_RELIABILITY_BINS, ReliabilityBin, ReliabilityDiagram};
 pub use tpr::{
     ClassRecall, ClusterMatch, ConfusionMatrix, HungarianMatching, average_tpr, hungarian_tpr,
     per_class_tpr,

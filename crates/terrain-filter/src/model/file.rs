@@ -19,6 +19,7 @@ use thiserror::Error;
 use super::class_names::check_class_names;
 use super::registry::{ClassifierModel, ClassifierParams};
 use crate::bayes_filter::{BayesFilterParams, FilterChoice};
+use crate::calibration::{TemperatureFit, TemperatureScaling};
 use crate::classifier::PosteriorClassifier;
 use crate::engine::{Engine, EngineError, EngineParams};
 use crate::model_selection::{DriveShiftWarning, GridEdge};
@@ -167,6 +168,30 @@ pub struct Provenance {
     pub cv: Option<CvSummary>,
     /// Filter selection (§3.4), if it was run.
     pub filter_selection: Option<FilterChoice>,
+    /// How [`Model::calibration`] was fitted, if it was. Absent in files
+    /// written before it existed.
+    #[serde(default)]
+    pub calibration: Option<CalibrationSummary>,
+}
+
+/// How the calibration map was fitted: on the grouped out-of-fold
+/// posteriors of the training windows (`terraind train`), with the
+/// expected calibration error on those windows before and after
+/// ([`terrain_eval::metrics::ReliabilityDiagram`], `ece_bins` equal-width
+/// bins on the largest posterior entry). The after value is measured on the
+/// windows T was fitted on, so it is optimistic; the held-out numbers are in
+/// `docs/results/filter.md`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationSummary {
+    /// The fit (T, NLL before and after, windows).
+    pub fit: TemperatureFit,
+    /// Bins of the ECE.
+    pub ece_bins: usize,
+    /// ECE of the out-of-fold posteriors.
+    pub ece_before: f64,
+    /// ECE of the calibrated out-of-fold posteriors.
+    pub ece_after: f64,
 }
 
 /// A trained terrain model.
@@ -189,6 +214,10 @@ pub struct Model {
     pub classifier: ClassifierModel,
     /// The Bayes filter and MSPRT threshold.
     pub filter: BayesFilterParams,
+    /// The calibration of the classifier's posteriors, applied before the
+    /// filter. Absent in files written before it existed: the identity (T = 1).
+    #[serde(default)]
+    pub calibration: TemperatureScaling,
     /// Where it was trained from.
     pub provenance: Provenance,
 }
@@ -281,6 +310,9 @@ impl Model {
                 format!("{} classes, but class_names has {k}", self.filter.n_classes),
             ));
         }
+        self.calibration
+            .validate()
+            .map_err(|e| bad("calibration", e.to_string()))?;
         Ok(())
     }
 
@@ -379,8 +411,8 @@ impl Model {
     }
 
     /// An engine running this model: sample checks and framer of its
-    /// features, its normaliser and classifier, its filter (the engine of the
-    /// daemon and `--replay`).
+    /// features, its normaliser and classifier, its calibration and filter
+    /// (the engine of the daemon and `--replay`).
     pub fn engine(&self, params: EngineParams) -> Result<Engine, EngineError> {
         Engine::new(
             self.features.clone(),
@@ -388,6 +420,7 @@ impl Model {
             Arc::new(self.classifier.clone()),
             self.filter,
             params,
-        )
+        )?
+        .with_calibration(self.calibration)
     }
 }

@@ -8,7 +8,7 @@ pub use class_names::{
     ClassNameError, MAX_CLASS_NAME_BYTES, MAX_CLASS_NAMES_BYTES, check_class_names,
 };
 pub use file::{
-    CvSummary, InputFile, MAX_MODEL_BYTES, MODEL_FORMAT, MODEL_VERSION, Model, ModelError,
-    Provenance,
+    CalibrationSummary, CvSummary, InputFile, MAX_MODEL_BYTES, MODEL_FORMAT, MODEL_VERSION, Model,
+    ModelError, Provenance,
 };
 pub use registry::{ClassifierKind, ClassifierModel, ClassifierParams, Grid, linspace_pow10};

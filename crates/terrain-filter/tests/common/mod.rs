@@ -32,6 +32,7 @@ pub fn trained(kind: ClassifierKind, config: FeatureConfig) -> Model {
         hyper_parameters: out.params,
         classifier: out.classifier,
         filter: out.filter,
+        calibration: out.calibration,
         provenance: Provenance {
             tool: "test".into(),
             created_unix_s: 0,
@@ -40,6 +41,7 @@ pub fn trained(kind: ClassifierKind, config: FeatureConfig) -> Model {
             windows: out.rows.len(),
             cv: None,
             filter_selection: out.filter_choice,
+            calibration: out.calibration_summary,
         },
     }
 }

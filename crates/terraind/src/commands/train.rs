@@ -63,6 +63,7 @@ impl TrainJob {
         options.folds = a.folds;
         options.seed = a.seed;
         options.select_filter = !a.no_filter_selection;
+        options.calibrate = !a.no_calibration;
         options.blind_rule = a.single_recording_rule.into();
         if a.folds < 2 {
             bail!("--folds {}: at least 2 folds", a.folds);
@@ -148,6 +149,7 @@ pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
             grid_edges: outcome.grid_edges.clone(),
         }),
         filter_selection: outcome.filter_choice.clone(),
+        calibration: outcome.calibration_summary,
     };
     let model = Model {
         format: MODEL_FORMAT.into(),
@@ -158,6 +160,7 @@ pub fn run(job: &TrainJob) -> Result<(Model, TrainOutcome)> {
         hyper_parameters: outcome.params.clone(),
         classifier: outcome.classifier.clone(),
         filter: outcome.filter,
+        calibration: outcome.calibration,
         provenance,
     };
     let saving = || format!("saving {}", job.out.display());
@@ -198,6 +201,24 @@ pub fn print_summary(model: &Model, outcome: &TrainOutcome, out: &Path) {
     for e in &outcome.grid_edges {
         println!("  grid edge: {e}; the best value may lie outside the grid");
     }
+    match &outcome.calibration_summary {
+        Some(c) => println!(
+            "calibration: temperature {:.3} on {} out-of-fold windows (NLL {:.4} -> {:.4}; ECE, {} bins, {:.4} -> {:.4}){}",
+            c.fit.scaling.temperature,
+            c.fit.windows,
+            c.fit.nll_before,
+            c.fit.nll_after,
+            c.ece_bins,
+            c.ece_before,
+            c.ece_after,
+            if c.fit.at_bound {
+                " (at the end of the search bracket)"
+            } else {
+                ""
+            }
+        ),
+        None => println!("calibration: none (identity)"),
+    }
     match &outcome.filter_choice {
         Some(c) => println!(
             "filter: {:?}, MSPRT threshold {:.2} (filtered TPR {:.4} vs single-observation {:.4} on the estimation paths)",
@@ -209,7 +230,7 @@ pub fn print_summary(model: &Model, outcome: &TrainOutcome, out: &Path) {
         ),
     }
     println!(
-        "time: grid search {:.1} s, filter selection {:.1} s, final fit {:.1} s",
+        "time: grid search {:.1} s, calibration and filter selection {:.1} s, final fit {:.1} s",
         outcome.seconds[0], outcome.seconds[1], outcome.seconds[2]
     );
     println!("model {:016x} written to {}", model.id(), out.display());
