@@ -1,9 +1,26 @@
 //! Training a model from labelled windows, without leakage: grouped CV grid
 //! search (groups are runs, or contiguous blocks when there are too few runs),
-//! the §3.4 filter selection on a 2/3 : 1/3 split by runs ([`choose_filter`],
-//! which is also the per-fold protocol of the filter experiment, so that the
-//! protocol exists once), and the final fit on every labelled window. Used by
-//! `terraind train` and by the reports.
+//! the posterior calibration and the filter selection, and the final fit on
+//! every labelled window. Used by `terraind train` and by the reports.
+//!
+//! **Calibration and filter selection** (issue #13 items 3 and 4; the
+//! default, [`FilterProtocol::OutOfFold`]): the grid search's grouped CV
+//! already gives an out-of-fold posterior of *every* training window (each
+//! from the fold that held its run out). A [`TemperatureScaling`] is fitted
+//! on them ([`calibrate`]); the calibrated posteriors then go to
+//! [`select_filter`] on natural paths of all training runs (whole runs end
+//! to end, [`DEFAULT_NATURAL_RERUNS`] run orders) with the candidates
+//! static, w = 2..32, adaptive and the expected-dwell scheme with D from
+//! the training runs ([`expected_dwell`]), scored by
+//! [`SelectionCriterion::TprAndCoherence`] ([`choose_filter_out_of_fold`];
+//! the filter experiment runs the same function per fold, with the CV inside
+//! the fold's training runs, [`out_of_fold_filter`]). Nothing is refitted
+//! for it, and every run counts, not the third of each class's runs that
+//! the dissertation's split left (issue #13: with few runs per class that
+//! split estimated on one or two runs and picked the weakest filter). The
+//! dissertation's §3.4 protocol ([`FilterProtocol::Split`]: a 2/3 : 1/3
+//! split by runs, artificial paths, the TPR; [`choose_filter`]) stays for
+//! the reproduction.
 //!
 //! The z-score normaliser is fitted inside every fold on that fold's training
 //! rows only (ALGORITHMS.md §1.7: fit on the training data), with the sd floor
@@ -29,7 +46,8 @@ use terrain_eval::metrics::{DEFAULT_RELIABILITY_BINS, ReliabilityDiagram, per_cl
 use thiserror::Error;
 
 use crate::bayes_filter::{
-    BayesFilterParams, FilterChoice, FilterError, SelectionParams, ThresholdSplitParams,
+    BayesFilterParams, CoherenceWeights, DEFAULT_NATURAL_RERUNS, EstimationPaths, FilterChoice,
+    FilterError, SelectionCriterion, SelectionParams, ThresholdSplitParams, TransitionScheme,
     select_filter, threshold_split,
 };
 use crate::calibration::{CalibrationError, TemperatureFitParams, TemperatureScaling};
@@ -38,8 +56,22 @@ use crate::error::ClassifierError;
 use crate::model::{CalibrationSummary, ClassifierKind, ClassifierModel, ClassifierParams, Grid};
 use crate::model_selection::{
     DriveShiftCheck, DriveShiftWarning, GridEdge, MIN_RUNS_PER_CLASS, contiguous_block_groups,
-    grid_edges, grid_search, grouped_k_fold, runs_per_class,
+    cross_validate, grid_edges, grid_search, grouped_k_fold, runs_per_class,
 };
+
+/// How the filter is chosen (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum FilterProtocol {
+    /// On the calibrated out-of-fold posteriors of all training runs, on
+    /// natural paths, by TPR and coherence (the default).
+    #[default]
+    OutOfFold,
+    /// The dissertation's §3.4: a 2/3 : 1/3 split by runs, artificial
+    /// paths, the TPR ([`choose_filter`]); the posteriors of the 1/3 are
+    /// calibrated with the model's map.
+    Split,
+}
 
 /// How hyper-parameters are chosen when the CV cannot see drive-to-drive
 /// shift (see the module documentation).
@@ -108,6 +140,13 @@ pub struct TrainOptions {
     /// The calibration fit's bracket and tolerance (defaults of
     /// [`TemperatureFitParams`]).
     pub calibration: TemperatureFitParams,
+    /// How the filter is chosen (default [`FilterProtocol::OutOfFold`]).
+    pub filter_protocol: FilterProtocol,
+    /// Natural paths of [`FilterProtocol::OutOfFold`] (default
+    /// [`DEFAULT_NATURAL_RERUNS`] = 20).
+    pub natural_reruns: usize,
+    /// Its criterion's weights (default [`CoherenceWeights::default`]).
+    pub coherence_weights: CoherenceWeights,
 }
 
 impl TrainOptions {
@@ -126,6 +165,9 @@ impl TrainOptions {
             blind_rule: BlindCvRule::RobustDefault,
             calibrate: true,
             calibration: TemperatureFitParams::default(),
+            filter_protocol: FilterProtocol::OutOfFold,
+            natural_reruns: DEFAULT_NATURAL_RERUNS,
+            coherence_weights: CoherenceWeights::default(),
         }
     }
 }
@@ -288,6 +330,27 @@ pub fn choose_filter_with(
     normaliser: &ZScoreParams,
     seed: u64,
 ) -> Result<FilterChoice, TrainError> {
+    choose_filter_calibrated(
+        data,
+        runs,
+        train,
+        params,
+        normaliser,
+        TemperatureScaling::IDENTITY,
+        seed,
+    )
+}
+
+/// [`choose_filter_with`] on posteriors calibrated by `calibration`.
+pub fn choose_filter_calibrated(
+    data: &LabelledRows<'_>,
+    runs: &[u32],
+    train: &[usize],
+    params: &ClassifierParams,
+    normaliser: &ZScoreParams,
+    calibration: TemperatureScaling,
+    seed: u64,
+) -> Result<FilterChoice, TrainError> {
     let tr_labels: Vec<u32> = train.iter().map(|&i| data.labels[i]).collect();
     let tr_runs: Vec<u32> = train.iter().map(|&i| runs[i]).collect();
     let split = threshold_split(
@@ -301,7 +364,8 @@ pub fn choose_filter_with(
     let fit_rows: Vec<usize> = split.training().iter().map(|&i| train[i]).collect();
     let est_rows: Vec<usize> = split.estimation().iter().map(|&i| train[i]).collect();
     let (z, model) = data.fit_with(&fit_rows, params, normaliser, seed)?;
-    let posteriors = data.predict(&est_rows, &z, &model)?;
+    let posteriors =
+        calibration.apply_rows(&data.predict(&est_rows, &z, &model)?, data.n_classes)?;
     let est_labels: Vec<u32> = est_rows.iter().map(|&i| data.labels[i]).collect();
     Ok(select_filter(
         &posteriors,
@@ -313,6 +377,142 @@ pub fn choose_filter_with(
             ..SelectionParams::default()
         },
     )?)
+}
+
+/// Options of [`choose_filter_out_of_fold`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutOfFoldSelection {
+    /// Natural paths (run orders); ≥ 1.
+    pub reruns: usize,
+    /// The criterion's weights.
+    pub weights: CoherenceWeights,
+    /// Seed of the paths.
+    pub seed: u64,
+}
+
+impl Default for OutOfFoldSelection {
+    fn default() -> Self {
+        OutOfFoldSelection {
+            reruns: DEFAULT_NATURAL_RERUNS,
+            weights: CoherenceWeights::default(),
+            seed: 0,
+        }
+    }
+}
+
+/// The expected dwell D of the expected-dwell scheme, in windows, from
+/// training windows `labels` with runs `runs` (time order): the mean length
+/// of the maximal stretches of one label within one run, rounded, at least
+/// 2. BorealTC's runs are single-terrain, so this is their mean length
+/// (about 70 windows); a mixed drive gives its mean segment length.
+pub fn expected_dwell(labels: &[u32], runs: &[u32]) -> usize {
+    let n = labels.len();
+    let stretches = (1..n)
+        .filter(|&i| labels[i] != labels[i - 1] || runs[i] != runs[i - 1])
+        .count()
+        + usize::from(n > 0);
+    ((n as f64 / stretches.max(1) as f64).round() as usize).max(2)
+}
+
+/// The candidates of the out-of-fold selection: the dissertation's
+/// ([`TransitionScheme::CANDIDATES`]) and the expected-dwell scheme with
+/// D = `dwell`.
+pub fn out_of_fold_schemes(dwell: usize) -> Vec<TransitionScheme> {
+    let mut schemes = TransitionScheme::CANDIDATES.to_vec();
+    schemes.push(TransitionScheme::ExpectedDwell(dwell.max(2)));
+    schemes
+}
+
+/// The filter selection of [`FilterProtocol::OutOfFold`] (module docs):
+/// `posteriors` are out-of-fold posteriors of windows `labels`/`runs` (time
+/// order within a run), calibrated here by `calibration`; the candidates are
+/// [`out_of_fold_schemes`] with D = [`expected_dwell`], every threshold of
+/// the grid, on `options.reruns` natural paths, by
+/// [`SelectionCriterion::TprAndCoherence`].
+///
+/// # Errors
+///
+/// [`TrainError::Calibration`] for a matrix of the wrong shape,
+/// [`TrainError::Filter`] for a selection that fails.
+pub fn choose_filter_out_of_fold(
+    posteriors: &[f64],
+    n_classes: usize,
+    labels: &[u32],
+    runs: &[u32],
+    calibration: TemperatureScaling,
+    options: &OutOfFoldSelection,
+) -> Result<FilterChoice, TrainError> {
+    let calibrated = calibration.apply_rows(posteriors, n_classes)?;
+    let params = SelectionParams {
+        schemes: out_of_fold_schemes(expected_dwell(labels, runs)),
+        paths: EstimationPaths::Natural {
+            reruns: options.reruns,
+        },
+        criterion: SelectionCriterion::TprAndCoherence(options.weights),
+        seed: options.seed,
+        ..SelectionParams::default()
+    };
+    Ok(select_filter(
+        &calibrated,
+        n_classes,
+        labels,
+        runs,
+        &params,
+    )?)
+}
+
+/// What [`out_of_fold_filter`] chose for one set of training rows.
+#[derive(Debug, Clone)]
+pub struct OutOfFoldFilter {
+    /// The calibration fitted on the out-of-fold posteriors.
+    pub calibration: CalibrationSummary,
+    /// The filter chosen on them, calibrated.
+    pub choice: FilterChoice,
+}
+
+/// Calibration and filter selection inside the training rows `train` of
+/// `data` (the per-fold protocol of the filter experiment, as [`train`]
+/// does it on all rows): grouped `folds`-fold CV by `runs` inside `train`
+/// gives out-of-fold posteriors of the classifier `params`, [`calibrate`]
+/// fits the temperature on them, and [`choose_filter_out_of_fold`] chooses
+/// the filter.
+///
+/// # Errors
+///
+/// As the folds, fits, calibration and selection.
+#[allow(clippy::too_many_arguments)]
+pub fn out_of_fold_filter(
+    data: &LabelledRows<'_>,
+    runs: &[u32],
+    train: &[usize],
+    params: &ClassifierParams,
+    normaliser: &ZScoreParams,
+    folds: usize,
+    calibration: &TemperatureFitParams,
+    options: &OutOfFoldSelection,
+) -> Result<OutOfFoldFilter, TrainError> {
+    let tr_labels: Vec<u32> = train.iter().map(|&i| data.labels[i]).collect();
+    let tr_runs: Vec<u32> = train.iter().map(|&i| runs[i]).collect();
+    let inner = grouped_k_fold(&tr_runs, &tr_labels, &tr_runs, folds, options.seed)?;
+    let cv = cross_validate(&inner, &tr_labels, data.n_classes, |fit, test| {
+        let fit: Vec<usize> = fit.iter().map(|&i| train[i]).collect();
+        let test: Vec<usize> = test.iter().map(|&i| train[i]).collect();
+        let (z, model) = data.fit_with(&fit, params, normaliser, options.seed)?;
+        data.predict(&test, &z, &model)
+    })?;
+    let summary = calibrate(&cv.posteriors, data.n_classes, &tr_labels, calibration)?;
+    let choice = choose_filter_out_of_fold(
+        &cv.posteriors,
+        data.n_classes,
+        &tr_labels,
+        &tr_runs,
+        summary.fit.scaling,
+        options,
+    )?;
+    Ok(OutOfFoldFilter {
+        calibration: summary,
+        choice,
+    })
 }
 
 /// Fits [`TemperatureScaling`] on out-of-fold `posteriors` (`labels.len() ×
@@ -479,10 +679,34 @@ pub fn train(
         (TemperatureScaling::IDENTITY, None)
     };
 
-    // §3.4: fit on 2/3 of each class's runs, choose the filter on the rest.
     let (filter, filter_choice) = if opts.select_filter {
-        let all: Vec<usize> = (0..labels.len()).collect();
-        let choice = choose_filter_with(&data, &runs, &all, &params, &opts.normaliser, opts.seed)?;
+        let choice = match opts.filter_protocol {
+            FilterProtocol::OutOfFold => choose_filter_out_of_fold(
+                &best_cv.posteriors,
+                k,
+                &labels,
+                &runs,
+                calibration,
+                &OutOfFoldSelection {
+                    reruns: opts.natural_reruns,
+                    weights: opts.coherence_weights,
+                    seed: opts.seed,
+                },
+            )?,
+            // §3.4: fit on 2/3 of each class's runs, choose on the rest.
+            FilterProtocol::Split => {
+                let all: Vec<usize> = (0..labels.len()).collect();
+                choose_filter_calibrated(
+                    &data,
+                    &runs,
+                    &all,
+                    &params,
+                    &opts.normaliser,
+                    calibration,
+                    opts.seed,
+                )?
+            }
+        };
         (choice.params(), Some(choice))
     } else {
         (BayesFilterParams::new(k), None)
@@ -556,5 +780,19 @@ mod tests {
                 other => panic!("{names:?} gave {:?}", other.map(|_| ())),
             }
         }
+    }
+
+    #[test]
+    fn the_expected_dwell_is_the_mean_stretch_of_one_label_in_one_run() {
+        // Runs 0 (labels 0 ×6, 1 ×4) and 1 (label 1 ×5): stretches 6, 4, 5.
+        let labels = [0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1];
+        let runs = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1];
+        assert_eq!(expected_dwell(&labels, &runs), 5);
+        // A new label every window: at least 2 (D = 1 forbids staying).
+        assert_eq!(expected_dwell(&[0, 1, 0, 1], &[0; 4]), 2);
+        assert_eq!(expected_dwell(&[], &[]), 2);
+        let schemes = out_of_fold_schemes(70);
+        assert_eq!(schemes.len(), TransitionScheme::CANDIDATES.len() + 1);
+        assert_eq!(schemes.last(), Some(&TransitionScheme::ExpectedDwell(70)));
     }
 }

@@ -207,6 +207,23 @@ fn the_calibration_is_stored_applied_and_defaults_to_the_identity() {
     assert_eq!(model.calibration, summary.fit.scaling);
     assert!(summary.ece_bins == 15 && summary.fit.windows == model.provenance.windows);
     assert!(summary.fit.nll_after <= summary.fit.nll_before);
+    // … and chooses the filter on natural paths of the out-of-fold
+    // posteriors, with the expected-dwell scheme among the candidates.
+    let choice = model.provenance.filter_selection.as_ref().unwrap();
+    assert!(matches!(
+        choice.paths,
+        Some(terrain_filter::bayes_filter::EstimationPaths::Natural { reruns: 20 })
+    ));
+    assert!(choice.grid.iter().any(|g| matches!(
+        g.scheme,
+        terrain_filter::bayes_filter::TransitionScheme::ExpectedDwell(d) if d >= 2
+    )));
+    let h = choice.coherence.unwrap();
+    assert!(h.tpr >= h.single_tpr || !h.eligible, "{h:?}");
+    assert_eq!(
+        (model.filter.scheme, model.filter.threshold),
+        (choice.scheme, choice.threshold)
+    );
 
     let mut json: serde_json::Value = serde_json::from_str(&model.to_json().unwrap()).unwrap();
     let obj = json.as_object_mut().unwrap();

@@ -98,7 +98,7 @@ fn brute_force_scores(data: &Synthetic, params: &SelectionParams) -> Vec<f64> {
             paths_per_patch_len,
             construction,
         } => (patch_lens, *paths_per_patch_len, *construction),
-        EstimationPaths::AsGiven => panic!("artificial paths expected"),
+        other => panic!("artificial paths expected, got {other:?}"),
     };
     let indices: Vec<usize> = (0..data.labels.len()).collect();
     let pool = WindowPool::new(&data.labels, &data.runs, &indices).unwrap();
@@ -314,4 +314,178 @@ fn split_then_select_end_to_end() {
         choice.score >= choice.single_observation_score,
         "{choice:?}"
     );
+}
+
+/// Natural paths and the TPR-and-coherence criterion (issue #13 item 4).
+fn natural(schemes: Vec<TransitionScheme>, reruns: usize) -> SelectionParams {
+    use terrain_filter::bayes_filter::{CoherenceWeights, SelectionCriterion};
+    SelectionParams {
+        schemes,
+        paths: EstimationPaths::Natural { reruns },
+        criterion: SelectionCriterion::TprAndCoherence(CoherenceWeights::default()),
+        ..Default::default()
+    }
+}
+
+fn with_dwell(d: usize) -> Vec<TransitionScheme> {
+    let mut s = TransitionScheme::CANDIDATES.to_vec();
+    s.push(TransitionScheme::ExpectedDwell(d));
+    s
+}
+
+/// The criterion recomputed independently on the documented natural paths:
+/// per path TPR − 0.01·max(0, segments/true segments − 1), the mean.
+fn brute_force_natural(data: &Synthetic, params: &SelectionParams) -> Vec<f64> {
+    use terrain_eval::paths::{Dwell, NaturalPathParams, natural_path};
+    let EstimationPaths::Natural { reruns } = params.paths else {
+        panic!("natural paths expected")
+    };
+    let indices: Vec<usize> = (0..data.labels.len()).collect();
+    let pool = WindowPool::new(&data.labels, &data.runs, &indices).unwrap();
+    let paths: Vec<_> = rerun_seeds(params.seed, reruns)
+        .into_iter()
+        .map(|seed| {
+            natural_path(
+                &pool,
+                &NaturalPathParams {
+                    dwell: Dwell::WholeRuns,
+                    seed,
+                },
+            )
+            .unwrap()
+        })
+        .collect();
+    let segments = |x: &[u32]| 1 + x.windows(2).filter(|w| w[0] != w[1]).count();
+    let k = data.k;
+    let mut scores = vec![];
+    for &scheme in &params.schemes {
+        for &threshold in &params.thresholds {
+            let mut sum = 0.0;
+            for path in &paths {
+                let mut f = PosteriorBayesFilter::new(
+                    BayesFilterParams::new(k)
+                        .with_scheme(scheme)
+                        .with_threshold(threshold),
+                )
+                .unwrap();
+                let pred: Vec<u32> = path
+                    .windows()
+                    .iter()
+                    .map(|&w| {
+                        let p = &data.posteriors[w * k..(w + 1) * k];
+                        f.step(Posterior::new(p, k, DEFAULT_SUM_TOLERANCE).unwrap())
+                            .unwrap()
+                            .filtered_class as u32
+                    })
+                    .collect();
+                let ratio = segments(&pred) as f64 / segments(path.labels()) as f64;
+                sum += average_tpr(path.labels(), &pred).unwrap() - 0.01 * (ratio - 1.0).max(0.0);
+            }
+            scores.push(sum / paths.len() as f64);
+        }
+    }
+    scores
+}
+
+#[test]
+fn long_dwell_and_noisy_posteriors_choose_a_temporal_scheme() {
+    use terrain_filter::bayes_filter::StaticVerdict;
+    // Runs of 150 windows, 30 % isolated errors as confident as the truth
+    // (0.9): the single observation flickers; a temporal filter holds.
+    let data = synthetic(3, 3, 150, 0.9, 0.3, 21);
+    let params = natural(with_dwell(150), 8);
+    let choice = select(&data, &params);
+    assert_ne!(choice.scheme, TransitionScheme::Static, "{choice:?}");
+    let c = choice.coherence.unwrap();
+    assert_eq!(c.verdict, StaticVerdict::Temporal);
+    assert!(c.eligible);
+    assert!(c.tpr > c.single_tpr + 0.05, "{c:?}");
+    assert!(
+        c.segments_per_true * 5.0 < c.single_segments_per_true,
+        "{c:?}"
+    );
+    assert!(choice.score > choice.single_observation_score + 0.1);
+    assert_eq!(choice.n_paths, 8);
+    // Every path holds every window once; 9 runs of 3 classes in random
+    // order make 9 true segments less the joins of equal classes.
+    assert!(c.true_segments <= 8 * 9);
+
+    // The grid is the criterion recomputed from scratch.
+    let scores = brute_force_natural(&data, &params);
+    let grid: Vec<f64> = choice.grid.iter().map(|c| c.score).collect();
+    assert_eq!(grid.len(), scores.len());
+    for (g, s) in grid.iter().zip(&scores) {
+        assert!((g - s).abs() < 1e-12, "{g} vs {s}");
+    }
+    // The static scheme's best is measurably below the choice.
+    assert!(best_score_of(&choice, TransitionScheme::Static) < choice.score - 0.05);
+}
+
+#[test]
+fn labels_independent_from_window_to_window_choose_the_static_scheme() {
+    use terrain_filter::bayes_filter::StaticVerdict;
+    // A new terrain every window, drawn at random; the classifier is right
+    // 85 % of the time, at a confidence drawn from [0.55, 0.95]. Nothing
+    // persists, so a temporal model can only pull a window towards its
+    // predecessors' class, and on the less confident windows it does: the
+    // static scheme (which follows the posterior for T < 0.55) must win,
+    // and measurably.
+    let (k, n) = (3, 1200);
+    let mut rng = ChaCha8Rng::seed_from_u64(22);
+    let (mut posteriors, mut labels, mut runs) = (vec![], vec![], vec![]);
+    for i in 0..n {
+        let class = rng.random_range(0..k);
+        let shown = if rng.random_bool(0.15) {
+            (class + rng.random_range(1..k)) % k
+        } else {
+            class
+        };
+        let confidence = rng.random_range(0.55..0.95);
+        let rest = (1.0 - confidence) / (k - 1) as f64;
+        posteriors.extend((0..k).map(|j| if j == shown { confidence } else { rest }));
+        labels.push(class as u32);
+        runs.push((i / 100) as u32);
+    }
+    let data = Synthetic {
+        k,
+        posteriors,
+        labels,
+        runs,
+    };
+    // Every scheme with a memory (w ≥ 4, adaptive, the dwell scheme with the
+    // D = 2 that such labels give) is measurably worse.
+    let schemes = vec![
+        TransitionScheme::Static,
+        TransitionScheme::ConstantWindow(4),
+        TransitionScheme::ConstantWindow(16),
+        TransitionScheme::AdaptiveWindow,
+        TransitionScheme::ExpectedDwell(2),
+    ];
+    let choice = select(&data, &natural(schemes.clone(), 6));
+    let c = choice.coherence.unwrap();
+    assert_eq!(choice.scheme, TransitionScheme::Static, "{choice:?}");
+    // Each of them falls below the single observation's TPR, so none is even
+    // eligible, and the static one has nothing to beat.
+    assert_eq!(c.verdict, StaticVerdict::NoContest);
+    for &scheme in &schemes[1..] {
+        let best = best_score_of(&choice, scheme);
+        assert!(best < choice.score - 0.005, "{scheme:?}: {best}");
+        let tpr = choice
+            .grid
+            .iter()
+            .filter(|g| g.scheme == scheme)
+            .map(|g| g.tpr.unwrap())
+            .fold(0.0, f64::max);
+        assert!(tpr < c.single_tpr, "{scheme:?}: {tpr}");
+    }
+    assert!((c.tpr - c.single_tpr).abs() < 1e-12, "{c:?}");
+    // With every candidate, w = 2 behaves exactly as the static scheme here
+    // (its two-prediction window carries no persistence to speak of): a tie
+    // is not a measurable win, so it is kept, and it costs nothing, since
+    // its estimates are the static scheme's.
+    let all = select(&data, &natural(with_dwell(2), 6));
+    let c_all = all.coherence.unwrap();
+    assert_eq!(all.score, best_score_of(&all, TransitionScheme::Static));
+    assert_eq!(c_all.tpr, c.tpr);
+    assert_eq!(c_all.verdict, StaticVerdict::Temporal);
 }

@@ -301,6 +301,24 @@ pub struct FeaturesArgs {
     pub force: bool,
 }
 
+/// `--filter-selection` of `terraind train`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FilterSelectionArg {
+    /// Out-of-fold posteriors of all runs, natural paths, TPR and segments.
+    Natural,
+    /// The dissertation's 2/3 : 1/3 split, artificial paths, TPR.
+    Split,
+}
+
+impl From<FilterSelectionArg> for terrain_filter::training::FilterProtocol {
+    fn from(a: FilterSelectionArg) -> Self {
+        match a {
+            FilterSelectionArg::Natural => terrain_filter::training::FilterProtocol::OutOfFold,
+            FilterSelectionArg::Split => terrain_filter::training::FilterProtocol::Split,
+        }
+    }
+}
+
 /// `--single-recording-rule` of `terraind train`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum BlindRuleArg {
@@ -344,6 +362,19 @@ pub struct TrainArgs {
     /// grouped out-of-fold posteriors) and use the posteriors as they are.
     #[arg(long)]
     pub no_calibration: bool,
+    /// How the filter is chosen: `natural`, on the calibrated out-of-fold
+    /// posteriors of all training runs joined end to end, by TPR and
+    /// segments (issue #13); or `split`, the dissertation's 2/3 : 1/3 split
+    /// by runs on artificial paths, by TPR.
+    #[arg(long, value_enum, default_value_t = FilterSelectionArg::Natural)]
+    pub filter_selection: FilterSelectionArg,
+    /// Run orders (natural paths) of `--filter-selection natural`.
+    #[arg(long, default_value_t = terrain_filter::bayes_filter::DEFAULT_NATURAL_RERUNS)]
+    pub selection_reruns: usize,
+    /// TPR per unit of extra segments (filtered segments / true segments − 1)
+    /// in `--filter-selection natural`'s criterion.
+    #[arg(long, default_value_t = terrain_filter::bayes_filter::DEFAULT_SEGMENT_WEIGHT)]
+    pub segment_weight: f64,
     /// Hyper-parameters when the CV cannot see drive-to-drive shift (one
     /// recording, or a class with fewer than 3 runs): `default`, the
     /// classifier's documented defaults (for the SVM C = 10, gamma = 1/d);

@@ -25,7 +25,10 @@
 //! - [`threshold_split`] (`split.rs`): the 2/3 : 1/3 split by runs of §4.4.2.
 //! - [`select_filter`] (`selection.rs`): the joint choice of scheme, window and
 //!   threshold of §3.4 from held-out posteriors, giving a serialisable
-//!   [`FilterChoice`] for the model file.
+//!   [`FilterChoice`] for the model file; on artificial or natural paths, by
+//!   the TPR or by [`SelectionCriterion::TprAndCoherence`] (`criterion.rs`,
+//!   issue #13: TPR less a penalty on extra segments, no filter below its
+//!   single observation, the static scheme only when it measurably wins).
 //!
 //! Probabilities go through [`terrain_dsp::log_space`] (`normalize`, and
 //! `argmax` with ties to the lowest index, A2).
@@ -60,6 +63,7 @@
 //! # Ok::<(), terrain_filter::bayes_filter::FilterError>(())
 //! ```
 
+mod criterion;
 mod dwell;
 mod error;
 mod filter;
@@ -71,6 +75,10 @@ mod split;
 mod transition;
 mod window;
 
+pub use criterion::{
+    CoherenceWeights, DEFAULT_SEGMENT_WEIGHT, DEFAULT_STATIC_MARGIN, DEFAULT_STATIC_Z,
+    SelectionCriterion, StaticVerdict,
+};
 pub use dwell::{dwell_stay_probability, predict_dwell};
 pub use error::FilterError;
 pub use filter::{FilterStep, PosteriorBayesFilter};
@@ -81,9 +89,9 @@ pub use params::{
 };
 pub use posterior::{Posterior, Posteriors, check_posterior};
 pub use selection::{
-    CandidateScore, ClassScore, DEFAULT_PATCH_LENS, DEFAULT_PATHS_PER_PATCH_LEN,
-    DEFAULT_SELECTION_SEED, EstimationPaths, FilterChoice, SelectionParams, ThresholdTie,
-    select_filter, threshold_grid,
+    CandidateScore, ChoiceCoherence, ClassScore, DEFAULT_NATURAL_RERUNS, DEFAULT_PATCH_LENS,
+    DEFAULT_PATHS_PER_PATCH_LEN, DEFAULT_SELECTION_SEED, EstimationPaths, FilterChoice,
+    SelectionParams, ThresholdTie, select_filter, threshold_grid,
 };
 pub use split::{
     DEFAULT_ESTIMATION_FRACTION, DEFAULT_GUARD_WINDOWS, DEFAULT_SPLIT_SEED, ThresholdSplit,

@@ -19,23 +19,33 @@
 //! consecutive windows is skipped and reported in
 //! [`FilterChoice::skipped_patch_lens`]. [`EstimationPaths::AsGiven`] uses the
 //! estimation windows in their given order as one path (the 3-class experiment:
-//! "concatenate the class groups").
+//! "concatenate the class groups"). [`EstimationPaths::Natural`] (issue #13,
+//! training's default) joins the runs whole, end to end, in a random order
+//! ([`natural_path`] with [`Dwell::WholeRuns`]), `reruns` times, path `r`
+//! with seed `rerun_seeds(seed, reruns)[r]`: the windows at their real dwell,
+//! as a drive would show them.
 //!
 //! **Criterion.** For every candidate (scheme, T) of `schemes × thresholds`, the
-//! filter runs over every path from a fresh start; the score is the path mean of
-//! the average per-class TPR ([`average_tpr`]) of the filtered predictions `ã`.
-//! The highest score wins; ties go to the smallest T (A26,
-//! [`ThresholdTie::Smallest`]), then to the scheme listed first. Candidates are
-//! scored in parallel (rayon) and compared in list order, so the choice depends
-//! only on the inputs and the seed, not on the number of threads.
+//! filter runs over every path from a fresh start; by default
+//! ([`SelectionCriterion::Tpr`]) the score is the path mean of the average
+//! per-class TPR ([`average_tpr`]) of the filtered predictions `ã`. The highest
+//! score wins; ties go to the smallest T (A26, [`ThresholdTie::Smallest`]), then
+//! to the scheme listed first. [`SelectionCriterion::TprAndCoherence`] also
+//! counts the filtered segments against the true ones, and keeps a candidate
+//! below the single observation and a static scheme that does not measurably
+//! win from being chosen (see `criterion.rs`). Candidates are scored in
+//! parallel (rayon) and compared in list order, so the choice depends only on
+//! the inputs and the seed, not on the number of threads.
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use terrain_eval::metrics::{average_tpr, per_class_tpr};
+use terrain_eval::metrics::{Coherence, CoherenceParams, average_tpr, per_class_tpr};
 use terrain_eval::paths::{
-    ArtificialPathParams, Construction, PathError, WindowPool, artificial_path, rerun_seeds,
+    ArtificialPathParams, Construction, Dwell, NaturalPathParams, PathError, WindowPool,
+    artificial_path, natural_path, rerun_seeds,
 };
 
+use super::criterion::{Scored, SelectionCriterion, StaticVerdict, choose};
 use super::params::{
     DEFAULT_MAX_WINDOW, DEFAULT_SUM_TOLERANCE, check_max_window, check_n_classes, check_scheme,
     check_sum_tolerance, check_threshold,
@@ -85,7 +95,17 @@ pub enum EstimationPaths {
     /// The estimation windows in their given order, as one path (the 3-class
     /// experiment).
     AsGiven,
+    /// Whole runs joined end to end in a random order, `reruns` paths
+    /// (natural paths, issue #13).
+    Natural {
+        /// Paths; ≥ 1.
+        reruns: usize,
+    },
 }
+
+/// Default reruns of [`EstimationPaths::Natural`] in training: 20 run
+/// orders (every path holds every window; the orders differ in the joins).
+pub const DEFAULT_NATURAL_RERUNS: usize = 20;
 
 impl Default for EstimationPaths {
     fn default() -> Self {
@@ -110,6 +130,7 @@ impl Default for EstimationPaths {
 /// | `max_window` | 4096 | as [`BayesFilterParams`] |
 /// | `sum_tolerance` | 1e-6 | as [`BayesFilterParams`] |
 /// | `seed` | 0 | – |
+/// | `criterion` | [`SelectionCriterion::Tpr`] (§3.4) | weights finite, ≥ 0 |
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SelectionParams {
@@ -131,6 +152,8 @@ pub struct SelectionParams {
     pub sum_tolerance: f64,
     /// Seed of the estimation paths.
     pub seed: u64,
+    /// What is maximised.
+    pub criterion: SelectionCriterion,
 }
 
 impl Default for SelectionParams {
@@ -145,6 +168,7 @@ impl Default for SelectionParams {
             max_window: DEFAULT_MAX_WINDOW,
             sum_tolerance: DEFAULT_SUM_TOLERANCE,
             seed: DEFAULT_SELECTION_SEED,
+            criterion: SelectionCriterion::Tpr,
         }
     }
 }
@@ -206,6 +230,14 @@ impl SelectionParams {
                 ));
             }
         }
+        if self.paths == (EstimationPaths::Natural { reruns: 0 }) {
+            return Err(FilterError::invalid(
+                "reruns",
+                0,
+                "needs at least one natural path",
+            ));
+        }
+        self.criterion.validate()?;
         check_max_window(self.max_window)?;
         check_sum_tolerance(self.sum_tolerance)
     }
@@ -219,8 +251,42 @@ pub struct CandidateScore {
     pub scheme: TransitionScheme,
     /// The MSPRT threshold T.
     pub threshold: f64,
-    /// Mean over the paths of the average per-class TPR of `ã`, in [0, 1].
+    /// The criterion: for [`SelectionCriterion::Tpr`] the mean over the
+    /// paths of the average per-class TPR of `ã`, in [0, 1].
     pub score: f64,
+    /// The mean filtered TPR (absent in files written before it existed).
+    #[serde(default)]
+    pub tpr: Option<f64>,
+    /// Filtered segments over true segments, pooled over the paths (absent
+    /// in files written before it existed).
+    #[serde(default)]
+    pub segments_per_true: Option<f64>,
+}
+
+/// The coherence of the chosen filter and of the single observation on the
+/// selection's paths (issue #13), and how the criterion's rules went.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChoiceCoherence {
+    /// Mean filtered TPR of the chosen filter.
+    pub tpr: f64,
+    /// Mean TPR of the single observation.
+    pub single_tpr: f64,
+    /// Filtered segments ÷ true segments, pooled over the paths.
+    pub segments_per_true: f64,
+    /// The single observation's segments ÷ true segments.
+    pub single_segments_per_true: f64,
+    /// Median detection delay of the chosen filter, windows (`None` if
+    /// censored or no change).
+    pub median_delay_windows: Option<usize>,
+    /// The single observation's.
+    pub single_median_delay_windows: Option<usize>,
+    /// True segments over all paths.
+    pub true_segments: usize,
+    /// Whether any candidate reached the single observation's TPR.
+    pub eligible: bool,
+    /// How the static rule went.
+    pub verdict: StaticVerdict,
 }
 
 /// The chosen candidate's TPR for one class.
@@ -244,9 +310,12 @@ pub struct FilterChoice {
     pub scheme: TransitionScheme,
     /// The chosen MSPRT threshold T.
     pub threshold: f64,
-    /// Its score: mean over the paths of the average per-class TPR of `ã`.
+    /// Its score under [`FilterChoice::criterion`]; for
+    /// [`SelectionCriterion::Tpr`] the mean over the paths of the average
+    /// per-class TPR of `ã`.
     pub score: f64,
-    /// The same mean for the unfiltered predictions `a_t` (single observation).
+    /// The same for the unfiltered predictions `a_t` (single observation);
+    /// the estimated gain of the filter is `score − single_observation_score`.
     pub single_observation_score: f64,
     /// The chosen candidate's per-class TPR.
     pub per_class: Vec<ClassScore>,
@@ -267,6 +336,15 @@ pub struct FilterChoice {
     pub skipped_patch_lens: Vec<usize>,
     /// Every candidate's score, schemes in the given order, thresholds within.
     pub grid: Vec<CandidateScore>,
+    /// The criterion (absent in files written before it existed: the TPR).
+    #[serde(default)]
+    pub criterion: SelectionCriterion,
+    /// The paths' kind (absent in files written before it existed).
+    #[serde(default)]
+    pub paths: Option<EstimationPaths>,
+    /// Coherence of the choice (absent in files written before it existed).
+    #[serde(default)]
+    pub coherence: Option<ChoiceCoherence>,
 }
 
 impl FilterChoice {
@@ -326,16 +404,47 @@ impl FilterChoice {
 struct ScoringPath {
     windows: Vec<usize>,
     labels: Vec<u32>,
+    true_segments: usize,
+}
+
+impl ScoringPath {
+    fn new(windows: Vec<usize>, labels: Vec<u32>) -> Self {
+        let true_segments = segments_of(&labels);
+        ScoringPath {
+            windows,
+            labels,
+            true_segments,
+        }
+    }
 }
 
 /// What one candidate achieved over all paths.
 struct Evaluation {
-    score: f64,
+    /// Average per-class TPR per path.
+    tpr: Vec<f64>,
+    /// Filtered segments per path.
+    segments: Vec<usize>,
     /// Per class: (class, sum of TPRs, number of paths it occurs in); only
     /// computed for the chosen candidate.
     per_class: Vec<(u32, f64, usize)>,
+    /// Pooled coherence; only for the chosen candidate.
+    coherence: Option<Coherence>,
     window_sum: usize,
     windows: usize,
+}
+
+fn segments_of(x: &[u32]) -> usize {
+    1 + x.windows(2).filter(|w| w[0] != w[1]).count()
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+/// Σ segments / Σ true segments.
+fn pooled_ratio(segments: &[usize], paths: &[ScoringPath]) -> f64 {
+    let truth: usize = paths.iter().map(|p| p.true_segments).sum();
+    segments.iter().sum::<usize>() as f64 / truth.max(1) as f64
 }
 
 /// Chooses the transition scheme and MSPRT threshold that maximise the mean
@@ -417,41 +526,78 @@ pub fn select_filter(
         .map(|&(s, t)| evaluate(filter_params(s, t), &checked, &paths, false))
         .collect::<Result<_, _>>()?;
 
-    let mut best = 0;
-    for (c, e) in evaluations.iter().enumerate().skip(1) {
-        let (best_score, best_t) = (evaluations[best].score, candidates[best].1);
-        let t = candidates[c].1;
-        let better_tie = match params.threshold_tie {
-            ThresholdTie::Smallest => t < best_t,
-            ThresholdTie::Largest => t > best_t,
-        };
-        if e.score > best_score || (e.score == best_score && better_tie) {
-            best = c;
+    // The single observation on the same paths.
+    let mut single_eval = Evaluation {
+        tpr: vec![],
+        segments: vec![],
+        per_class: vec![],
+        coherence: None,
+        window_sum: 0,
+        windows: 0,
+    };
+    let coherence_params = CoherenceParams::default();
+    for path in &paths {
+        let single: Vec<u32> = path
+            .windows
+            .iter()
+            .map(|&w| terrain_dsp::log_space::argmax(&posteriors[w * k..(w + 1) * k]) as u32)
+            .collect();
+        single_eval.tpr.push(average_tpr(&path.labels, &single)?);
+        single_eval.segments.push(segments_of(&single));
+        let c = path_coherence(&path.labels, &single, &coherence_params)?;
+        match &mut single_eval.coherence {
+            Some(pooled) => pooled.merge(&c),
+            None => single_eval.coherence = Some(c),
         }
     }
+    let criterion = params.criterion;
+    let path_scores = |e: &Evaluation| -> Vec<f64> {
+        e.tpr
+            .iter()
+            .zip(&e.segments)
+            .zip(&paths)
+            .map(|((&t, &s), p)| criterion.path_score(t, s, p.true_segments))
+            .collect()
+    };
+    let scored: Vec<Scored> = candidates
+        .iter()
+        .zip(&evaluations)
+        .map(|(&(scheme, threshold), e)| Scored {
+            scheme,
+            threshold,
+            path_scores: path_scores(e),
+            tpr: mean(&e.tpr),
+        })
+        .collect();
+    let single_tpr = mean(&single_eval.tpr);
+    let (best, eligible, verdict) = choose(&criterion, params.threshold_tie, &scored, single_tpr);
     let (scheme, threshold) = candidates[best];
-    // Runs the winner once more for its per-class TPRs (deterministic: the same
-    // score and window sizes).
+    // Runs the winner once more for its per-class TPRs and coherence
+    // (deterministic: the same score and window sizes).
     let chosen = evaluate(filter_params(scheme, threshold), &checked, &paths, true)?;
-
-    let mut single_sum = 0.0;
-    let mut single = Vec::new();
-    for path in &paths {
-        single.clear();
-        single.extend(
-            path.windows
-                .iter()
-                .map(|&w| terrain_dsp::log_space::argmax(&posteriors[w * k..(w + 1) * k]) as u32),
-        );
-        single_sum += average_tpr(&path.labels, &single)?;
-    }
+    let delay = |e: &Evaluation| {
+        e.coherence
+            .as_ref()
+            .and_then(|c| c.delay_quantiles().median_windows)
+    };
+    let coherence = ChoiceCoherence {
+        tpr: mean(&chosen.tpr),
+        single_tpr,
+        segments_per_true: pooled_ratio(&chosen.segments, &paths),
+        single_segments_per_true: pooled_ratio(&single_eval.segments, &paths),
+        median_delay_windows: delay(&chosen),
+        single_median_delay_windows: delay(&single_eval),
+        true_segments: paths.iter().map(|p| p.true_segments).sum(),
+        eligible,
+        verdict,
+    };
 
     Ok(FilterChoice {
         n_classes: k,
         scheme,
         threshold,
-        score: chosen.score,
-        single_observation_score: single_sum / paths.len() as f64,
+        score: scored[best].score(),
+        single_observation_score: mean(&path_scores(&single_eval)),
         per_class: chosen
             .per_class
             .iter()
@@ -468,16 +614,31 @@ pub fn select_filter(
         n_paths: paths.len(),
         patch_lens,
         skipped_patch_lens,
-        grid: candidates
+        grid: scored
             .iter()
             .zip(&evaluations)
-            .map(|(&(scheme, threshold), e)| CandidateScore {
-                scheme,
-                threshold,
-                score: e.score,
+            .map(|(c, e)| CandidateScore {
+                scheme: c.scheme,
+                threshold: c.threshold,
+                score: c.score(),
+                tpr: Some(c.tpr),
+                segments_per_true: Some(pooled_ratio(&e.segments, &paths)),
             })
             .collect(),
+        criterion,
+        paths: Some(params.paths.clone()),
+        coherence: Some(coherence),
     })
+}
+
+/// The coherence measures of one path, window times in windows.
+fn path_coherence(
+    truth: &[u32],
+    pred: &[u32],
+    params: &CoherenceParams,
+) -> Result<Coherence, FilterError> {
+    let times: Vec<f64> = (0..truth.len()).map(|i| i as f64).collect();
+    Coherence::new(truth, pred, &times, params).map_err(FilterError::from)
 }
 
 /// The estimation paths, the patch lengths used and those skipped.
@@ -493,23 +654,42 @@ fn build_paths(
     runs: &[u32],
     params: &SelectionParams,
 ) -> Result<PathSet, FilterError> {
-    let EstimationPaths::Artificial {
-        patch_lens,
-        paths_per_patch_len,
-        construction,
-    } = &params.paths
-    else {
-        let path = ScoringPath {
-            windows: (0..labels.len()).collect(),
-            labels: labels.to_vec(),
-        };
-        return Ok(PathSet {
-            paths: vec![path],
-            used: Vec::new(),
-            skipped: Vec::new(),
-        });
-    };
     let indices: Vec<usize> = (0..labels.len()).collect();
+    let (patch_lens, paths_per_patch_len, construction) = match &params.paths {
+        EstimationPaths::Artificial {
+            patch_lens,
+            paths_per_patch_len,
+            construction,
+        } => (patch_lens, paths_per_patch_len, construction),
+        EstimationPaths::AsGiven => {
+            return Ok(PathSet {
+                paths: vec![ScoringPath::new(indices, labels.to_vec())],
+                used: Vec::new(),
+                skipped: Vec::new(),
+            });
+        }
+        EstimationPaths::Natural { reruns } => {
+            let pool = WindowPool::new(labels, runs, &indices)?;
+            let paths = rerun_seeds(params.seed, *reruns)
+                .par_iter()
+                .map(|&seed| {
+                    let p = NaturalPathParams {
+                        dwell: Dwell::WholeRuns,
+                        seed,
+                    };
+                    natural_path(&pool, &p).map(|p| {
+                        let (windows, labels, _) = p.into_parts();
+                        ScoringPath::new(windows, labels)
+                    })
+                })
+                .collect::<Result<Vec<_>, PathError>>()?;
+            return Ok(PathSet {
+                paths,
+                used: Vec::new(),
+                skipped: Vec::new(),
+            });
+        }
+    };
     let pool = WindowPool::new(labels, runs, &indices)?;
     let per_len = *paths_per_patch_len;
     let seeds = rerun_seeds(params.seed, patch_lens.len() * per_len);
@@ -526,7 +706,7 @@ fn build_paths(
                 };
                 artificial_path(&pool, &path_params).map(|p| {
                     let (windows, labels, _) = p.into_parts();
-                    ScoringPath { windows, labels }
+                    ScoringPath::new(windows, labels)
                 })
             })
             .collect();
@@ -558,37 +738,46 @@ fn evaluate(
     params: BayesFilterParams,
     posteriors: &Posteriors<&[f64]>,
     paths: &[ScoringPath],
-    with_per_class: bool,
+    with_details: bool,
 ) -> Result<Evaluation, FilterError> {
     let k = params.n_classes;
     let mut stage = FilterStage::new(params)?;
     let mut predictions: Vec<u32> = Vec::new();
-    let mut tpr_sum = 0.0;
-    let mut per_class: Vec<(u32, f64, usize)> = (0..k as u32).map(|c| (c, 0.0, 0)).collect();
-    let (mut window_sum, mut windows) = (0, 0);
+    let mut e = Evaluation {
+        tpr: Vec::with_capacity(paths.len()),
+        segments: Vec::with_capacity(paths.len()),
+        per_class: (0..k as u32).map(|c| (c, 0.0, 0)).collect(),
+        coherence: None,
+        window_sum: 0,
+        windows: 0,
+    };
+    let coherence_params = CoherenceParams::default();
     for path in paths {
         predictions.clear();
+        let mut window_sum = 0;
         stage.run_path(posteriors, &path.windows, |step| {
             predictions.push(step.filtered_class as u32);
             window_sum += step.window_size;
         })?;
-        windows += path.windows.len();
-        tpr_sum += average_tpr(&path.labels, &predictions)?;
-        if with_per_class {
+        e.window_sum += window_sum;
+        e.windows += path.windows.len();
+        e.tpr.push(average_tpr(&path.labels, &predictions)?);
+        e.segments.push(segments_of(&predictions));
+        if with_details {
             for recall in per_class_tpr(&path.labels, &predictions)? {
-                if let Some(entry) = per_class.get_mut(recall.class as usize) {
+                if let Some(entry) = e.per_class.get_mut(recall.class as usize) {
                     entry.1 += recall.recall;
                     entry.2 += 1;
                 }
             }
+            let c = path_coherence(&path.labels, &predictions, &coherence_params)?;
+            match &mut e.coherence {
+                Some(pooled) => pooled.merge(&c),
+                None => e.coherence = Some(c),
+            }
         }
     }
-    Ok(Evaluation {
-        score: tpr_sum / paths.len() as f64,
-        per_class,
-        window_sum,
-        windows,
-    })
+    Ok(e)
 }
 
 #[cfg(test)]
@@ -697,6 +886,8 @@ mod tests {
             scheme,
             threshold,
             score,
+            tpr: None,
+            segments_per_true: None,
         };
         let (s, a) = (TransitionScheme::Static, TransitionScheme::AdaptiveWindow);
         let choice = FilterChoice {
@@ -720,6 +911,9 @@ mod tests {
                 entry(a, 0.51, f64::NAN),
                 entry(a, 0.61, 0.9),
             ],
+            criterion: SelectionCriterion::Tpr,
+            paths: None,
+            coherence: None,
         };
         assert_eq!(choice.best_threshold(s), Some(0.56));
         assert_eq!(choice.best_threshold(a), Some(0.61));

@@ -64,9 +64,21 @@ impl TrainJob {
         options.seed = a.seed;
         options.select_filter = !a.no_filter_selection;
         options.calibrate = !a.no_calibration;
+        options.filter_protocol = a.filter_selection.into();
+        options.natural_reruns = a.selection_reruns;
+        options.coherence_weights.segment_weight = a.segment_weight;
         options.blind_rule = a.single_recording_rule.into();
         if a.folds < 2 {
             bail!("--folds {}: at least 2 folds", a.folds);
+        }
+        if a.selection_reruns == 0 {
+            bail!("--selection-reruns 0: at least one natural path");
+        }
+        if !(a.segment_weight.is_finite() && a.segment_weight >= 0.0) {
+            bail!(
+                "--segment-weight {}: must be finite and at least 0",
+                a.segment_weight
+            );
         }
         Ok(TrainJob {
             inputs: a.input,
@@ -220,10 +232,45 @@ pub fn print_summary(model: &Model, outcome: &TrainOutcome, out: &Path) {
         None => println!("calibration: none (identity)"),
     }
     match &outcome.filter_choice {
-        Some(c) => println!(
-            "filter: {:?}, MSPRT threshold {:.2} (filtered TPR {:.4} vs single-observation {:.4} on the estimation paths)",
-            c.scheme, c.threshold, c.score, c.single_observation_score
-        ),
+        Some(c) => match &c.coherence {
+            Some(h)
+                if c.paths.as_ref().is_some_and(|p| {
+                    matches!(
+                        p,
+                        terrain_filter::bayes_filter::EstimationPaths::Natural { .. }
+                    )
+                }) =>
+            {
+                let delay =
+                    |d: Option<usize>| d.map_or("censored".to_string(), |d| format!("{d} windows"));
+                println!(
+                    "filter: {:?}, MSPRT threshold {:.2}, chosen on {} natural paths of the calibrated out-of-fold posteriors ({:?})",
+                    c.scheme, c.threshold, c.n_paths, h.verdict
+                );
+                println!(
+                    "  estimated gain over the single observation: criterion {:+.4} ({:.4} vs {:.4}); TPR {:.4} vs {:.4} ({:+.4}); segments {:.2}x vs {:.2}x the true ones; median delay {} vs {}",
+                    c.score - c.single_observation_score,
+                    c.score,
+                    c.single_observation_score,
+                    h.tpr,
+                    h.single_tpr,
+                    h.tpr - h.single_tpr,
+                    h.segments_per_true,
+                    h.single_segments_per_true,
+                    delay(h.median_delay_windows),
+                    delay(h.single_median_delay_windows),
+                );
+                if !h.eligible {
+                    println!(
+                        "  note: no candidate reached the single observation's TPR on these paths"
+                    );
+                }
+            }
+            _ => println!(
+                "filter: {:?}, MSPRT threshold {:.2} (filtered TPR {:.4} vs single-observation {:.4} on the estimation paths)",
+                c.scheme, c.threshold, c.score, c.single_observation_score
+            ),
+        },
         None => println!(
             "filter: {:?}, threshold {:.2}",
             model.filter.scheme, model.filter.threshold
