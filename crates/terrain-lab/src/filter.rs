@@ -11,14 +11,20 @@
 //! statement of whether each claim of chapter 4 holds; with SVG plots.
 //!
 //! Protocol, per classifier: grouped k-fold by run. In each fold the training
-//! runs go through training's own filter selection
+//! runs go through training's own calibration and filter selection
+//! ([`out_of_fold_filter`], issue #13: grouped CV by run inside the training
+//! runs gives out-of-fold posteriors of all of them, a temperature is fitted
+//! on those, and scheme and threshold are chosen on natural paths of the
+//! calibrated posteriors by TPR and segments); the dissertation's selection
 //! ([`choose_filter`]: split 2/3 : 1/3 per class by runs (§3.4), the
 //! classifier fitted on the 2/3 gives posteriors on the 1/3, on which every
-//! scheme's MSPRT threshold is chosen); the classifier fitted on all training
-//! runs then gives the posteriors of the held-out runs, and the evaluation
-//! paths are built from those held-out runs only, each filtered by the
-//! engine's [`FilterStage`]. Nothing of a held-out run is seen in training or
-//! threshold choice.
+//! scheme's MSPRT threshold is chosen) runs beside it for the uncalibrated
+//! rows and the reproduction. The classifier fitted on all training runs
+//! then gives the posteriors of the held-out runs (and, through the fold's
+//! temperature, their calibrated posteriors), and the evaluation paths are
+//! built from those held-out runs only, each filtered by the engine's
+//! [`FilterStage`]. Nothing of a held-out run is seen in training,
+//! calibration or threshold choice.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -28,10 +34,12 @@ use clap::{Args, ValueEnum};
 use terrain_cli::Progress;
 use terrain_cli::choices::{ClassifierItem, classifiers_of};
 use terrain_dsp::FeatureConfig;
+use terrain_dsp::ZScoreParams;
 use terrain_dsp::log_space::argmax;
 use terrain_eval::dataset::{Dataset, extract_windows, open};
 use terrain_eval::metrics::{
-    Coherence, CoherenceParams, DEFAULT_HOLD, DEFAULT_SHORT_SEGMENT, average_tpr,
+    Coherence, CoherenceParams, DEFAULT_HOLD, DEFAULT_RELIABILITY_BINS, DEFAULT_SHORT_SEGMENT,
+    ReliabilityDiagram, average_tpr,
 };
 use terrain_eval::paths::{
     ArtificialPathParams, Construction, Dwell, GOLDEN_GAMMA, MixedTimeline, NaturalPathParams,
@@ -41,13 +49,16 @@ use terrain_filter::FilterStage;
 use terrain_filter::bayes_filter::{
     BayesFilterParams, DEFAULT_SUM_TOLERANCE, Posteriors, TransitionScheme,
 };
+use terrain_filter::calibration::TemperatureFitParams;
 use terrain_filter::model::ClassifierKind;
 use terrain_filter::model_selection::grouped_k_fold;
-use terrain_filter::training::choose_filter;
+use terrain_filter::training::{
+    OutOfFoldFilter, OutOfFoldSelection, choose_filter, out_of_fold_filter,
+};
 
 use crate::classifiers::labelled_rows;
 use crate::clustering::PathArgs;
-use crate::plots::{Axes, Series, class_timeline, line_chart};
+use crate::plots::{Axes, Series, class_timeline, line_chart, reliability_diagram};
 use crate::report::{check_report, create_parent, report_head, write_report};
 
 /// Arguments of `terrain-lab filter`.
@@ -121,12 +132,26 @@ struct Fold {
     test: Vec<usize>,
     /// Held-out posteriors, row `j` for window `test[j]`, checked once.
     posteriors: Posteriors,
-    /// Each scheme of `TransitionScheme::CANDIDATES` at its best threshold,
-    /// then the expected-dwell scheme (see [`dwell_filter`]).
-    filters: Vec<BayesFilterParams>,
+    /// The same, calibrated by the fold's temperature.
+    calibrated: Posteriors,
+    /// The filters, with whether they run on the calibrated posteriors: each
+    /// scheme of `TransitionScheme::CANDIDATES` at its best threshold of
+    /// the dissertation's selection, then the expected-dwell scheme (see
+    /// [`dwell_filter`]), on the raw posteriors ([`N_RAW`]); then the same
+    /// schemes at their best thresholds of the out-of-fold selection, on the
+    /// calibrated posteriors; then the out-of-fold selection's choice.
+    filters: Vec<(BayesFilterParams, bool)>,
     /// D of the expected-dwell scheme, windows.
     dwell: usize,
+    /// The out-of-fold calibration and selection of the fold.
+    selection: OutOfFoldFilter,
 }
+
+/// Filters on the raw posteriors: the 7 candidates and the dwell scheme.
+const N_RAW: usize = 8;
+
+/// Index of the selected filter in [`Fold::filters`].
+const SELECTED: usize = 2 * N_RAW;
 
 /// The expected-dwell scheme of a fold (issue #13 item 5, beyond the
 /// dissertation's candidates, so not in training's selection): D is the mean
@@ -194,8 +219,10 @@ struct Row {
     patch_len: Option<usize>,
     /// Single observation.
     single: Scores,
-    /// Per scheme, in `TransitionScheme::CANDIDATES` order.
+    /// Per filter, in [`Fold::filters`] order.
     filtered: Vec<Scores>,
+    /// Per fold: the single observation and the selected filter.
+    per_fold: Vec<(Scores, Scores)>,
     /// Mean adaptive window size.
     adaptive_window: f64,
     /// Paths evaluated.
@@ -226,23 +253,59 @@ fn folds_for(
     let mut out = vec![];
     for f in grouped_k_fold(&set.run, &labels, &set.run, n_folds, seed)? {
         let choice = choose_filter(&rows, &set.run, &f.train, &params, seed)?;
-        let mut filters: Vec<BayesFilterParams> = TransitionScheme::CANDIDATES
+        let mut filters: Vec<(BayesFilterParams, bool)> = TransitionScheme::CANDIDATES
             .iter()
-            .map(|&s| choice.params_for(s))
+            .map(|&s| (choice.params_for(s), false))
             .collect();
         let (dwell_params, dwell) = dwell_filter(
             choice.params_for(TransitionScheme::AdaptiveWindow),
             &set.run,
             &f.train,
         );
-        filters.push(dwell_params);
+        filters.push((dwell_params, false));
+        // Issue #13: the same folds (n_folds, by run) inside the training runs.
+        let selection = out_of_fold_filter(
+            &rows,
+            &set.run,
+            &f.train,
+            &params,
+            &ZScoreParams::CLASSIFICATION,
+            n_folds,
+            &TemperatureFitParams::default(),
+            &OutOfFoldSelection {
+                seed,
+                ..OutOfFoldSelection::default()
+            },
+        )?;
+        let oof = &selection.choice;
+        let oof_dwell = oof
+            .grid
+            .iter()
+            .find_map(|c| match c.scheme {
+                TransitionScheme::ExpectedDwell(d) => Some(d),
+                _ => None,
+            })
+            .unwrap_or(dwell);
+        for &s in TransitionScheme::CANDIDATES
+            .iter()
+            .chain([TransitionScheme::ExpectedDwell(oof_dwell)].iter())
+        {
+            filters.push((oof.params_for(s), true));
+        }
+        filters.push((oof.params(), true));
         let (z, m) = rows.fit(&f.train, &params, seed)?;
-        let posteriors = Posteriors::new(rows.predict(&f.test, &z, &m)?, k, DEFAULT_SUM_TOLERANCE)?;
+        let raw = rows.predict(&f.test, &z, &m)?;
+        let temperature = selection.calibration.fit.scaling;
+        let calibrated =
+            Posteriors::new(temperature.apply_rows(&raw, k)?, k, DEFAULT_SUM_TOLERANCE)?;
+        let posteriors = Posteriors::new(raw, k, DEFAULT_SUM_TOLERANCE)?;
         out.push(Fold {
             test: f.test,
             posteriors,
+            calibrated,
             filters,
             dwell,
+            selection,
         });
     }
     Ok((labels, set.run.clone(), out))
@@ -267,6 +330,7 @@ struct PathResult {
 /// Filters `path` with every scheme of `fold`; the window times of the
 /// coherence measures are the positions × `hop_s` (a joined path has no
 /// common clock).
+/// `example` is the filter whose classes the example path keeps.
 fn run_path(
     path: &EvalPath,
     fold: &Fold,
@@ -274,6 +338,7 @@ fn run_path(
     k: usize,
     eval: &Evaluation,
     keep: bool,
+    example: usize,
 ) -> Result<PathResult> {
     let truth = path.labels();
     let times: Vec<f64> = (0..path.len()).map(|i| i as f64 * eval.hop_s).collect();
@@ -291,26 +356,33 @@ fn run_path(
         .collect();
     let mut filtered = vec![];
     let mut adaptive_window = 0.0;
-    let mut adaptive_classes = vec![];
-    for params in &fold.filters {
+    let mut example_classes = vec![];
+    for (i, (params, calibrated)) in fold.filters.iter().enumerate() {
         let mut stage = FilterStage::new(*params)?;
         let mut classes = Vec::with_capacity(path.len());
         let mut wsum = 0usize;
-        stage.run_path(&fold.posteriors, &rows, |step| {
+        let posteriors = if *calibrated {
+            &fold.calibrated
+        } else {
+            &fold.posteriors
+        };
+        stage.run_path(posteriors, &rows, |step| {
             classes.push(step.filtered_class as u32);
             wsum += step.window_size;
         })?;
         filtered.push(estimate(&classes)?);
-        if params.scheme == TransitionScheme::AdaptiveWindow {
+        if i < N_RAW && params.scheme == TransitionScheme::AdaptiveWindow {
             adaptive_window = wsum as f64 / path.len().max(1) as f64;
-            adaptive_classes = classes;
+        }
+        if i == example {
+            example_classes = classes;
         }
     }
     Ok(PathResult {
         single: estimate(&single)?,
         filtered,
         adaptive_window,
-        classes: keep.then(|| (truth.to_vec(), single, adaptive_classes)),
+        classes: keep.then(|| (truth.to_vec(), single, example_classes)),
     })
 }
 
@@ -420,6 +492,15 @@ fn evaluate(
         p => vec![(p.name().into(), None)],
     };
     let n_schemes = folds.first().map_or(0, |f| f.filters.len());
+    // The example path shows the reproduction's adaptive scheme on
+    // artificial paths, the selected filter on the others.
+    let example_filter = match paths {
+        Paths::Artificial => TransitionScheme::CANDIDATES
+            .iter()
+            .position(|&s| s == TransitionScheme::AdaptiveWindow)
+            .unwrap_or(0),
+        _ => SELECTED,
+    };
     let mut rows = vec![];
     let mut example = None;
     let mut skipped = 0usize;
@@ -428,7 +509,7 @@ fn evaluate(
         let results = reruns(
             eval.n_reruns,
             eval.seed,
-            |r, rseed| -> Vec<Result<PathResult>> {
+            |r, rseed| -> Vec<(usize, Result<PathResult>)> {
                 folds
                     .iter()
                     .enumerate()
@@ -443,7 +524,10 @@ fn evaluate(
                             pos[w] = j;
                         }
                         let keep = keep_setting && r == 0 && fi == 0;
-                        Some(run_path(&path, fold, &pos, k, eval, keep))
+                        Some((
+                            fi,
+                            run_path(&path, fold, &pos, k, eval, keep, example_filter),
+                        ))
                     })
                     .collect()
             },
@@ -452,9 +536,14 @@ fn evaluate(
         let mut single = Scores::new();
         let mut filtered = vec![Scores::new(); n_schemes];
         let mut window = 0.0;
-        for r in results.into_iter().flatten() {
+        let mut per_fold = vec![(Scores::new(), Scores::new()); folds.len()];
+        for (fi, r) in results.into_iter().flatten() {
             let r = r?;
             n += 1;
+            per_fold[fi].0.add(&r.single);
+            if let Some(selected) = r.filtered.get(SELECTED) {
+                per_fold[fi].1.add(selected);
+            }
             single.add(&r.single);
             window += r.adaptive_window;
             for (a, b) in filtered.iter_mut().zip(&r.filtered) {
@@ -470,6 +559,7 @@ fn evaluate(
             patch_len: *patch_len,
             single,
             filtered,
+            per_fold,
             adaptive_window: window / n.max(1) as f64,
             paths: n,
         });
@@ -502,10 +592,16 @@ fn experiment(
     } else {
         None
     };
-    let schemes: Vec<String> = TransitionScheme::CANDIDATES
+    let raw: Vec<String> = TransitionScheme::CANDIDATES
         .iter()
         .map(|s| scheme_name(*s))
         .chain(["dwell".to_string()])
+        .collect();
+    let schemes: Vec<String> = raw
+        .iter()
+        .cloned()
+        .chain(raw.iter().map(|s| format!("cal. {s}")))
+        .chain(["selected".to_string()])
         .collect();
     let (n_folds, n_reruns, seed) = (eval.n_folds, eval.n_reruns, eval.seed);
     let CoherenceParams {
@@ -516,18 +612,30 @@ fn experiment(
     let _ = writeln!(
         md,
         "Features: {} of channels {}. Protocol: {n_folds}-fold grouped CV by run (seed {seed}); \
-         per fold, the training runs are split 2/3 : 1/3 per class by runs, the classifier \
-         fitted on 2/3 gives the posteriors on which each scheme's MSPRT threshold is chosen \
-         (grid 0.51..0.96, estimation paths with patches 2..32), and the classifier fitted on \
-         all training runs classifies the held-out runs. Evaluation paths are built from the \
-         held-out runs only; {n_reruns} random reruns per setting and fold; TPR is the average \
-         per-class TPR of a path over the classes on it. Classifiers use their default \
-         hyper-parameters. Caveat (data README): BorealTC runs are single-terrain, so every \
-         transition in these paths is a join of two runs. Beside the dissertation's schemes, \
-         *dwell* is the expected-dwell HMM filter (`TransitionScheme::ExpectedDwell`, issue #13 \
-         item 5): stay probability 1 − 1/D with D the mean length in windows of the fold's \
-         training runs, at the MSPRT threshold the selection chose for the adaptive scheme \
-         (it is not among training's candidates).\n",
+         the classifier fitted on all training runs of a fold classifies its held-out runs. \
+         Evaluation paths are built from the held-out runs only; {n_reruns} random reruns per \
+         setting and fold; TPR is the average per-class TPR of a path over the classes on it. \
+         Classifiers use their default hyper-parameters. Caveat (data README): BorealTC runs are \
+         single-terrain, so every transition in these paths is a join of two runs.\n\n\
+         Two filter protocols, both inside the training runs of each fold:\n\n\
+         - **selected** (issue #13 items 3 and 4, what `terraind train` now does): grouped \
+         {n_folds}-fold CV by run inside the training runs gives an out-of-fold posterior of \
+         every training window; a temperature T is fitted on them (temperature scaling of the \
+         log-posteriors, golden-section search on ln T minimising the NLL); on the calibrated \
+         posteriors, scheme and MSPRT threshold are chosen among static, w = 2..32, adaptive and \
+         the expected-dwell scheme (D = mean length of the training runs' one-terrain \
+         stretches), thresholds 0.51..0.96, on 20 natural paths of all training runs, by \
+         TPR − 0.01·max(0, segments ÷ true segments − 1), no candidate below the single \
+         observation's TPR, the static scheme only when it wins by more than 0.005 and 2 \
+         standard errors (`SelectionCriterion::TprAndCoherence`). The held-out posteriors are \
+         calibrated with the fold's T. Rows *cal. <scheme>* are each scheme at its best \
+         threshold under that criterion on the same calibrated posteriors.\n\
+         - the dissertation's §3.4 (rows without a prefix, and the artificial-path tables): the \
+         training runs are split 2/3 : 1/3 per class by runs, the classifier fitted on 2/3 gives \
+         the raw posteriors on which each scheme's MSPRT threshold is chosen by TPR (estimation \
+         paths with patches 2..32). *dwell* there is the expected-dwell HMM filter \
+         (`TransitionScheme::ExpectedDwell`, issue #13 item 5) with D the mean length in windows \
+         of the fold's training runs, at the threshold chosen for the adaptive scheme.\n",
         config.features,
         config.channel_list()
     );
@@ -573,17 +681,28 @@ fn experiment(
             )
         })
         .collect();
+    let mut calibration_md = String::new();
     for &kind in kinds {
         let (labels, runs, folds) = folds_for(data, config, kind, n_folds, seed)
             .with_context(|| format!("{kind}: fitting the folds"))?;
+        write_calibration(&mut calibration_md, dir, &stem, kind, &labels, &folds, k)?;
         for (pi, &p) in paths.iter().enumerate() {
             let (rows, skipped, example) =
                 evaluate(&labels, &runs, &folds, k, p, mixed.as_ref(), eval, &tick)?;
             let (_, summary, body) = &mut sections[pi];
             if p == Paths::Artificial {
-                write_classifier_section(body, kind, &rows, &schemes, skipped);
-                write_coherence_grid(body, &rows, &schemes);
-                tpr_plot(dir, &stem, kind, &rows, &schemes)?;
+                // The reproduction: the dissertation's protocol only.
+                let rows: Vec<Row> = rows
+                    .iter()
+                    .map(|r| Row {
+                        filtered: r.filtered[..N_RAW].to_vec(),
+                        ..r.clone()
+                    })
+                    .collect();
+                let schemes = &raw;
+                write_classifier_section(body, kind, &rows, schemes, skipped);
+                write_coherence_grid(body, &rows, schemes);
+                tpr_plot(dir, &stem, kind, &rows, schemes)?;
                 let _ = writeln!(
                     body,
                     "![TPR against distance, {kind}]({stem}_{kind}_tpr.svg)\n"
@@ -591,6 +710,7 @@ fn experiment(
             } else if let Some(row) = rows.first() {
                 write_summary_row(summary, kind, row, &schemes);
                 let _ = writeln!(body, "### {kind}\n");
+                write_selection_table(body, kind, row, &folds);
                 write_coherence_table(body, row, &schemes, eval.coherence);
                 let _ = writeln!(
                     body,
@@ -618,6 +738,11 @@ fn experiment(
                         format!("{} path", p.name()),
                     ),
                 };
+                let filtered_label = if p == Paths::Artificial {
+                    "filtered (adaptive)"
+                } else {
+                    "filtered (selected, calibrated)"
+                };
                 class_timeline(
                     &dir.join(&file),
                     &format!("{kind}: one held-out {what} (fold 0, rerun 0)"),
@@ -625,7 +750,7 @@ fn experiment(
                     &[
                         ("true", truth),
                         ("single observation", single),
-                        ("filtered (adaptive)", filtered),
+                        (filtered_label, filtered),
                     ],
                 )?;
                 let _ = writeln!(body, "![A filtered {what}, {kind}]({file})\n");
@@ -633,6 +758,21 @@ fn experiment(
         }
     }
     bar.finish();
+    let calibration_section = format!(
+        "## Calibration of the posteriors\n\n\
+         Temperature scaling (`terrain_filter::calibration::TemperatureScaling`): p̃ ∝ \
+         max(p, 1e-300)^(1/T), one T per fold, fitted on the grouped out-of-fold posteriors of \
+         the fold's training runs by golden-section search on ln T in [ln 0.05, ln 100] \
+         (the NLL is convex in 1/T, so unimodal in ln T). The expected calibration error is \
+         Σ_b (n_b/n)·|accuracy_b − confidence_b| over {DEFAULT_RELIABILITY_BINS} equal-width bins \
+         of the largest posterior entry (Guo et al. 2017); *inner* is on the out-of-fold \
+         posteriors T was fitted on (optimistic after), *held-out* on the fold's held-out runs \
+         with the fold's T (honest). The argmax, hence the single observation, is unchanged.\n\n{calibration_md}"
+    );
+    let mut calibration_section = Some(calibration_section);
+    if !paths.contains(&Paths::Natural) {
+        md.push_str(&calibration_section.take().unwrap_or_default());
+    }
     for (p, (title, summary, body)) in paths.iter().zip(sections) {
         md.push_str(&title);
         if *p == Paths::Natural {
@@ -651,21 +791,192 @@ fn experiment(
         if *p != Paths::Artificial && !summary.is_empty() {
             let _ = writeln!(
                 md,
-                "Per classifier: the single observation beside the scheme with the highest \
-                 filtered TPR and the adaptive scheme (ALGORITHMS.md's default); Δ is filtered \
-                 minus single TPR, segments are per path against the true segments per path.\n"
+                "Per classifier: the single observation beside the selected filter (the \
+                 out-of-fold selection's choice per fold, on calibrated posteriors: what \
+                 `terraind train` deploys), the row with the highest held-out filtered TPR (picked \
+                 on the test paths, so an optimistic reference, not a protocol) and the \
+                 dissertation's adaptive scheme (ALGORITHMS.md's default); Δ is filtered minus \
+                 single TPR, segments are per path against the true segments per path.\n"
             );
             let _ = writeln!(
                 md,
-                "| classifier | single TPR | single segments | true segments | best scheme | its TPR | Δ | its segments | its median delay | adaptive TPR | Δ | adaptive segments | adaptive median delay |"
+                "| classifier | single TPR | single segments | true segments | selected TPR | Δ | selected segments | selected median delay | best row | its TPR | Δ | its segments | its median delay | adaptive TPR | Δ | adaptive segments | adaptive median delay |"
             );
-            let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+            let _ = writeln!(
+                md,
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+            );
             md.push_str(&summary);
             md.push('\n');
         }
         md.push_str(&body);
+        if *p == Paths::Natural {
+            md.push_str(&calibration_section.take().unwrap_or_default());
+        }
     }
     Ok(md)
+}
+
+/// The calibration of one classifier's folds: T, ECE before and after on
+/// the inner out-of-fold and on the held-out posteriors, and the
+/// reliability diagram of the pooled held-out posteriors.
+fn write_calibration(
+    md: &mut String,
+    dir: &Path,
+    stem: &str,
+    kind: ClassifierKind,
+    labels: &[u32],
+    folds: &[Fold],
+    k: usize,
+) -> Result<()> {
+    let _ = writeln!(md, "### {kind}\n");
+    let _ = writeln!(
+        md,
+        "| fold | T | inner ECE before | inner ECE after | held-out ECE before | held-out ECE after | held-out mean confidence before → after | held-out accuracy |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let (mut raw, mut cal, mut truth) = (vec![], vec![], vec![]);
+    for (fi, f) in folds.iter().enumerate() {
+        let y: Vec<u32> = f.test.iter().map(|&w| labels[w]).collect();
+        let before =
+            ReliabilityDiagram::new(f.posteriors.as_slice(), k, &y, DEFAULT_RELIABILITY_BINS)?;
+        let after =
+            ReliabilityDiagram::new(f.calibrated.as_slice(), k, &y, DEFAULT_RELIABILITY_BINS)?;
+        let c = &f.selection.calibration;
+        let _ = writeln!(
+            md,
+            "| {fi} | {:.3}{} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} → {:.3} | {:.3} |",
+            c.fit.scaling.temperature,
+            if c.fit.at_bound { " (bound)" } else { "" },
+            c.ece_before,
+            c.ece_after,
+            before.ece(),
+            after.ece(),
+            before.mean_confidence(),
+            after.mean_confidence(),
+            before.accuracy()
+        );
+        raw.extend_from_slice(f.posteriors.as_slice());
+        cal.extend_from_slice(f.calibrated.as_slice());
+        truth.extend(y);
+    }
+    let before = ReliabilityDiagram::new(&raw, k, &truth, DEFAULT_RELIABILITY_BINS)?;
+    let after = ReliabilityDiagram::new(&cal, k, &truth, DEFAULT_RELIABILITY_BINS)?;
+    let _ = writeln!(
+        md,
+        "| all | — | — | — | {:.4} | {:.4} | {:.3} → {:.3} | {:.3} |\n",
+        before.ece(),
+        after.ece(),
+        before.mean_confidence(),
+        after.mean_confidence(),
+        before.accuracy()
+    );
+    let points = |r: &ReliabilityDiagram| -> Vec<(f64, f64)> {
+        r.bins
+            .iter()
+            .filter(|b| b.count > 0)
+            .map(|b| (b.confidence, b.accuracy))
+            .collect()
+    };
+    let file = format!("{stem}_{kind}_reliability.svg");
+    reliability_diagram(
+        &dir.join(&file),
+        &format!("{kind}: held-out posteriors, all folds"),
+        &[
+            Series {
+                label: format!("raw (ECE {:.3})", before.ece()),
+                points: points(&before),
+                colour: None,
+            },
+            Series {
+                label: format!("calibrated (ECE {:.3})", after.ece()),
+                points: points(&after),
+                colour: None,
+            },
+        ],
+    )?;
+    let _ = writeln!(md, "![Reliability diagram, {kind}]({file})\n");
+    Ok(())
+}
+
+/// The out-of-fold selection per fold: what it chose, what it expected on
+/// the training runs, and what the choice did on the held-out natural paths.
+fn write_selection_table(md: &mut String, kind: ClassifierKind, row: &Row, folds: &[Fold]) {
+    let _ = writeln!(
+        md,
+        "The out-of-fold selection per fold ({kind}): its choice, its estimate on the natural paths of the training runs' calibrated out-of-fold posteriors (criterion and TPR, chosen vs single observation), and the choice on this setting's held-out paths.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| fold | T | chosen | MSPRT T | rule | est. criterion gain | est. TPR single → chosen | est. segments ÷ true single → chosen | held-out TPR single | held-out TPR selected | Δ | held-out segments ÷ true single → selected | held-out median delay |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut losers = vec![];
+    for (fi, (f, (single, selected))) in folds.iter().zip(&row.per_fold).enumerate() {
+        let c = &f.selection.choice;
+        let est = c.coherence;
+        let ratio = |s: &Scores| {
+            s.coherence.as_ref().map_or("—".to_string(), |c| {
+                format!(
+                    "{:.2}",
+                    c.pred_segments() as f64 / c.true_segments().max(1) as f64
+                )
+            })
+        };
+        let median = selected.coherence.as_ref().map_or("—".to_string(), |c| {
+            let q = c.delay_quantiles();
+            delay(q.median_windows, q.median_seconds)
+        });
+        let gain = selected.mean() - single.mean();
+        if selected.tpr.is_empty() {
+            continue;
+        }
+        if gain < 0.0 {
+            losers.push(format!("fold {fi} ({gain:+.3})"));
+        }
+        let _ = writeln!(
+            md,
+            "| {fi} | {:.2} | {} | {:.2} | {} | {:+.4} | {} | {} | {:.3} | {:.3} | {gain:+.3} | {} → {} | {median} |",
+            f.selection.calibration.fit.scaling.temperature,
+            scheme_label(c.scheme),
+            c.threshold,
+            est.map_or("—".to_string(), |e| if e.eligible {
+                format!("{:?}", e.verdict)
+            } else {
+                format!("{:?}, none eligible", e.verdict)
+            }),
+            c.score - c.single_observation_score,
+            est.map_or("—".to_string(), |e| format!(
+                "{:.3} → {:.3}",
+                e.single_tpr, e.tpr
+            )),
+            est.map_or("—".to_string(), |e| format!(
+                "{:.2} → {:.2}",
+                e.single_segments_per_true, e.segments_per_true
+            )),
+            single.mean(),
+            selected.mean(),
+            ratio(single),
+            ratio(selected),
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nNo selected filter below its own single observation on these held-out paths: **{}**.\n",
+        if losers.is_empty() {
+            "holds".to_string()
+        } else {
+            format!("does not hold ({})", losers.join(", "))
+        }
+    );
+}
+
+/// A scheme with its parameter (`dwell D=70`).
+fn scheme_label(s: TransitionScheme) -> String {
+    match s {
+        TransitionScheme::ExpectedDwell(d) => format!("dwell D={d}"),
+        s => scheme_name(s),
+    }
 }
 
 /// "2 (2.0 s)", or "cens." for a censored quantile.
@@ -684,7 +995,9 @@ fn write_summary_row(md: &mut String, kind: ClassifierKind, row: &Row, schemes: 
     let Some(sc) = &row.single.coherence else {
         return;
     };
-    let best = (0..schemes.len())
+    // The best by held-out TPR among the fixed protocols' rows (an oracle's
+    // pick, for reference), not the selection's own row.
+    let best = (0..schemes.len().min(SELECTED))
         .max_by(|&a, &b| row.filtered[a].mean().total_cmp(&row.filtered[b].mean()))
         .unwrap_or(0);
     let ai = schemes.iter().position(|s| s == "adaptive").unwrap_or(0);
@@ -704,10 +1017,11 @@ fn write_summary_row(md: &mut String, kind: ClassifierKind, row: &Row, schemes: 
     };
     let _ = writeln!(
         md,
-        "| {kind} | {:.3} | {:.1} | {:.1} | {} | {} | {} |",
+        "| {kind} | {:.3} | {:.1} | {:.1} | {} | {} | {} | {} |",
         row.single.mean(),
         per_path(sc, sc.pred_segments()),
         per_path(sc, sc.true_segments()),
+        cell(SELECTED),
         schemes[best],
         cell(best),
         cell(ai)

@@ -163,6 +163,39 @@ pub fn line_chart(path: &Path, title: &str, axes: &Axes<'_>, series: &[Series]) 
     legend_and_present(&mut chart, &root, SeriesLabelPosition::LowerRight, &err)
 }
 
+/// A reliability diagram: for each curve, the accuracy against the mean
+/// confidence of every non-empty bin (markers sized by nothing, joined in
+/// bin order), beside the diagonal of a calibrated classifier; both axes
+/// [0, 1].
+pub fn reliability_diagram(path: &Path, title: &str, curves: &[Series]) -> Result<()> {
+    let root = SVGBackend::new(path, (560, 520)).into_drawing_area();
+    let err = plot_error(path);
+    let mut chart = titled_chart(&root, title, 55, 0.0..1.0, 0.0..1.0, &err)?;
+    chart
+        .configure_mesh()
+        .x_desc("confidence (largest posterior), bin mean")
+        .y_desc("accuracy in the bin")
+        .x_label_formatter(&|x| format!("{x:.1}"))
+        .y_label_formatter(&|y| format!("{y:.1}"))
+        .draw()
+        .map_err(|e| err(&e))?;
+    labelled_line(
+        &mut chart,
+        vec![(0.0, 0.0), (1.0, 1.0)],
+        COLOURS[7],
+        "calibrated".into(),
+        &err,
+    )?;
+    for (i, s) in curves.iter().enumerate() {
+        let c = s.colour.unwrap_or(COLOURS[i % COLOURS.len()]);
+        labelled_line(&mut chart, s.points.clone(), c, s.label.clone(), &err)?;
+        chart
+            .draw_series(s.points.iter().map(|&p| Circle::new(p, 3, c.filled())))
+            .map_err(|e| err(&e))?;
+    }
+    legend_and_present(&mut chart, &root, SeriesLabelPosition::UpperLeft, &err)
+}
+
 /// Class over time as step lines: one series per row (true, single, filtered),
 /// y = class index with the class names as tick labels.
 pub fn class_timeline(

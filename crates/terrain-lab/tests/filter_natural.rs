@@ -46,6 +46,11 @@ fn natural_paths_first_with_coherence_for_every_estimate() {
         "w=8",
         "w=32",
         "adaptive",
+        "dwell",
+        "cal. static",
+        "cal. adaptive",
+        "cal. dwell",
+        "selected",
     ] {
         let cells = row(head, name);
         assert_eq!(cells.len(), 11, "{name}: {cells:?}");
@@ -65,6 +70,31 @@ fn natural_paths_first_with_coherence_for_every_estimate() {
     assert!(head.contains("On 10 paths:"), "{head}");
     assert!(head.contains("Issue #13 targets"), "{head}");
     assert!(head.contains("| gmm | "), "summary row: {head}");
+    // Issue #13 items 3 and 4: the selection per fold and the calibration.
+    assert!(
+        head.contains("The out-of-fold selection per fold (gmm)"),
+        "{head}"
+    );
+    assert!(
+        head.contains("No selected filter below its own single observation"),
+        "{head}"
+    );
+    let cal = md
+        .find("## Calibration of the posteriors")
+        .expect("calibration");
+    assert!(natural < cal && cal < artificial, "{md}");
+    let all = row(&md[cal..artificial], "all");
+    assert_eq!(all.len(), 8, "{all:?}");
+    let (before, after): (f64, f64) = (all[4].parse().unwrap(), all[5].parse().unwrap());
+    assert!(
+        (0.0..=1.0).contains(&before) && (0.0..=1.0).contains(&after),
+        "{all:?}"
+    );
+    for fold in 0..5 {
+        let cells = row(&md[cal..artificial], &fold.to_string());
+        let t: f64 = cells[1].split(' ').next().unwrap().parse().unwrap();
+        assert!(t > 0.0, "{cells:?}");
+    }
     // The reproduction keeps its tables and claims after it.
     assert!(md[artificial..].contains("| patches | single |"), "{md}");
     assert!(md[artificial..].contains("Claims of chapter 4"), "{md}");
@@ -72,6 +102,7 @@ fn natural_paths_first_with_coherence_for_every_estimate() {
         "filter_gmm_natural.svg",
         "filter_gmm_tpr.svg",
         "filter_gmm_path.svg",
+        "filter_gmm_reliability.svg",
     ] {
         let text = std::fs::read_to_string(dir.join(svg)).unwrap();
         assert!(text.starts_with("<svg"), "{svg}");
