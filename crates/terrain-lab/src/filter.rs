@@ -27,7 +27,7 @@
 //! calibration or threshold choice.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
@@ -87,6 +87,15 @@ pub struct FilterArgs {
     /// Coherence: windows the estimate must hold a new class to detect a change.
     #[arg(long, default_value_t = DEFAULT_HOLD)]
     pub hold: usize,
+    /// Add the plain scikit-learn line on natural paths: held-out posteriors
+    /// of `SVC(probability=True)` on the same features and folds
+    /// (scripts/sklearn_posteriors.py), filtered by the adaptive and the
+    /// expected-dwell scheme at the fixed threshold 0.6.
+    #[arg(long)]
+    pub sklearn: bool,
+    /// The Python of `--sklearn`.
+    #[arg(long, default_value = "python3")]
+    pub python: String,
 }
 
 /// The travel distances of Tables 4.3/4.4, as patch lengths in windows.
@@ -143,8 +152,9 @@ struct Fold {
     filters: Vec<(BayesFilterParams, bool)>,
     /// D of the expected-dwell scheme, windows.
     dwell: usize,
-    /// The out-of-fold calibration and selection of the fold.
-    selection: OutOfFoldFilter,
+    /// The out-of-fold calibration and selection of the fold (none for the
+    /// scikit-learn line's folds).
+    selection: Option<OutOfFoldFilter>,
 }
 
 /// Filters on the raw posteriors: the 7 candidates and the dwell scheme.
@@ -305,7 +315,7 @@ fn folds_for(
             calibrated,
             filters,
             dwell,
-            selection,
+            selection: Some(selection),
         });
     }
     Ok((labels, set.run.clone(), out))
@@ -417,6 +427,7 @@ pub fn run(a: &FilterArgs) -> Result<()> {
     };
     let mut paths = a.paths.clone();
     paths.dedup();
+    let sklearn = a.sklearn.then_some(a.python.as_str());
     let md = experiment(
         &data,
         &a.common.input,
@@ -425,6 +436,7 @@ pub fn run(a: &FilterArgs) -> Result<()> {
         &paths,
         &eval,
         &a.common.report,
+        sklearn,
     )?;
     write_report(&a.common.report, &md, a.common.force, &a.common.input)
 }
@@ -569,7 +581,9 @@ fn evaluate(
 }
 
 /// Runs the experiment for each classifier, writes the plots beside
-/// `report` and returns the report.
+/// `report` and returns the report; `sklearn` is the Python of the
+/// scikit-learn line, if asked for.
+#[allow(clippy::too_many_arguments)]
 fn experiment(
     data: &Dataset,
     input: &Path,
@@ -578,6 +592,7 @@ fn experiment(
     paths: &[Paths],
     eval: &Evaluation,
     report: &Path,
+    sklearn: Option<&str>,
 ) -> Result<String> {
     let k = data.class_names.len();
     let dir = report.parent().unwrap_or(Path::new("."));
@@ -663,7 +678,10 @@ fn experiment(
             }
         })
         .sum();
-    let bar = Progress::bar((kinds.len() * n_settings) as u64, "filter experiment");
+    let bar = Progress::bar(
+        (kinds.len() * n_settings + usize::from(sklearn.is_some())) as u64,
+        "filter experiment",
+    );
     let done = std::cell::Cell::new(0u64);
     let tick = || {
         done.set(done.get() + 1);
@@ -757,6 +775,10 @@ fn experiment(
             }
         }
     }
+    if let (Some(python), Some(pi)) = (sklearn, paths.iter().position(|&p| p == Paths::Natural)) {
+        let md = sklearn_line(data, config, eval, python, &tick)?;
+        sections[pi].2.push_str(&md);
+    }
     bar.finish();
     let calibration_section = format!(
         "## Calibration of the posteriors\n\n\
@@ -842,7 +864,10 @@ fn write_calibration(
             ReliabilityDiagram::new(f.posteriors.as_slice(), k, &y, DEFAULT_RELIABILITY_BINS)?;
         let after =
             ReliabilityDiagram::new(f.calibrated.as_slice(), k, &y, DEFAULT_RELIABILITY_BINS)?;
-        let c = &f.selection.calibration;
+        let Some(selection) = &f.selection else {
+            continue;
+        };
+        let c = &selection.calibration;
         let _ = writeln!(
             md,
             "| {fi} | {:.3}{} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} → {:.3} | {:.3} |",
@@ -913,7 +938,10 @@ fn write_selection_table(md: &mut String, kind: ClassifierKind, row: &Row, folds
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut losers = vec![];
     for (fi, (f, (single, selected))) in folds.iter().zip(&row.per_fold).enumerate() {
-        let c = &f.selection.choice;
+        let Some(selection) = &f.selection else {
+            continue;
+        };
+        let c = &selection.choice;
         let est = c.coherence;
         let ratio = |s: &Scores| {
             s.coherence.as_ref().map_or("—".to_string(), |c| {
@@ -937,7 +965,7 @@ fn write_selection_table(md: &mut String, kind: ClassifierKind, row: &Row, folds
         let _ = writeln!(
             md,
             "| {fi} | {:.2} | {} | {:.2} | {} | {:+.4} | {} | {} | {:.3} | {:.3} | {gain:+.3} | {} → {} | {median} |",
-            f.selection.calibration.fit.scaling.temperature,
+            selection.calibration.fit.scaling.temperature,
             scheme_label(c.scheme),
             c.threshold,
             est.map_or("—".to_string(), |e| if e.eligible {
@@ -977,6 +1005,164 @@ fn scheme_label(s: TransitionScheme) -> String {
         TransitionScheme::ExpectedDwell(d) => format!("dwell D={d}"),
         s => scheme_name(s),
     }
+}
+
+/// The fixed threshold of the scikit-learn line's filters (issue #13's
+/// comparison: the adaptive-window filter at 0.6).
+const SKLEARN_THRESHOLD: f64 = 0.6;
+
+/// The plain scikit-learn line on natural paths: held-out posteriors of
+/// `SVC(probability=True)` from scripts/sklearn_posteriors.py on the lab's
+/// features and folds, filtered by the adaptive and the expected-dwell
+/// scheme at [`SKLEARN_THRESHOLD`]; a section of the report, or a sentence
+/// saying why it is absent.
+fn sklearn_line(
+    data: &Dataset,
+    config: &FeatureConfig,
+    eval: &Evaluation,
+    python: &str,
+    tick: &dyn Fn(),
+) -> Result<String> {
+    use crate::sklearn::{Exported, export};
+    let script =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scripts/sklearn_posteriors.py");
+    let set = extract_windows(data, config)?;
+    let labels = set.labels()?;
+    let k = set.class_names.len();
+    let folds = grouped_k_fold(&set.run, &labels, &set.run, eval.n_folds, eval.seed)?;
+    let tmp = std::env::temp_dir().join(format!("terrain-lab-sklearn-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    let (csv, out) = (tmp.join("windows.csv"), tmp.join("posteriors.csv"));
+    export(&set, &labels, &folds, &csv)?;
+    let shape = Exported {
+        windows: set.len(),
+        folds: folds.len(),
+        dim: set.dim(),
+        classes: k,
+    };
+    let mut md = String::from("### scikit-learn SVC, the plain line\n\n");
+    let run = std::process::Command::new(python)
+        .arg(&script)
+        .arg(&csv)
+        .args(["--classes", &k.to_string(), "--out"])
+        .arg(&out)
+        .output();
+    let o = match run {
+        Ok(o) if o.status.success() => o,
+        Ok(o) if o.status.code() == Some(3) => {
+            let _ = writeln!(
+                md,
+                "Absent: {}\n",
+                String::from_utf8_lossy(&o.stderr).trim()
+            );
+            return Ok(md);
+        }
+        Ok(o) => anyhow::bail!(
+            "{python} {} failed ({}): {}",
+            script.display(),
+            o.status,
+            String::from_utf8_lossy(&o.stderr).trim()
+        ),
+        Err(e) => {
+            let _ = writeln!(md, "Absent: cannot run `{python}`: {e}\n");
+            return Ok(md);
+        }
+    };
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout)
+        .with_context(|| format!("reading the output of {}", script.display()))?;
+    let read = Exported {
+        windows: v["windows"].as_u64().unwrap_or(0) as usize,
+        folds: v["folds"].as_u64().unwrap_or(0) as usize,
+        dim: v["dim"].as_u64().unwrap_or(0) as usize,
+        classes: k,
+    };
+    if read != shape {
+        anyhow::bail!(
+            "{}: read {read:?} from {}, the lab exported {shape:?}",
+            script.display(),
+            csv.display()
+        );
+    }
+    let text =
+        std::fs::read_to_string(&out).with_context(|| format!("reading {}", out.display()))?;
+    let mut posteriors = Vec::with_capacity(set.len() * k);
+    for (n, line) in text.lines().enumerate().skip(1) {
+        let row: Vec<f64> = line
+            .split(',')
+            .map(str::parse)
+            .collect::<Result<_, _>>()
+            .with_context(|| format!("{}: line {}: not numbers", out.display(), n + 1))?;
+        if row.len() != k {
+            anyhow::bail!(
+                "{}: line {}: {} columns, expected {k}",
+                out.display(),
+                n + 1,
+                row.len()
+            );
+        }
+        posteriors.extend(row);
+    }
+    if posteriors.len() != set.len() * k {
+        anyhow::bail!(
+            "{}: {} posterior rows, expected {}",
+            out.display(),
+            posteriors.len() / k,
+            set.len()
+        );
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    let mut lab_folds = vec![];
+    for f in folds {
+        let (_, dwell) = dwell_filter(BayesFilterParams::new(k), &set.run, &f.train);
+        let rows: Vec<f64> = f
+            .test
+            .iter()
+            .flat_map(|&w| posteriors[w * k..(w + 1) * k].iter().copied())
+            .collect();
+        let held_out = Posteriors::new(rows, k, DEFAULT_SUM_TOLERANCE)
+            .with_context(|| format!("{}: a posterior row is not a distribution", out.display()))?;
+        let at = |s| {
+            BayesFilterParams::new(k)
+                .with_scheme(s)
+                .with_threshold(SKLEARN_THRESHOLD)
+        };
+        lab_folds.push(Fold {
+            test: f.test,
+            calibrated: held_out.clone(),
+            posteriors: held_out,
+            filters: vec![
+                (at(TransitionScheme::AdaptiveWindow), false),
+                (at(TransitionScheme::ExpectedDwell(dwell)), false),
+            ],
+            dwell,
+            selection: None,
+        });
+    }
+    let (rows, _, _) = evaluate(
+        &labels,
+        &set.run,
+        &lab_folds,
+        k,
+        Paths::Natural,
+        None,
+        eval,
+        tick,
+    )?;
+    let _ = writeln!(
+        md,
+        "`{}` (scikit-learn {}), fitted per fold on the training runs of the same folds and features, mean fit {:.1} s; its held-out posteriors, uncalibrated (Platt scaling inside scikit-learn), through the engine's filter stage at the fixed threshold {SKLEARN_THRESHOLD} (issue #13's comparison), on the same natural paths.\n",
+        v["pipeline"].as_str().unwrap_or("?"),
+        v["sklearn"].as_str().unwrap_or("?"),
+        v["fit_s"].as_f64().unwrap_or(f64::NAN)
+    );
+    if let Some(row) = rows.first() {
+        let names = [
+            format!("adaptive, T = {SKLEARN_THRESHOLD}"),
+            format!("dwell, T = {SKLEARN_THRESHOLD}"),
+        ];
+        write_coherence_table(&mut md, row, &names, eval.coherence);
+    }
+    Ok(md)
 }
 
 /// "2 (2.0 s)", or "cens." for a censored quantile.
