@@ -211,7 +211,10 @@ mod tests {
         let mut raw = vec![];
         plain.run_path(&m, &path, |s| raw.push(*s)).unwrap();
         assert_ne!(raw, got);
-        let bad = TemperatureScaling { temperature: 0.0 };
+        let bad = TemperatureScaling {
+            temperature: 0.0,
+            ..TemperatureScaling::IDENTITY
+        };
         assert!(matches!(
             FilterStage::with_calibration(params, bad),
             Err(FilterError::InvalidParameter {

@@ -248,6 +248,15 @@ fn the_calibration_is_stored_applied_and_defaults_to_the_identity() {
     assert!(a.iter().zip(&b).all(|(x, y)| x.0 == y.0));
     assert!(a.iter().zip(&b).any(|(x, y)| x.1 != y.1));
 
+    // A calibration written before the floor existed means ε = 1e-300.
+    let mut v: serde_json::Value = serde_json::from_str(&model.to_json().unwrap()).unwrap();
+    v["calibration"] = serde_json::json!({"temperature": 2.0});
+    let m = Model::from_json(&serde_json::to_string(&v).unwrap(), Path::new("m.json")).unwrap();
+    assert_eq!(
+        m.calibration,
+        TemperatureScaling::with_floor(2.0, terrain_dsp::log_space::PROB_FLOOR).unwrap()
+    );
+
     let mut bad: serde_json::Value = serde_json::from_str(&model.to_json().unwrap()).unwrap();
     bad["calibration"]["temperature"] = (-1.0).into();
     let e = load_text(&serde_json::to_string(&bad).unwrap());

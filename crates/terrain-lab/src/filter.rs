@@ -783,9 +783,11 @@ fn experiment(
     let calibration_section = format!(
         "## Calibration of the posteriors\n\n\
          Temperature scaling (`terrain_filter::calibration::TemperatureScaling`): p̃ ∝ \
-         max(p, 1e-300)^(1/T), one T per fold, fitted on the grouped out-of-fold posteriors of \
-         the fold's training runs by golden-section search on ln T in [ln 0.05, ln 100] \
-         (the NLL is convex in 1/T, so unimodal in ln T). The expected calibration error is \
+         max(p, ε)^(1/T), one (T, ε) per fold, fitted on the grouped out-of-fold posteriors of \
+         the fold's training runs: for each floor ε of 1e-300, 1e-6, 1e-4, 1e-3, 1e-2, T by \
+         golden-section search on ln T in [ln 0.05, ln 100] (the NLL is convex in 1/T, so \
+         unimodal in ln T), the pair with the lowest NLL kept (the floor keeps a hard zero of \
+         a tree from costing 690 nats and driving T to the bracket's end). The expected calibration error is \
          Σ_b (n_b/n)·|accuracy_b − confidence_b| over {DEFAULT_RELIABILITY_BINS} equal-width bins \
          of the largest posterior entry (Guo et al. 2017); *inner* is on the out-of-fold \
          posteriors T was fitted on (optimistic after), *held-out* on the fold's held-out runs \
@@ -854,9 +856,9 @@ fn write_calibration(
     let _ = writeln!(md, "### {kind}\n");
     let _ = writeln!(
         md,
-        "| fold | T | inner ECE before | inner ECE after | held-out ECE before | held-out ECE after | held-out mean confidence before → after | held-out accuracy |"
+        "| fold | T | ε | inner ECE before | inner ECE after | held-out ECE before | held-out ECE after | held-out mean confidence before → after | held-out accuracy |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     let (mut raw, mut cal, mut truth) = (vec![], vec![], vec![]);
     for (fi, f) in folds.iter().enumerate() {
         let y: Vec<u32> = f.test.iter().map(|&w| labels[w]).collect();
@@ -870,9 +872,10 @@ fn write_calibration(
         let c = &selection.calibration;
         let _ = writeln!(
             md,
-            "| {fi} | {:.3}{} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} → {:.3} | {:.3} |",
+            "| {fi} | {:.3}{} | {:.0e} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} → {:.3} | {:.3} |",
             c.fit.scaling.temperature,
             if c.fit.at_bound { " (bound)" } else { "" },
+            c.fit.scaling.floor,
             c.ece_before,
             c.ece_after,
             before.ece(),
@@ -889,7 +892,7 @@ fn write_calibration(
     let after = ReliabilityDiagram::new(&cal, k, &truth, DEFAULT_RELIABILITY_BINS)?;
     let _ = writeln!(
         md,
-        "| all | — | — | — | {:.4} | {:.4} | {:.3} → {:.3} | {:.3} |\n",
+        "| all | — | — | — | — | {:.4} | {:.4} | {:.3} → {:.3} | {:.3} |\n",
         before.ece(),
         after.ece(),
         before.mean_confidence(),

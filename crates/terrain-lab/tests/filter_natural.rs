@@ -84,8 +84,8 @@ fn natural_paths_first_with_coherence_for_every_estimate() {
         .expect("calibration");
     assert!(natural < cal && cal < artificial, "{md}");
     let all = row(&md[cal..artificial], "all");
-    assert_eq!(all.len(), 8, "{all:?}");
-    let (before, after): (f64, f64) = (all[4].parse().unwrap(), all[5].parse().unwrap());
+    assert_eq!(all.len(), 9, "{all:?}");
+    let (before, after): (f64, f64) = (all[5].parse().unwrap(), all[6].parse().unwrap());
     assert!(
         (0.0..=1.0).contains(&before) && (0.0..=1.0).contains(&after),
         "{all:?}"

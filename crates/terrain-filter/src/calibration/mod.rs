@@ -6,7 +6,8 @@
 //! are calibrated alike.
 //!
 //! - [`TemperatureScaling`] (`temperature_scaling.rs`): one temperature T on
-//!   the log-posteriors, fitted by golden-section search on ln T.
+//!   the floored log-posteriors, fitted by golden-section search on ln T
+//!   for each floor of a short grid.
 //!
 //! How well-calibrated posteriors are is measured by
 //! [`terrain_eval::metrics::ReliabilityDiagram`] (the expected calibration
@@ -17,8 +18,8 @@ mod temperature_scaling;
 use thiserror::Error;
 
 pub use temperature_scaling::{
-    DEFAULT_LOG_TEMPERATURE_TOLERANCE, DEFAULT_MAX_TEMPERATURE, DEFAULT_MIN_TEMPERATURE,
-    TemperatureFit, TemperatureFitParams, TemperatureScaling,
+    DEFAULT_FLOORS, DEFAULT_LOG_TEMPERATURE_TOLERANCE, DEFAULT_MAX_TEMPERATURE,
+    DEFAULT_MIN_TEMPERATURE, TemperatureFit, TemperatureFitParams, TemperatureScaling,
 };
 
 /// Errors of calibration.

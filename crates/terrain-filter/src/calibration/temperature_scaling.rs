@@ -2,7 +2,7 @@
 //! 2017, §4.2, applied to log-posteriors instead of logits):
 //!
 //! ```text
-//! p̃_i ∝ exp(ln max(p_i, ε) / T) = max(p_i, ε)^{1/T},   ε = PROB_FLOOR = 1e-300
+//! p̃_i ∝ exp(ln max(p_i, ε) / T) = max(p_i, ε)^{1/T}
 //! ```
 //!
 //! T > 1 softens an over-confident classifier (single windows near 1.0, the
@@ -11,9 +11,17 @@
 //! so the single-observation class and its TPR are unchanged; what changes
 //! is how much one window can move the Bayes filter. The floor ε keeps a
 //! hard zero (trees, kNN) a finite log, and fitting and applying use the
-//! same floor, so the map fitted is the map applied.
+//! same floor, so the map fitted is the map applied. ε is the map's second
+//! parameter: with ε = 1e-300 ([`PROB_FLOOR`]) one held-out window whose
+//! true class a forest gave 0 costs 690 nats, and the NLL is minimised by
+//! flattening every posterior (T → ∞; measured on BorealTC: the forest's
+//! T ran into the bracket's end at 100 and its held-out ECE rose from 0.08
+//! to 0.37), so ε is chosen with T from a short grid
+//! ([`DEFAULT_FLOORS`]: 1e-300, 1e-6, 1e-4, 1e-3, 1e-2), the pair with the
+//! lowest NLL winning (ties to the smaller ε). A model file without a floor
+//! means 1e-300.
 //!
-//! **Fit** ([`TemperatureScaling::fit`]): T minimises the mean negative
+//! **Fit** ([`TemperatureScaling::fit`]): for each floor ε of the grid, T minimises the mean negative
 //! log-likelihood of the labels under the scaled posteriors,
 //! `NLL(T) = −(1/n) Σ_t ln p̃_t(y_t)`. With β = 1/T and l = ln max(p, ε),
 //! `NLL = (1/n) Σ_t [−β l_{t,y} + ln Σ_i exp(β l_{t,i})]` is convex in β
@@ -43,6 +51,12 @@ pub const DEFAULT_MIN_TEMPERATURE: f64 = 0.05;
 pub const DEFAULT_MAX_TEMPERATURE: f64 = 100.0;
 /// Default tolerance of the golden-section search on ln T.
 pub const DEFAULT_LOG_TEMPERATURE_TOLERANCE: f64 = 1e-6;
+/// Default floors ε the fit chooses from, ascending (module docs).
+pub const DEFAULT_FLOORS: [f64; 5] = [PROB_FLOOR, 1e-6, 1e-4, 1e-3, 1e-2];
+
+fn default_floor() -> f64 {
+    PROB_FLOOR
+}
 
 /// A temperature map of posteriors (module docs). The default is the
 /// identity, T = 1 (what a model file without a `calibration` field means).
@@ -51,6 +65,10 @@ pub const DEFAULT_LOG_TEMPERATURE_TOLERANCE: f64 = 1e-6;
 pub struct TemperatureScaling {
     /// T > 0, finite.
     pub temperature: f64,
+    /// ε in (0, 0.1]: entries below it count as ε (absent in files written
+    /// before it existed: 1e-300).
+    #[serde(default = "default_floor")]
+    pub floor: f64,
 }
 
 impl Default for TemperatureScaling {
@@ -61,16 +79,29 @@ impl Default for TemperatureScaling {
 
 impl TemperatureScaling {
     /// T = 1.
-    pub const IDENTITY: TemperatureScaling = TemperatureScaling { temperature: 1.0 };
+    pub const IDENTITY: TemperatureScaling = TemperatureScaling {
+        temperature: 1.0,
+        floor: PROB_FLOOR,
+    };
 
-    /// A checked temperature.
+    /// A checked temperature, floor 1e-300.
     ///
     /// # Errors
     ///
     /// [`CalibrationError::InvalidParameter`] naming `temperature` if it is
     /// not finite and > 0.
     pub fn new(temperature: f64) -> Result<Self, CalibrationError> {
-        let t = TemperatureScaling { temperature };
+        Self::with_floor(temperature, PROB_FLOOR)
+    }
+
+    /// A checked temperature and floor.
+    ///
+    /// # Errors
+    ///
+    /// [`CalibrationError::InvalidParameter`] naming `temperature` (not
+    /// finite and > 0) or `floor` (not in (0, 0.1]).
+    pub fn with_floor(temperature: f64, floor: f64) -> Result<Self, CalibrationError> {
+        let t = TemperatureScaling { temperature, floor };
         t.validate()?;
         Ok(t)
     }
@@ -81,18 +112,18 @@ impl TemperatureScaling {
     ///
     /// As [`TemperatureScaling::new`].
     pub fn validate(&self) -> Result<(), CalibrationError> {
-        if self.temperature.is_finite() && self.temperature > 0.0 {
-            Ok(())
-        } else {
-            Err(CalibrationError::invalid(
+        if !(self.temperature.is_finite() && self.temperature > 0.0) {
+            return Err(CalibrationError::invalid(
                 "temperature",
                 self.temperature,
                 "must be finite and > 0",
-            ))
+            ));
         }
+        check_floor("floor", self.floor)
     }
 
-    /// Whether this is the identity (T = 1 exactly).
+    /// Whether this is the identity (T = 1 exactly; the floor is then not
+    /// applied either).
     pub fn is_identity(&self) -> bool {
         self.temperature == 1.0
     }
@@ -116,7 +147,7 @@ impl TemperatureScaling {
         }
         let beta = 1.0 / self.temperature;
         for (o, &p) in out.iter_mut().zip(posterior) {
-            *o = p.max(PROB_FLOOR).ln() * beta;
+            *o = p.max(self.floor).ln() * beta;
         }
         log_normalize(out);
     }
@@ -177,52 +208,72 @@ impl TemperatureScaling {
                 });
             }
         }
-        // Log-posteriors once; the search only rescales them.
-        let logs: Vec<f64> = posteriors.iter().map(|p| p.max(PROB_FLOOR).ln()).collect();
         let mut scratch = vec![0.0; n_classes];
-        let mut nll = |log_t: f64| mean_nll(&logs, n_classes, labels, (-log_t).exp(), &mut scratch);
-
-        // Golden-section search; the interior points keep the ratio 1/φ.
-        let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
-        let (mut a, mut b) = (params.min_temperature.ln(), params.max_temperature.ln());
-        let mut c = b - inv_phi * (b - a);
-        let mut d = a + inv_phi * (b - a);
-        let (mut fc, mut fd) = (nll(c), nll(d));
-        let mut evaluations = 2;
-        while b - a > params.log_temperature_tolerance {
-            if fc <= fd {
-                b = d;
-                d = c;
-                fd = fc;
-                c = b - inv_phi * (b - a);
-                fc = nll(c);
-            } else {
-                a = c;
-                c = d;
-                fc = fd;
-                d = a + inv_phi * (b - a);
-                fd = nll(d);
+        let raw: Vec<f64> = posteriors.iter().map(|p| p.max(PROB_FLOOR).ln()).collect();
+        let nll_before = mean_nll(&raw, n_classes, labels, 1.0, &mut scratch);
+        let mut best: Option<(f64, f64, f64, bool)> = None;
+        let mut evaluations = 1;
+        for &floor in &params.floors {
+            // Log-posteriors once per floor; the search only rescales them.
+            let logs: Vec<f64> = posteriors.iter().map(|p| p.max(floor).ln()).collect();
+            let (log_t, nll, n, at_bound) =
+                golden_section(&logs, n_classes, labels, params, &mut scratch);
+            evaluations += n;
+            if best.is_none_or(|b| nll < b.2) {
+                best = Some((log_t.exp(), floor, nll, at_bound));
             }
-            evaluations += 1;
         }
-        let log_t = 0.5 * (a + b);
-        let nll_after = nll(log_t);
-        let nll_before = nll(0.0);
-        let lo = params.min_temperature.ln();
-        let hi = params.max_temperature.ln();
-        let at_bound = log_t - lo < 2.0 * params.log_temperature_tolerance
-            || hi - log_t < 2.0 * params.log_temperature_tolerance;
+        let (temperature, floor, nll_after, at_bound) =
+            best.unwrap_or((1.0, PROB_FLOOR, nll_before, false));
         Ok(TemperatureFit {
-            scaling: TemperatureScaling {
-                temperature: log_t.exp(),
-            },
+            scaling: TemperatureScaling { temperature, floor },
             nll_before,
             nll_after,
-            evaluations: evaluations + 2,
+            evaluations,
             at_bound,
             windows: labels.len(),
         })
     }
+}
+
+/// Golden-section search of ln T on the log-posteriors `logs`: (ln T, its
+/// NLL, evaluations, whether it lies at an end of the bracket).
+fn golden_section(
+    logs: &[f64],
+    k: usize,
+    labels: &[u32],
+    params: &TemperatureFitParams,
+    scratch: &mut [f64],
+) -> (f64, f64, usize, bool) {
+    let mut nll = |log_t: f64| mean_nll(logs, k, labels, (-log_t).exp(), scratch);
+    // The interior points keep the ratio 1/φ.
+    let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
+    let (lo, hi) = (params.min_temperature.ln(), params.max_temperature.ln());
+    let (mut a, mut b) = (lo, hi);
+    let mut c = b - inv_phi * (b - a);
+    let mut d = a + inv_phi * (b - a);
+    let (mut fc, mut fd) = (nll(c), nll(d));
+    let mut evaluations = 2;
+    while b - a > params.log_temperature_tolerance {
+        if fc <= fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - inv_phi * (b - a);
+            fc = nll(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + inv_phi * (b - a);
+            fd = nll(d);
+        }
+        evaluations += 1;
+    }
+    let log_t = 0.5 * (a + b);
+    let at_bound = log_t - lo < 2.0 * params.log_temperature_tolerance
+        || hi - log_t < 2.0 * params.log_temperature_tolerance;
+    (log_t, nll(log_t), evaluations + 1, at_bound)
 }
 
 /// `−(1/n) Σ_t ln softmax(β·l_t)_{y_t}` for log-posterior rows `logs`.
@@ -263,7 +314,8 @@ fn check_shape(
 /// | `min_temperature` | [`DEFAULT_MIN_TEMPERATURE`] = 0.05 | finite, > 0 |
 /// | `max_temperature` | [`DEFAULT_MAX_TEMPERATURE`] = 100 | finite, > `min_temperature` |
 /// | `log_temperature_tolerance` | [`DEFAULT_LOG_TEMPERATURE_TOLERANCE`] = 1e-6 | finite, > 0 |
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// | `floors` | [`DEFAULT_FLOORS`] | non-empty, each in (0, 0.1] |
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TemperatureFitParams {
     /// Lower end of the bracket.
@@ -272,6 +324,8 @@ pub struct TemperatureFitParams {
     pub max_temperature: f64,
     /// The search stops when the bracket on ln T is narrower than this.
     pub log_temperature_tolerance: f64,
+    /// The floors ε to choose from (module docs).
+    pub floors: Vec<f64>,
 }
 
 impl Default for TemperatureFitParams {
@@ -280,6 +334,7 @@ impl Default for TemperatureFitParams {
             min_temperature: DEFAULT_MIN_TEMPERATURE,
             max_temperature: DEFAULT_MAX_TEMPERATURE,
             log_temperature_tolerance: DEFAULT_LOG_TEMPERATURE_TOLERANCE,
+            floors: DEFAULT_FLOORS.to_vec(),
         }
     }
 }
@@ -312,7 +367,28 @@ impl TemperatureFitParams {
                 "must be finite and > 0",
             ));
         }
+        if self.floors.is_empty() {
+            return Err(CalibrationError::invalid(
+                "floors",
+                "[]",
+                "needs at least one floor",
+            ));
+        }
+        self.floors
+            .iter()
+            .try_for_each(|&f| check_floor("floors", f))
+    }
+}
+
+fn check_floor(field: &'static str, floor: f64) -> Result<(), CalibrationError> {
+    if floor.is_finite() && floor > 0.0 && floor <= 0.1 {
         Ok(())
+    } else {
+        Err(CalibrationError::invalid(
+            field,
+            floor,
+            "must be in (0, 0.1]",
+        ))
     }
 }
 
@@ -374,24 +450,40 @@ mod tests {
         assert_eq!(
             field(TemperatureFitParams {
                 min_temperature: 0.0,
-                ..d
+                ..d.clone()
             }),
             "min_temperature"
         );
         assert_eq!(
             field(TemperatureFitParams {
                 max_temperature: 0.01,
-                ..d
+                ..d.clone()
             }),
             "max_temperature"
         );
         assert_eq!(
             field(TemperatureFitParams {
                 log_temperature_tolerance: f64::NAN,
-                ..d
+                ..d.clone()
             }),
             "log_temperature_tolerance"
         );
+        assert_eq!(
+            field(TemperatureFitParams {
+                floors: vec![],
+                ..d.clone()
+            }),
+            "floors"
+        );
+        assert_eq!(
+            field(TemperatureFitParams {
+                floors: vec![1e-3, 0.5],
+                ..d.clone()
+            }),
+            "floors"
+        );
+        assert!(TemperatureScaling::with_floor(2.0, 0.0).is_err());
+        assert!(TemperatureScaling::with_floor(2.0, 1e-3).is_ok());
         let p: TemperatureFitParams = serde_json::from_str("{}").unwrap();
         assert_eq!(p, d);
     }
@@ -430,7 +522,46 @@ mod tests {
         let fit =
             TemperatureScaling::fit(&post, 2, &[0; 20], &TemperatureFitParams::default()).unwrap();
         assert!(fit.at_bound, "{fit:?}");
+        assert_eq!(
+            fit.scaling.floor, PROB_FLOOR,
+            "no entry below any floor: a tie"
+        );
         assert!((fit.scaling.temperature - DEFAULT_MIN_TEMPERATURE).abs() < 1e-4);
         assert!(fit.nll_after < fit.nll_before);
+    }
+
+    #[test]
+    fn a_hard_zero_chooses_a_floor_instead_of_flattening_everything() {
+        // A forest-like classifier: right at 0.95 on 97 % of the windows,
+        // and 3 % confidently wrong with the true class at exactly 0. With
+        // ε = 1e-300 the NLL wants a very large T; with a floor it does not.
+        let mut post = vec![];
+        let mut labels = vec![];
+        for i in 0..400 {
+            if i % 33 == 0 {
+                post.extend([0.0, 1.0, 0.0]);
+            } else {
+                post.extend([0.95, 0.05, 0.0]);
+            }
+            labels.push(0);
+        }
+        let only_tiny = TemperatureFitParams {
+            floors: vec![PROB_FLOOR],
+            ..TemperatureFitParams::default()
+        };
+        let tiny = TemperatureScaling::fit(&post, 3, &labels, &only_tiny).unwrap();
+        let chosen =
+            TemperatureScaling::fit(&post, 3, &labels, &TemperatureFitParams::default()).unwrap();
+        assert!(tiny.scaling.temperature > 20.0, "{tiny:?}");
+        assert!(chosen.scaling.floor > PROB_FLOOR, "{chosen:?}");
+        assert!(
+            chosen.scaling.temperature < tiny.scaling.temperature / 4.0,
+            "{chosen:?}"
+        );
+        assert!(chosen.nll_after < tiny.nll_after);
+        // The map applied uses the floor fitted.
+        let mut out = [0.0; 3];
+        chosen.scaling.apply(&[0.0, 1.0, 0.0], &mut out);
+        assert!(out[0] > 0.0 && out[2] > 0.0 && (out.iter().sum::<f64>() - 1.0).abs() < 1e-14);
     }
 }

@@ -215,8 +215,9 @@ pub fn print_summary(model: &Model, outcome: &TrainOutcome, out: &Path) {
     }
     match &outcome.calibration_summary {
         Some(c) => println!(
-            "calibration: temperature {:.3} on {} out-of-fold windows (NLL {:.4} -> {:.4}; ECE, {} bins, {:.4} -> {:.4}){}",
+            "calibration: temperature {:.3}, floor {:.0e}, on {} out-of-fold windows (NLL {:.4} -> {:.4}; ECE, {} bins, {:.4} -> {:.4}){}",
             c.fit.scaling.temperature,
+            c.fit.scaling.floor,
             c.fit.windows,
             c.fit.nll_before,
             c.fit.nll_after,
