@@ -20,7 +20,7 @@ for r in "${reports[@]}"; do
     # (scripts/requirements-test.txt); without it the report says it is absent.
     classifiers) "${lab[@]}" classifiers --input "$data" --classifier all --sklearn --partial \
         --force --report docs/results/classifiers.md ;;
-    filter) "${lab[@]}" filter --input "$data" --classifier gmm,mlp,forest,svm --paths natural,mixed,artificial \
+    filter) "${lab[@]}" filter --input "$data" --classifier gmm,mlp,forest,svm --paths natural,mixed,artificial --sklearn \
         --channels all --features lb --reruns 50 --force --report docs/results/filter.md ;;
     clustering) "${lab[@]}" clustering --input "$data" --reruns 50 --force --report docs/results/clustering.md ;;
     ceiling)
