@@ -96,6 +96,10 @@ pub struct FilterArgs {
     /// The Python of `--sklearn`.
     #[arg(long, default_value = "python3")]
     pub python: String,
+    /// w of the out-of-fold selection's criterion: TPR per unit of extra
+    /// segments (as `terraind train --segment-weight`).
+    #[arg(long, default_value_t = terrain_filter::bayes_filter::DEFAULT_SEGMENT_WEIGHT)]
+    pub segment_weight: f64,
 }
 
 /// The travel distances of Tables 4.3/4.4, as patch lengths in windows.
@@ -252,9 +256,9 @@ fn folds_for(
     data: &Dataset,
     config: &FeatureConfig,
     kind: ClassifierKind,
-    n_folds: usize,
-    seed: u64,
+    eval: &Evaluation,
 ) -> Result<(Vec<u32>, Vec<u32>, Vec<Fold>)> {
+    let (n_folds, seed) = (eval.n_folds, eval.seed);
     let set = extract_windows(data, config)?;
     let labels = set.labels()?;
     let k = set.class_names.len();
@@ -284,6 +288,10 @@ fn folds_for(
             &TemperatureFitParams::default(),
             &OutOfFoldSelection {
                 seed,
+                weights: terrain_filter::bayes_filter::CoherenceWeights {
+                    segment_weight: eval.segment_weight,
+                    ..Default::default()
+                },
                 ..OutOfFoldSelection::default()
             },
         )?;
@@ -404,6 +412,8 @@ struct Evaluation {
     /// Seconds per window step (hop / sample rate).
     hop_s: f64,
     coherence: CoherenceParams,
+    /// w of the out-of-fold selection.
+    segment_weight: f64,
 }
 
 /// Runs the experiment and writes its report with the plots beside it.
@@ -424,7 +434,14 @@ pub fn run(a: &FilterArgs) -> Result<()> {
         seed: a.common.seed,
         hop_s: config.hop as f64 / config.sample_rate_hz,
         coherence,
+        segment_weight: a.segment_weight,
     };
+    if !(a.segment_weight.is_finite() && a.segment_weight >= 0.0) {
+        anyhow::bail!(
+            "--segment-weight {}: must be finite and at least 0",
+            a.segment_weight
+        );
+    }
     let mut paths = a.paths.clone();
     paths.dedup();
     let sklearn = a.sklearn.then_some(a.python.as_str());
@@ -619,6 +636,7 @@ fn experiment(
         .chain(["selected".to_string()])
         .collect();
     let (n_folds, n_reruns, seed) = (eval.n_folds, eval.n_reruns, eval.seed);
+    let segment_weight = eval.segment_weight;
     let CoherenceParams {
         short_segment,
         hold,
@@ -640,7 +658,7 @@ fn experiment(
          posteriors, scheme and MSPRT threshold are chosen among static, w = 2..32, adaptive and \
          the expected-dwell scheme (D = mean length of the training runs' one-terrain \
          stretches), thresholds 0.51..0.96, on 20 natural paths of all training runs, by \
-         TPR − 0.01·max(0, segments ÷ true segments − 1), no candidate below the single \
+         TPR − {segment_weight}·max(0, segments ÷ true segments − 1), no candidate below the single \
          observation's TPR, the static scheme only when it wins by more than 0.005 and 2 \
          standard errors (`SelectionCriterion::TprAndCoherence`). The held-out posteriors are \
          calibrated with the fold's T. Rows *cal. <scheme>* are each scheme at its best \
@@ -701,7 +719,7 @@ fn experiment(
         .collect();
     let mut calibration_md = String::new();
     for &kind in kinds {
-        let (labels, runs, folds) = folds_for(data, config, kind, n_folds, seed)
+        let (labels, runs, folds) = folds_for(data, config, kind, eval)
             .with_context(|| format!("{kind}: fitting the folds"))?;
         write_calibration(&mut calibration_md, dir, &stem, kind, &labels, &folds, k)?;
         for (pi, &p) in paths.iter().enumerate() {
