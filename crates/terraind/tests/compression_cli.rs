@@ -15,7 +15,8 @@ use terrain_filter::model::Model;
 
 #[test]
 fn an_old_model_file_loads_unchanged_and_gives_the_raw_posteriors() {
-    let path = root().join("models/default.json");
+    // The bundled default model before log compression (main 0417ee7).
+    let path = root().join("crates/terraind/tests/fixtures/old_models/default-main-0417ee7.json");
     let text = std::fs::read_to_string(&path).unwrap();
     let model = Model::load(&path).unwrap();
     assert_eq!(model.features.compression, Compression::None);
