@@ -78,6 +78,12 @@ pub struct ClassifiersArgs {
     /// Folds of the leave-runs-out evaluation.
     #[arg(long, default_value_t = 5)]
     pub folds: usize,
+    /// How windows are split into folds: `runs` (whole runs held out, the
+    /// honest default) or `paper` (the BorealTC paper's protocol: 5 s pieces
+    /// dealt to stratified shuffled folds, so that pieces of one run are on
+    /// both sides — leaky across runs, for comparing with its 94 % only).
+    #[arg(long, value_enum, default_value_t = Protocol::Runs)]
+    pub protocol: Protocol,
     /// Base seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -87,6 +93,50 @@ pub struct ClassifiersArgs {
     /// Replace an existing report (the input is never replaced).
     #[arg(long)]
     pub force: bool,
+}
+
+/// How `terrain-lab classifiers` splits windows into folds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Protocol {
+    /// Whole runs are held out (grouped k-fold by run).
+    Runs,
+    /// The BorealTC paper's protocol (LaRocque et al. 2024): each run is
+    /// cut into pieces of [`PAPER_PIECE_NS`] and the pieces are dealt to
+    /// stratified, shuffled folds (their `StratifiedKFold(5, shuffle=True,
+    /// random_state=21)`; here seed [`PAPER_SEED`] of our generator, not
+    /// scikit-learn's permutation). Pieces of one run land in training and
+    /// test: not a held-out result.
+    Paper,
+}
+
+/// The paper's piece length, 5 s.
+pub const PAPER_PIECE_NS: u64 = 5_000_000_000;
+
+/// The paper's `random_state`, used as the fold seed of [`Protocol::Paper`].
+pub const PAPER_SEED: u64 = 21;
+
+/// The piece of every window under [`Protocol::Paper`]: windows of one run
+/// whose start lies in the same [`PAPER_PIECE_NS`] span from the run's first
+/// window form one piece (ids unique across runs). Rows are run-major, as a
+/// [`WindowSet`] is.
+pub fn paper_pieces(run: &[u32], start_ns: &[u64]) -> Vec<u32> {
+    let mut out = Vec::with_capacity(run.len());
+    let (mut id, mut last): (u32, Option<(u32, u64)>) = (0, None);
+    let mut run_start = 0u64;
+    for (&r, &t) in run.iter().zip(start_ns) {
+        if last.map(|(lr, _)| lr) != Some(r) {
+            run_start = t;
+        }
+        let piece = t.saturating_sub(run_start) / PAPER_PIECE_NS;
+        match last {
+            Some((lr, lp)) if lr == r && lp == piece => {}
+            Some(_) => id += 1,
+            None => {}
+        }
+        last = Some((r, piece));
+        out.push(id);
+    }
+    out
 }
 
 /// One feature configuration of the report, as `--configs` names it.
@@ -257,7 +307,7 @@ pub struct Prepared {
     pub set: WindowSet,
     /// Class index per window.
     pub labels: Vec<u32>,
-    /// The leave-runs-out folds (whole runs as groups).
+    /// The folds (whole runs as groups, or the paper's pieces).
     pub folds: Vec<Fold>,
 }
 
@@ -267,10 +317,20 @@ pub fn prepare(
     config: &FeatureConfig,
     folds: usize,
     seed: u64,
+    protocol: Protocol,
 ) -> Result<Prepared> {
     let set = extract_windows(data, config)?;
     let labels = set.labels()?;
-    let folds = grouped_k_fold(&set.run, &labels, &set.run, folds, seed)?;
+    // Under the paper's protocol the groups are 5 s pieces; the grouped
+    // k-fold then deals them stratified by class after a seeded shuffle, and
+    // purges from training the windows that overlap a test window in time.
+    let folds = match protocol {
+        Protocol::Runs => grouped_k_fold(&set.run, &labels, &set.run, folds, seed)?,
+        Protocol::Paper => {
+            let pieces = paper_pieces(&set.run, &set.start_ns);
+            grouped_k_fold(&pieces, &labels, &set.run, folds, PAPER_SEED)?
+        }
+    };
     Ok(Prepared { set, labels, folds })
 }
 
@@ -373,7 +433,8 @@ fn experiment(data: &Dataset, kinds: &[ClassifierKind], a: &ClassifiersArgs) -> 
     let mut groups: Vec<Group> = vec![];
     let mut windows = 0;
     for (ci, spec) in a.configs.iter().enumerate() {
-        let p = prepare(data, &spec.config(), a.folds, a.seed).with_context(|| spec.to_string())?;
+        let p = prepare(data, &spec.config(), a.folds, a.seed, a.protocol)
+            .with_context(|| spec.to_string())?;
         windows = p.set.len();
         let mut cells = vec![];
         for kind in kinds {
@@ -431,11 +492,31 @@ fn experiment(data: &Dataset, kinds: &[ClassifierKind], a: &ClassifiersArgs) -> 
 /// The report's Markdown.
 fn render(data: &Dataset, groups: &[Group], a: &ClassifiersArgs, windows: usize) -> String {
     let names = &data.class_names;
-    let mut md = report_head("Classifiers on BorealTC, runs held out");
+    let mut md = report_head(match a.protocol {
+        Protocol::Runs => "Classifiers on BorealTC, runs held out",
+        Protocol::Paper => "Classifiers on BorealTC under the paper's leaky protocol",
+    });
+    if a.protocol == Protocol::Paper {
+        let _ = writeln!(
+            md,
+            "**Leaky protocol, not a held-out result** (`--protocol paper`, issue #12 item 4). \
+             The BorealTC paper (LaRocque et al., IROS 2024: 93.96 % CNN, 93.68 % Mamba, IMU + \
+             wheel) cuts runs into 5 s pieces and splits the pieces with \
+             `StratifiedKFold(5, shuffle=True, random_state=21)`, so pieces of one run land in \
+             both training and test. Here each run is cut into 5 s pieces (the windows whose \
+             start lies in the same 5 s of the run) and the pieces are dealt to {} folds \
+             stratified by class after a shuffle with seed {PAPER_SEED} of our generator (not \
+             scikit-learn's permutation); windows that share samples with a test window are \
+             purged from training. Each 1.28 s window is classified on its own (the paper \
+             classifies whole 5 s pieces). Read this only against the paper's number; the \
+             honest figures are the leave-runs-out tables of `docs/results/classifiers.md`.\n",
+            a.folds
+        );
+    }
     let _ = writeln!(
         md,
-        "Leave-runs-out: {}-fold grouped cross-validation with whole runs as groups \
-         (seed {}); the z-score normaliser is fitted on each fold's training runs. \
+        "{}: {}-fold grouped cross-validation with {} as groups \
+         (seed {}); the z-score normaliser is fitted on each fold's training windows. \
          Single-observation average per-class TPR (eq. 2.1) of the pooled out-of-fold \
          predictions over {windows} windows of {} runs (IMU only unless the configuration \
          says `wheel`). Every classifier runs \
@@ -443,8 +524,19 @@ fn render(data: &Dataset, groups: &[Group], a: &ClassifiersArgs, windows: usize)
          searches a grid). Posterior time is one window at a time through the same call \
          the engine makes, on this 2-core machine shared with other jobs (1-minute load \
          average {} when the report was written); training time is the mean per fold.\n",
+        match a.protocol {
+            Protocol::Runs => "Leave-runs-out",
+            Protocol::Paper => "Paper protocol",
+        },
         a.folds,
-        a.seed,
+        match a.protocol {
+            Protocol::Runs => "whole runs",
+            Protocol::Paper => "5 s pieces of runs",
+        },
+        match a.protocol {
+            Protocol::Runs => a.seed,
+            Protocol::Paper => PAPER_SEED,
+        },
         data.recordings.len(),
         load_average()
     );
@@ -931,6 +1023,62 @@ mod tests {
         );
         for spec in DEFAULT_CONFIGS.split(',') {
             assert!(spec.parse::<ConfigSpec>().is_ok(), "{spec}");
+        }
+    }
+
+    #[test]
+    fn paper_pieces_are_five_seconds_of_one_run() {
+        // Two runs, windows every second; the second run starts at 100 s.
+        let run = [0, 0, 0, 0, 0, 0, 0, 1, 1, 1];
+        let s = 1_000_000_000u64;
+        let start = [
+            0,
+            s,
+            2 * s,
+            3 * s,
+            4 * s,
+            5 * s,
+            6 * s,
+            100 * s,
+            101 * s,
+            106 * s,
+        ];
+        assert_eq!(
+            paper_pieces(&run, &start),
+            [0, 0, 0, 0, 0, 1, 1, 2, 2, 3],
+            "5 s from each run's first window; ids unique across runs"
+        );
+    }
+
+    #[test]
+    fn the_paper_protocol_puts_pieces_of_one_run_on_both_sides() {
+        let data = terrain_eval::dataset::open(&[std::path::PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../data/borealtc-mini"
+        ))])
+        .unwrap();
+        let config = "lb/az".parse::<ConfigSpec>().unwrap().config();
+        let runs = prepare(&data, &config, 5, 0, Protocol::Runs).unwrap();
+        let paper = prepare(&data, &config, 5, 0, Protocol::Paper).unwrap();
+        let shares_a_run = |p: &Prepared| {
+            p.folds.iter().any(|f| {
+                f.test
+                    .iter()
+                    .any(|&i| f.train.iter().any(|&j| p.set.run[j] == p.set.run[i]))
+            })
+        };
+        assert!(!shares_a_run(&runs), "leave-runs-out keeps runs apart");
+        assert!(shares_a_run(&paper), "the paper's pieces leak across runs");
+        for f in &paper.folds {
+            // No training window overlaps a test window in time.
+            for &i in &f.test {
+                for &j in &f.train {
+                    let same_run = paper.set.run[i] == paper.set.run[j];
+                    let overlap = paper.set.start_ns[j] <= paper.set.end_ns[i]
+                        && paper.set.start_ns[i] <= paper.set.end_ns[j];
+                    assert!(!(same_run && overlap), "windows {i} and {j} overlap");
+                }
+            }
         }
     }
 }

@@ -53,8 +53,17 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::selection::ThresholdTie;
 use super::{FilterError, TransitionScheme};
+
+/// A26: which threshold wins a tie in score.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub enum ThresholdTie {
+    /// The smallest T (the weakest hold). The default.
+    #[default]
+    Smallest,
+    /// The largest T.
+    Largest,
+}
 
 /// Default w of [`SelectionCriterion::TprAndCoherence`]: 0.01 (module docs).
 pub const DEFAULT_SEGMENT_WEIGHT: f64 = 0.01;

@@ -45,6 +45,7 @@ use terrain_eval::paths::{
     artificial_path, natural_path, rerun_seeds,
 };
 
+pub use super::criterion::ThresholdTie;
 use super::criterion::{Scored, SelectionCriterion, StaticVerdict, choose};
 use super::params::{
     DEFAULT_MAX_WINDOW, DEFAULT_SUM_TOLERANCE, check_max_window, check_n_classes, check_scheme,
@@ -67,16 +68,6 @@ pub const DEFAULT_SELECTION_SEED: u64 = 0;
 /// nearest f64 to its decimal.
 pub fn threshold_grid() -> Vec<f64> {
     (0..10).map(|i| f64::from(51 + 5 * i) / 100.0).collect()
-}
-
-/// A26: which threshold wins a tie in score.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
-pub enum ThresholdTie {
-    /// The smallest T (the weakest hold). The default.
-    #[default]
-    Smallest,
-    /// The largest T.
-    Largest,
 }
 
 /// Which paths the candidates are scored on.
