@@ -31,30 +31,15 @@ PIPELINE = 'make_pipeline(StandardScaler(), SVC(C=10, gamma="scale", probability
 
 
 def read(path):
-    import numpy as np
+    """(fold, label, features) of an exported matrix; the reader (and its
+    errors naming file and line) is scripts/sklearn_classifiers.py's."""
+    import os
 
-    with open(path, encoding="utf-8") as f:
-        header = f.readline().rstrip("\n").split(",")
-        if header[:3] != ["fold", "run", "label"] or len(header) < 4:
-            raise ValueError(
-                f"{path}: line 1: expected header fold,run,label,<features>, got {','.join(header[:4])}"
-            )
-        rows = []
-        for n, line in enumerate(f, start=2):
-            parts = line.rstrip("\n").split(",")
-            if len(parts) != len(header):
-                raise ValueError(f"{path}: line {n}: {len(parts)} fields, header has {len(header)}")
-            try:
-                rows.append([float(v) for v in parts])
-            except ValueError as e:
-                raise ValueError(f"{path}: line {n}: {e}") from None
-    if not rows:
-        raise ValueError(f"{path}: no rows")
-    a = np.array(rows)
-    if not np.isfinite(a).all():
-        bad = int(np.argwhere(~np.isfinite(a))[0][0]) + 2
-        raise ValueError(f"{path}: line {bad}: a value is not finite")
-    return a[:, 0].astype(int), a[:, 2].astype(int), a[:, 3:]
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from sklearn_classifiers import read as read_export
+
+    fold, _run, label, x = read_export(path)
+    return fold, label, x
 
 
 def main():
