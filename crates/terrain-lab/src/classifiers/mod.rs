@@ -10,22 +10,27 @@
 //! uses only them; a table then shows what they do on runs of different
 //! speeds (held-out runs by tercile of runs.csv's `mean_abs_linear_speed`).
 
-use std::fmt::{self, Write as _};
+use std::fmt::Write as _;
 use std::path::PathBuf;
-use std::str::FromStr;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use terrain_cli::Progress;
 use terrain_cli::choices::{ClassifierItem, classifiers_of};
-use terrain_dsp::{Channel, Compression, DcBin, FeatureConfig, FeatureKind, WheelFeatureParams};
+use terrain_dsp::FeatureConfig;
 use terrain_eval::dataset::{Dataset, WindowSet, extract_windows, open};
 use terrain_eval::metrics::{ConfusionMatrix, average_tpr, per_class_tpr};
 use terrain_filter::PosteriorClassifier;
 use terrain_filter::model::{ClassifierKind, ClassifierParams};
 use terrain_filter::model_selection::{Fold, grouped_k_fold};
 use terrain_filter::training::LabelledRows;
+
+mod config_spec;
+mod protocol;
+
+pub use config_spec::ConfigSpec;
+pub use protocol::{PAPER_SEED, Protocol, paper_pieces};
 
 use crate::report::{check_report, load_average, report_head, write_report};
 use crate::sklearn::{Exported, SklearnLine, SklearnOutcome, export, run_script};
@@ -93,180 +98,6 @@ pub struct ClassifiersArgs {
     /// Replace an existing report (the input is never replaced).
     #[arg(long)]
     pub force: bool,
-}
-
-/// How `terrain-lab classifiers` splits windows into folds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Protocol {
-    /// Whole runs are held out (grouped k-fold by run).
-    Runs,
-    /// The BorealTC paper's protocol (LaRocque et al. 2024): each run is
-    /// cut into pieces of [`PAPER_PIECE_NS`] and the pieces are dealt to
-    /// stratified, shuffled folds (their `StratifiedKFold(5, shuffle=True,
-    /// random_state=21)`; here seed [`PAPER_SEED`] of our generator, not
-    /// scikit-learn's permutation). Pieces of one run land in training and
-    /// test: not a held-out result.
-    Paper,
-}
-
-/// The paper's piece length, 5 s.
-pub const PAPER_PIECE_NS: u64 = 5_000_000_000;
-
-/// The paper's `random_state`, used as the fold seed of [`Protocol::Paper`].
-pub const PAPER_SEED: u64 = 21;
-
-/// The piece of every window under [`Protocol::Paper`]: windows of one run
-/// whose start lies in the same [`PAPER_PIECE_NS`] span from the run's first
-/// window form one piece (ids unique across runs). Rows are run-major, as a
-/// [`WindowSet`] is.
-pub fn paper_pieces(run: &[u32], start_ns: &[u64]) -> Vec<u32> {
-    let mut out = Vec::with_capacity(run.len());
-    let (mut id, mut last): (u32, Option<(u32, u64)>) = (0, None);
-    let mut run_start = 0u64;
-    for (&r, &t) in run.iter().zip(start_ns) {
-        if last.map(|(lr, _)| lr) != Some(r) {
-            run_start = t;
-        }
-        let piece = t.saturating_sub(run_start) / PAPER_PIECE_NS;
-        match last {
-            Some((lr, lp)) if lr == r && lp == piece => {}
-            Some(_) => id += 1,
-            None => {}
-        }
-        last = Some((r, piece));
-        out.push(id);
-    }
-    out
-}
-
-/// One feature configuration of the report, as `--configs` names it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ConfigSpec {
-    /// Descriptor.
-    pub kind: FeatureKind,
-    /// Log compression with the default floor, or none.
-    pub log: bool,
-    /// The six axes, or `az` alone.
-    pub six: bool,
-    /// The DC bin dropped.
-    pub no_dc: bool,
-    /// The wheel features appended.
-    pub wheel: bool,
-    /// The wheel features only (no IMU column; `wheel` is set too).
-    pub wheel_only: bool,
-}
-
-impl FromStr for ConfigSpec {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, String> {
-        let bad = |why: &str| {
-            format!(
-                "configuration `{s}`: {why}; expected [log]KIND/CHANNELS[/nodc], e.g. loglb/six/nodc"
-            )
-        };
-        if s == "wheel" {
-            return Ok(ConfigSpec {
-                kind: FeatureKind::Lb,
-                log: false,
-                six: false,
-                no_dc: false,
-                wheel: true,
-                wheel_only: true,
-            });
-        }
-        let mut parts = s.split('/').peekable();
-        let kind_s = parts.next().unwrap_or_default();
-        let (log, kind_s) = match kind_s.strip_prefix("log") {
-            Some(rest) => (true, rest),
-            None => (false, kind_s),
-        };
-        let kind: FeatureKind = kind_s.parse().map_err(|e| bad(&format!("{e}")))?;
-        let six = match parts.next() {
-            Some("az") => false,
-            Some("six") => true,
-            Some(other) => return Err(bad(&format!("channels `{other}` (az or six)"))),
-            None => return Err(bad("no channels")),
-        };
-        let no_dc = parts.next_if_eq(&"nodc").is_some();
-        let wheel = parts.next_if_eq(&"wheel").is_some();
-        if let Some(other) = parts.next() {
-            return Err(bad(&format!(
-                "`{other}` (only nodc, then wheel, may follow the channels)"
-            )));
-        }
-        let spec = ConfigSpec {
-            kind,
-            log,
-            six,
-            no_dc,
-            wheel,
-            wheel_only: false,
-        };
-        spec.config().validate().map_err(|e| bad(&e.to_string()))?;
-        Ok(spec)
-    }
-}
-
-impl fmt::Display for ConfigSpec {
-    /// The table heading: `LB six`, `logLB six noDC`, `logLB six + wheel`,
-    /// `wheel`.
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.wheel_only {
-            return f.write_str("wheel");
-        }
-        let kind = match self.kind {
-            FeatureKind::Das => "DAS".to_string(),
-            FeatureKind::Lb => "LB".to_string(),
-            FeatureKind::Ld => "LD".to_string(),
-            FeatureKind::Le(m) => format!("LE{m}"),
-        };
-        write!(
-            f,
-            "{}{kind} {}{}",
-            if self.log { "log" } else { "" },
-            if self.six { "six" } else { "az" },
-            if self.no_dc { " noDC" } else { "" }
-        )?;
-        if self.wheel {
-            f.write_str(" + wheel")?;
-        }
-        Ok(())
-    }
-}
-
-impl ConfigSpec {
-    /// The feature configuration.
-    pub fn config(&self) -> FeatureConfig {
-        FeatureConfig {
-            channels: if self.six {
-                Channel::SIX_AXES.to_vec()
-            } else {
-                vec![Channel::Az]
-            },
-            features: self.kind,
-            compression: if self.log {
-                Compression::LOG
-            } else {
-                Compression::None
-            },
-            dc: if self.no_dc { DcBin::Drop } else { DcBin::Keep },
-            // Wheel alone keeps no IMU column (the stack is still framed,
-            // so the windows are those of every other configuration).
-            columns: self.wheel_only.then(Vec::new),
-            wheel: self.wheel.then(WheelFeatureParams::default),
-            ..FeatureConfig::default()
-        }
-    }
-
-    /// The same configuration without the wheel features, for the
-    /// comparisons (`None` for wheel alone).
-    fn imu_part(&self) -> Option<ConfigSpec> {
-        (!self.wheel_only).then(|| ConfigSpec {
-            wheel: false,
-            ..self.clone()
-        })
-    }
 }
 
 /// One classifier on one feature configuration.
@@ -968,87 +799,6 @@ fn best_confusion(md: &mut String, groups: &[Group], names: &[String]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn specs_parse_and_name_their_configuration() {
-        let s: ConfigSpec = "loglb/six/nodc".parse().unwrap();
-        assert_eq!(s.to_string(), "logLB six noDC");
-        let c = s.config();
-        assert_eq!(
-            (c.channels.len(), c.compression, c.dc),
-            (6, Compression::LOG, DcBin::Drop)
-        );
-        assert_eq!(c.column_names()[0], "ax.loglb1");
-        assert_eq!(
-            "das/az".parse::<ConfigSpec>().unwrap().to_string(),
-            "DAS az"
-        );
-        assert_eq!(
-            "logle:16/az".parse::<ConfigSpec>().unwrap().to_string(),
-            "logLE16 az"
-        );
-        for bad in [
-            "lb",
-            "lb/all",
-            "lb/az/dc",
-            "mfcc/az",
-            "ld/az/nodc",
-            "lb/az/nodc/x",
-            "lb/az/wheel/nodc",
-            "wheel/az",
-        ] {
-            let e = bad.parse::<ConfigSpec>().unwrap_err();
-            assert!(e.contains(bad), "{e}");
-        }
-        let w: ConfigSpec = "loglb/six/wheel".parse().unwrap();
-        assert_eq!(w.to_string(), "logLB six + wheel");
-        let c = w.config();
-        assert_eq!(
-            (c.dim(), c.column_names()[36].as_str()),
-            (44, "wheel.cur_l")
-        );
-        assert_eq!(w.imu_part().unwrap(), "loglb/six".parse().unwrap());
-        let alone: ConfigSpec = "wheel".parse().unwrap();
-        assert_eq!(
-            (alone.to_string().as_str(), alone.config().dim()),
-            ("wheel", 8)
-        );
-        assert!(alone.imu_part().is_none());
-        assert_eq!(
-            "lb/az/nodc/wheel"
-                .parse::<ConfigSpec>()
-                .unwrap()
-                .to_string(),
-            "LB az noDC + wheel"
-        );
-        for spec in DEFAULT_CONFIGS.split(',') {
-            assert!(spec.parse::<ConfigSpec>().is_ok(), "{spec}");
-        }
-    }
-
-    #[test]
-    fn paper_pieces_are_five_seconds_of_one_run() {
-        // Two runs, windows every second; the second run starts at 100 s.
-        let run = [0, 0, 0, 0, 0, 0, 0, 1, 1, 1];
-        let s = 1_000_000_000u64;
-        let start = [
-            0,
-            s,
-            2 * s,
-            3 * s,
-            4 * s,
-            5 * s,
-            6 * s,
-            100 * s,
-            101 * s,
-            106 * s,
-        ];
-        assert_eq!(
-            paper_pieces(&run, &start),
-            [0, 0, 0, 0, 0, 1, 1, 2, 2, 3],
-            "5 s from each run's first window; ids unique across runs"
-        );
-    }
 
     #[test]
     fn the_paper_protocol_puts_pieces_of_one_run_on_both_sides() {
