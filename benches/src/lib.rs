@@ -51,7 +51,15 @@ pub fn train_model(dir: &Path, hop: usize) -> Result<PathBuf, String> {
             "gmm",
             "--channels",
             "az,ax",
+            // Fixed features, not `train`'s defaults (log DAS of six axes
+            // since issue 12), so that every version benchmarks the same
+            // model: raw LB of az and ax, 12 columns.
+            "--features",
+            "lb",
+            "--compression",
+            "none",
             "--no-filter-selection",
+            "--no-calibration",
         ])
         .args(["--hop", &hop.to_string()])
         .arg("--input")
