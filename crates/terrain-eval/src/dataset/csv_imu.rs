@@ -24,11 +24,10 @@ use std::path::Path;
 
 use terrain_dsp::ImuReading;
 
+use super::csv_cells::CsvRow;
 use super::error::DataError;
 use crate::input_file::open_regular;
-use crate::limits::{
-    LineLimit, MAX_HEADER_FIELDS, MAX_LINE_BYTES, MAX_RECORD_BYTES, line_too_long,
-};
+use crate::limits::{LineLimit, MAX_HEADER_FIELDS, MAX_LINE_BYTES, line_too_long};
 
 const TIME_NAMES: [&str; 4] = ["time", "t", "t_s", "timestamp"];
 const LABEL_NAMES: [&str; 2] = ["terrain", "label"];
@@ -176,55 +175,10 @@ pub fn read_imu_csv_with(path: &Path, faulty: FaultyRows) -> Result<ImuCsv, Data
     let mut record = csv::ByteRecord::new();
     let mut previous: Option<(f64, u64)> = None;
     while reader.read_byte_record(&mut record).map_err(csv_err)? {
-        let line = record.position().map_or(0, |p| p.line());
-        if record.as_slice().len() > MAX_RECORD_BYTES {
-            return Err(DataError::LineTooLong {
-                path: path.to_path_buf(),
-                line,
-                limit: MAX_RECORD_BYTES,
-            });
-        }
-        let cell = |i: usize| -> Result<f64, DataError> {
-            let raw = record.get(i).unwrap_or_default();
-            let bad = |reason| DataError::BadValue {
-                path: path.to_path_buf(),
-                line,
-                column: cols.names[i].clone(),
-                value: String::from_utf8_lossy(raw).into_owned(),
-                reason,
-            };
-            // fast-float2 parses the shortest-round-trip decimals of IMU logs
-            // about 1.5× faster than `str::parse`, and the float parsing is most
-            // of the time spent reading a data set.
-            let v: f64 =
-                fast_float2::parse(raw.trim_ascii()).map_err(|_| bad("is not a number"))?;
-            if v.is_finite() || keep {
-                Ok(v)
-            } else {
-                Err(bad("is not finite"))
-            }
-        };
-        let t = cell(cols.time)?;
-        let bad_time = |reason| DataError::BadValue {
-            path: path.to_path_buf(),
-            line,
-            column: cols.time_name.clone(),
-            value: t.to_string(),
-            reason,
-        };
-        if !t.is_finite() {
-            return Err(bad_time("is not finite"));
-        }
-        if t < 0.0 {
-            return Err(bad_time(
-                "is negative (time is in seconds from a start ≥ 0)",
-            ));
-        }
-        // 2^64 ns is 584 years; seconds since the Unix epoch fit easily.
-        if t >= 1.8e10 {
-            return Err(bad_time("is too large for nanoseconds in u64"));
-        }
-        let t_ns = (t * 1e9).round() as u64;
+        let row = CsvRow::new(path, &record, &cols.names, keep)?;
+        let line = row.line();
+        let cell = |i: usize| row.number(i);
+        let (t, t_ns) = row.time(cols.time)?;
         if let Some((prev_s, prev_ns)) = previous
             && t_ns <= prev_ns
             && !keep
@@ -253,8 +207,7 @@ pub fn read_imu_csv_with(path: &Path, faulty: FaultyRows) -> Result<ImuCsv, Data
             gyro,
         });
         if let (Some(labels), Some(i)) = (labels.as_mut(), cols.label) {
-            let raw = record.get(i).unwrap_or_default();
-            let text = String::from_utf8_lossy(raw);
+            let text = String::from_utf8_lossy(row.raw(i));
             let text = text.trim();
             labels.push((!text.is_empty()).then(|| text.to_string()));
         }

@@ -31,10 +31,11 @@ use std::path::{Path, PathBuf};
 
 use terrain_dsp::{ImuReading, MAX_WHEELS, WHEEL_EFFORT_VALID, WHEEL_VELOCITY_VALID, WheelReading};
 
+use super::csv_cells::CsvRow;
 use super::csv_imu::{FaultyRows, csv_error};
 use super::error::DataError;
 use crate::input_file::open_regular;
-use crate::limits::{LineLimit, MAX_HEADER_FIELDS, MAX_LINE_BYTES, MAX_RECORD_BYTES};
+use crate::limits::{LineLimit, MAX_HEADER_FIELDS, MAX_LINE_BYTES};
 
 const TIME_NAMES: [&str; 4] = ["time", "t", "t_s", "timestamp"];
 
@@ -156,51 +157,10 @@ pub fn read_wheel_csv_with(
     let mut record = csv::ByteRecord::new();
     let mut previous: Option<(f64, u64)> = None;
     while reader.read_byte_record(&mut record).map_err(csv_err)? {
-        let line = record.position().map_or(0, |p| p.line());
-        if record.as_slice().len() > MAX_RECORD_BYTES {
-            return Err(DataError::LineTooLong {
-                path: path.to_path_buf(),
-                line,
-                limit: MAX_RECORD_BYTES,
-            });
-        }
-        let cell = |i: usize| -> Result<f64, DataError> {
-            let raw = record.get(i).unwrap_or_default();
-            let bad = |reason| DataError::BadValue {
-                path: path.to_path_buf(),
-                line,
-                column: cols.names[i].clone(),
-                value: String::from_utf8_lossy(raw).into_owned(),
-                reason,
-            };
-            let v: f64 =
-                fast_float2::parse(raw.trim_ascii()).map_err(|_| bad("is not a number"))?;
-            if v.is_finite() || keep {
-                Ok(v)
-            } else {
-                Err(bad("is not finite"))
-            }
-        };
-        let t = cell(cols.time)?;
-        let bad_time = |reason| DataError::BadValue {
-            path: path.to_path_buf(),
-            line,
-            column: cols.time_name.clone(),
-            value: t.to_string(),
-            reason,
-        };
-        if !t.is_finite() {
-            return Err(bad_time("is not finite"));
-        }
-        if t < 0.0 {
-            return Err(bad_time(
-                "is negative (time is in seconds from a start ≥ 0)",
-            ));
-        }
-        if t >= 1.8e10 {
-            return Err(bad_time("is too large for nanoseconds in u64"));
-        }
-        let t_ns = (t * 1e9).round() as u64;
+        let row = CsvRow::new(path, &record, &cols.names, keep)?;
+        let line = row.line();
+        let cell = |i: usize| row.number(i);
+        let (t, t_ns) = row.time(cols.time)?;
         if let Some((prev_s, prev_ns)) = previous
             && !keep
         {
@@ -214,7 +174,9 @@ pub fn read_wheel_csv_with(
                 });
             }
             if t - prev_s > WHEEL_GAP_LIMIT_S {
-                return Err(bad_time(
+                return Err(row.bad_time(
+                    cols.time,
+                    t,
                     "is more than 1 s after the previous reading: a gap in the wheel data",
                 ));
             }

@@ -16,6 +16,7 @@
 //! ```
 
 mod borealtc;
+mod csv_cells;
 mod csv_imu;
 mod csv_wheel;
 mod error;
