@@ -1,11 +1,57 @@
-//! The cells of one CSV data row, shared by the IMU and wheel readers: the
+//! What the IMU and wheel CSV readers share: the header's names (limit,
+//! duplicates, the time column's names) and the cells of one data row (the
 //! record's length limit, a numeric cell whose error names file, line,
-//! column and value, and the time column validated into nanoseconds.
+//! column and value, and the time column validated into nanoseconds).
 
 use std::path::Path;
 
 use super::error::DataError;
-use crate::limits::MAX_RECORD_BYTES;
+use crate::limits::{MAX_HEADER_FIELDS, MAX_RECORD_BYTES};
+
+/// Names of the time column, in seconds (the first present is used).
+pub(super) const TIME_NAMES: [&str; 4] = ["time", "t", "t_s", "timestamp"];
+
+/// The first column of `header` named one of `names` (case-insensitive).
+pub(super) fn find(header: &[String], names: &[&str]) -> Option<usize> {
+    names
+        .iter()
+        .find_map(|n| header.iter().position(|h| h.eq_ignore_ascii_case(n)))
+}
+
+/// The header's column names, trimmed; refuses more than
+/// [`MAX_HEADER_FIELDS`] columns and a name that `checked` accepts twice
+/// (case-insensitive: which of the two would be read is ambiguous).
+pub(super) fn header_names(
+    path: &Path,
+    header: &csv::StringRecord,
+    checked: impl Fn(&str) -> bool,
+) -> Result<Vec<String>, DataError> {
+    if header.len() > MAX_HEADER_FIELDS {
+        return Err(DataError::TooManyColumns {
+            path: path.to_path_buf(),
+            columns: header.len(),
+            limit: MAX_HEADER_FIELDS,
+        });
+    }
+    let names: Vec<String> = header.iter().map(|h| h.trim().to_string()).collect();
+    for (second, name) in names.iter().enumerate() {
+        if !checked(name) {
+            continue;
+        }
+        if let Some(first) = names[..second]
+            .iter()
+            .position(|n| n.eq_ignore_ascii_case(name))
+        {
+            return Err(DataError::DuplicateColumn {
+                path: path.to_path_buf(),
+                name: name.clone(),
+                first: first + 1,
+                second: second + 1,
+            });
+        }
+    }
+    Ok(names)
+}
 
 /// One data row of a CSV file being read.
 pub(super) struct CsvRow<'r> {

@@ -24,12 +24,11 @@ use std::path::Path;
 
 use terrain_dsp::ImuReading;
 
-use super::csv_cells::CsvRow;
+use super::csv_cells::{CsvRow, TIME_NAMES, find, header_names};
 use super::error::DataError;
 use crate::input_file::open_regular;
-use crate::limits::{LineLimit, MAX_HEADER_FIELDS, MAX_LINE_BYTES, line_too_long};
+use crate::limits::{LineLimit, MAX_LINE_BYTES, line_too_long};
 
-const TIME_NAMES: [&str; 4] = ["time", "t", "t_s", "timestamp"];
 const LABEL_NAMES: [&str; 2] = ["terrain", "label"];
 
 /// What a reader does with a faulty row (a non-finite value, a time that does
@@ -64,12 +63,6 @@ struct Columns {
     names: Vec<String>,
 }
 
-fn find(header: &[String], names: &[&str]) -> Option<usize> {
-    names
-        .iter()
-        .find_map(|n| header.iter().position(|h| h.eq_ignore_ascii_case(n)))
-}
-
 /// Every name this reader looks for; a header naming one twice is refused.
 fn is_read(name: &str) -> bool {
     TIME_NAMES
@@ -80,30 +73,7 @@ fn is_read(name: &str) -> bool {
 }
 
 fn columns(path: &Path, header: &csv::StringRecord) -> Result<Columns, DataError> {
-    if header.len() > MAX_HEADER_FIELDS {
-        return Err(DataError::TooManyColumns {
-            path: path.to_path_buf(),
-            columns: header.len(),
-            limit: MAX_HEADER_FIELDS,
-        });
-    }
-    let names: Vec<String> = header.iter().map(|h| h.trim().to_string()).collect();
-    for (second, name) in names.iter().enumerate() {
-        if !is_read(name) {
-            continue;
-        }
-        if let Some(first) = names[..second]
-            .iter()
-            .position(|n| n.eq_ignore_ascii_case(name))
-        {
-            return Err(DataError::DuplicateColumn {
-                path: path.to_path_buf(),
-                name: name.clone(),
-                first: first + 1,
-                second: second + 1,
-            });
-        }
-    }
+    let names = header_names(path, header, is_read)?;
     let missing = |wanted: &str| DataError::MissingColumn {
         path: path.to_path_buf(),
         wanted: wanted.to_string(),
@@ -227,6 +197,7 @@ pub fn read_imu_csv_with(path: &Path, faulty: FaultyRows) -> Result<ImuCsv, Data
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::limits::MAX_HEADER_FIELDS;
     use std::io::Write;
 
     pub(crate) fn temp_csv(name: &str, text: &str) -> std::path::PathBuf {

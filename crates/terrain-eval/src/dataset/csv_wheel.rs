@@ -31,13 +31,11 @@ use std::path::{Path, PathBuf};
 
 use terrain_dsp::{ImuReading, MAX_WHEELS, WHEEL_EFFORT_VALID, WHEEL_VELOCITY_VALID, WheelReading};
 
-use super::csv_cells::CsvRow;
+use super::csv_cells::{CsvRow, TIME_NAMES, find, header_names};
 use super::csv_imu::{FaultyRows, csv_error};
 use super::error::DataError;
 use crate::input_file::open_regular;
-use crate::limits::{LineLimit, MAX_HEADER_FIELDS, MAX_LINE_BYTES};
-
-const TIME_NAMES: [&str; 4] = ["time", "t", "t_s", "timestamp"];
+use crate::limits::{LineLimit, MAX_LINE_BYTES};
 
 /// The longest step between two wheel readings that is not a gap, s (the
 /// default maximum age of the wheel features).
@@ -60,36 +58,13 @@ struct Columns {
 }
 
 fn columns(path: &Path, header: &csv::StringRecord) -> Result<Columns, DataError> {
-    if header.len() > MAX_HEADER_FIELDS {
-        return Err(DataError::TooManyColumns {
-            path: path.to_path_buf(),
-            columns: header.len(),
-            limit: MAX_HEADER_FIELDS,
-        });
-    }
-    let names: Vec<String> = header.iter().map(|h| h.trim().to_string()).collect();
-    for (second, name) in names.iter().enumerate() {
-        if let Some(first) = names[..second]
-            .iter()
-            .position(|n| n.eq_ignore_ascii_case(name))
-        {
-            return Err(DataError::DuplicateColumn {
-                path: path.to_path_buf(),
-                name: name.clone(),
-                first: first + 1,
-                second: second + 1,
-            });
-        }
-    }
+    let names = header_names(path, header, |_| true)?;
     let missing = |wanted: &str| DataError::MissingColumn {
         path: path.to_path_buf(),
         wanted: wanted.to_string(),
         header: names.join(","),
     };
-    let time = TIME_NAMES
-        .iter()
-        .find_map(|n| names.iter().position(|h| h.eq_ignore_ascii_case(n)))
-        .ok_or_else(|| missing("time (or t, t_s, timestamp)"))?;
+    let time = find(&names, &TIME_NAMES).ok_or_else(|| missing("time (or t, t_s, timestamp)"))?;
     let starts = |h: &str, p: &str| h.len() >= p.len() && h[..p.len()].eq_ignore_ascii_case(p);
     let velocity: Vec<usize> = (0..names.len())
         .filter(|&i| starts(&names[i], "vel"))
