@@ -268,16 +268,20 @@ impl LogReader {
         })
     }
 
+    /// The channels whose schema is `schema`, in channel order.
+    fn channels_with_schema(&self, schema: &str) -> Vec<&ChannelInfo> {
+        self.channels()
+            .filter(|c| c.schema_name == schema)
+            .collect()
+    }
+
     /// The IMU channel: `topic` if given (it must carry `sensor_msgs/msg/Imu`
     /// in `cdr`), else the only channel whose schema is `sensor_msgs/msg/Imu`.
     pub fn imu_channel(&self, topic: Option<&str>) -> Result<&ChannelInfo, LogError> {
         let c = match topic {
             Some(topic) => self.find_topic(topic)?,
             None => {
-                let found: Vec<&ChannelInfo> = self
-                    .channels()
-                    .filter(|c| c.schema_name == IMU_SCHEMA_NAME)
-                    .collect();
+                let found = self.channels_with_schema(IMU_SCHEMA_NAME);
                 match found.as_slice() {
                     [] => {
                         return Err(LogError::NoImuTopic {
@@ -308,10 +312,7 @@ impl LogReader {
         let c = match topic {
             Some(topic) => self.find_topic(topic)?,
             None => {
-                let found: Vec<&ChannelInfo> = self
-                    .channels()
-                    .filter(|c| c.schema_name == JOINT_STATE_SCHEMA_NAME)
-                    .collect();
+                let found = self.channels_with_schema(JOINT_STATE_SCHEMA_NAME);
                 match found.as_slice() {
                     [] => return Ok(None),
                     [one] => *one,
